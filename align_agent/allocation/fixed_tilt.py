@@ -1,0 +1,65 @@
+"""Allocation for fixed-tilt multirotors (n >= 6 rotors, DESIGN §4)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..vehicle import VehicleModel, effectiveness
+from .base import AllocationResult
+from .bvls import bvls
+from .priority import weighted_basis
+from .thrust_curve import thrust_to_command
+
+_UP_DEFAULT = np.array([0.0, 0.0, -1.0])
+
+
+class FixedTiltAllocator:
+    """Exact allocation when feasible; prioritised bounded least squares when not.
+
+    Feasible requests are solved with the pseudo-inverse (the unique solution
+    for n = 6, the minimum-norm one beyond) in a single matrix product.  If
+    that leaves the thrust box, a bounded least-squares problem on the
+    priority-weighted wrench error is solved, warm-started from the previous
+    saturated solution.
+    """
+
+    n_servos = 0
+
+    def __init__(self, model: VehicleModel):
+        rs = model.rotors
+        self.A = effectiveness(rs.r_B, rs.u_B, rs.spin, rs.c)
+        self.A_pinv = np.linalg.pinv(self.A)
+        self.lo = np.array(rs.t_min)
+        self.hi = np.array(rs.t_max)
+        self.k = model.thrust_curve_k
+        self.R_B_E = np.array(model.ee.R_B_E)
+        self.n_motors = rs.n
+        self._tol = 1e-9 * self.hi
+        self._warm: np.ndarray | None = None
+
+    def wrench(self, thrust_n: np.ndarray, tilt_rad: np.ndarray | None = None) -> np.ndarray:
+        return self.A @ thrust_n
+
+    def allocate(self, w_B: np.ndarray, up_B: np.ndarray | None = None) -> AllocationResult:
+        T = self.A_pinv @ w_B
+        lo, hi = self.lo, self.hi
+        if np.all(lo - self._tol <= T) and np.all(hi + self._tol >= T):
+            T = np.minimum(np.maximum(T, lo), hi)
+            saturated = False
+            self._warm = None
+        else:
+            WQ = weighted_basis(self.R_B_E, _UP_DEFAULT if up_B is None else up_B)
+            x0 = self._warm if self._warm is not None else T
+            T = bvls(WQ @ self.A, WQ @ w_B, lo, hi, x0=x0)
+            self._warm = T
+            # A redundant vehicle can still meet the request exactly here.
+            saturated = bool(np.linalg.norm(self.A @ T - w_B) > 1e-6 * max(1.0, float(np.linalg.norm(w_B))))
+        achieved = self.A @ T
+        return AllocationResult(
+            thrust_n=T,
+            command=thrust_to_command(T, hi, self.k),
+            tilt_rad=None,
+            servo=None,
+            achieved_wrench=achieved,
+            saturated=saturated,
+        )

@@ -1,0 +1,79 @@
+"""``align-agent check``: validate a config and report the design conditions.
+
+Exit 0 when the config is valid and both conditions hold, 1 when a condition
+fails, 2 when the config is invalid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .. import vehicle as vehicle_mod
+from ..allocation import make_allocator
+from ..config import load_config
+from ..geometry import GRAVITY_M_S2
+from ._output import fmt, print_json
+from .design import evaluate
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("check", help="validate a config and report the design conditions")
+    p.add_argument("--config", required=True, help="config file or built-in name")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def report(cfg) -> dict:
+    c = cfg.contact
+    guide = evaluate(
+        d_r=cfg.end_effector.d_r,
+        beta_max_deg=c.beta_max_deg,
+        mu_s=c.mu_s,
+        eta=c.eta,
+        tau_d_max=c.tau_d_max,
+        force=cfg.force.target,
+    )
+    model = vehicle_mod.build(cfg)
+    alloc = make_allocator(model)
+    hover = alloc.allocate(np.array([0.0, 0.0, -model.mass * GRAVITY_M_S2, 0.0, 0.0, 0.0]))
+    ok = bool(guide["condition1_ok"] and guide["condition2_ok"])
+    return {
+        "ok": ok,
+        "config": cfg.source,
+        "condition1_ok": guide["condition1_ok"],
+        "condition2_ok": guide["condition2_ok"],
+        "mu_lim": guide["mu_lim"],
+        "min_mu_s": guide["min_mu_s"],
+        "mu_s": c.mu_s,
+        "min_force_n": guide["min_force_n"],
+        "target_force_n": cfg.force.target,
+        "allow_unsafe": cfg.interlocks.allow_unsafe,
+        "allocator": cfg.vehicle.allocator,
+        "hover_thrust_n": hover.thrust_n,
+        "hover_command": hover.command,
+        "rotors": [dataclasses.asdict(r) for r in cfg.vehicle.rotors],
+    }
+
+
+def run(args) -> int:
+    cfg = load_config(args.config)
+    out = report(cfg)
+    if args.json:
+        print_json(out)
+    else:
+        print(f"config {out['config']}: valid ({len(out['rotors'])} rotors, {out['allocator']} allocation)")
+        print(f"  hover thrust per rotor  {' '.join(f'{t:.2f}' for t in out['hover_thrust_n'])} N")
+        print(
+            f"  Condition 1 (friction): mu_lim = {fmt(out['mu_lim'])}, needs mu_S >= {fmt(out['min_mu_s'])}, "
+            f"configured {out['mu_s']}: {fmt(out['condition1_ok'])}"
+        )
+        print(
+            f"  Condition 2 (rotation): needs force > {fmt(out['min_force_n'], 'N')}, "
+            f"default push {out['target_force_n']} N: {fmt(out['condition2_ok'])}"
+        )
+        if not out["ok"]:
+            extra = " (interlocks.allow_unsafe is set)" if out["allow_unsafe"] else ""
+            print(f"  a design condition fails{extra}")
+    return 0 if out["ok"] else 1

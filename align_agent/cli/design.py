@@ -1,0 +1,92 @@
+"""``align-agent design``: the paper's design guidelines (Conditions 1 and 2)."""
+
+from __future__ import annotations
+
+import math
+
+from .. import conditions as cond
+from ..config import load_config
+from ._output import fmt, print_json
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "design",
+        help="design guidelines: mu_lim, minimum mu_S, force and d_r, conditions 1 and 2",
+        description="Evaluate the paper's design conditions. Values come from --config "
+        "(end_effector.d_r, contact.*, force.target) and are overridden by the flags.",
+    )
+    p.add_argument("--config", help="config file or built-in name supplying defaults")
+    p.add_argument("--d-r", type=float, dest="d_r", help="foot-circle radius, m")
+    p.add_argument("--beta-max-deg", type=float, help="largest |beta|, deg")
+    p.add_argument("--mu-s", type=float, help="static friction coefficient")
+    p.add_argument("--eta", type=float, help="safety factor of Condition 1, (0, 1]")
+    p.add_argument("--tau-d-max", type=float, help="largest disturbance torque, N m")
+    p.add_argument("--force", type=float, help="push force |f_B|, N")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def evaluate(d_r=None, beta_max_deg=None, mu_s=None, eta=None, tau_d_max=None, force=None) -> dict:
+    """All guideline figures computable from the given inputs (None where one is missing)."""
+    b = None if beta_max_deg is None else math.radians(beta_max_deg)
+
+    def have(*xs):
+        return all(x is not None for x in xs)
+
+    out = {
+        "mu_lim": cond.mu_lim(b) if have(b) else None,
+        "min_mu_s": cond.min_mu_s(b, eta) if have(b, eta) else None,
+        "min_force_n": cond.min_force(b, d_r, tau_d_max) if have(b, d_r, tau_d_max) else None,
+        "min_d_r_m": cond.min_d_r(b, force, tau_d_max) if have(b, force, tau_d_max) else None,
+        "condition1_ok": cond.condition1(b, mu_s, eta) if have(b, mu_s, eta) else None,
+        "condition2_ok": cond.condition2(force, b, d_r, tau_d_max) if have(b, force, d_r, tau_d_max) else None,
+        "max_beta_deg_friction": math.degrees(cond.max_beta_for_friction(mu_s, eta)) if have(mu_s, eta) else None,
+        "max_beta_deg_force": None,
+        "inputs": {
+            "d_r_m": d_r,
+            "beta_max_deg": beta_max_deg,
+            "mu_s": mu_s,
+            "eta": eta,
+            "tau_d_max_nm": tau_d_max,
+            "force_n": force,
+        },
+    }
+    if have(force, d_r, tau_d_max):
+        try:
+            out["max_beta_deg_force"] = math.degrees(cond.max_beta_for_force(force, d_r, tau_d_max))
+        except cond.DomainError:
+            out["max_beta_deg_force"] = None  # no angle satisfies Condition 2
+    return out
+
+
+def run(args) -> int:
+    vals = {"d_r": None, "beta_max_deg": None, "mu_s": None, "eta": None, "tau_d_max": None, "force": None}
+    if args.config:
+        cfg = load_config(args.config)
+        vals.update(
+            d_r=cfg.end_effector.d_r,
+            beta_max_deg=cfg.contact.beta_max_deg,
+            mu_s=cfg.contact.mu_s,
+            eta=cfg.contact.eta,
+            tau_d_max=cfg.contact.tau_d_max,
+            force=cfg.force.target,
+        )
+    for k in vals:
+        if getattr(args, k) is not None:
+            vals[k] = getattr(args, k)
+    out = evaluate(**vals)
+    if args.json:
+        print_json(out)
+        return 0
+    i = out["inputs"]
+    print("Inputs: " + ", ".join(f"{k}={v}" for k, v in i.items() if v is not None))
+    print(f"  mu_lim(|beta|max)                 {fmt(out['mu_lim'])}")
+    print(f"  minimum mu_S (Condition 1)        {fmt(out['min_mu_s'])}")
+    print(f"  minimum force (Condition 2)       {fmt(out['min_force_n'], 'N')}")
+    print(f"  minimum d_r (Condition 2)         {fmt(out['min_d_r_m'], 'm')}")
+    print(f"  max |beta| for the friction       {fmt(out['max_beta_deg_friction'], 'deg')}")
+    print(f"  max |beta| for the force          {fmt(out['max_beta_deg_force'], 'deg')}")
+    print(f"  Condition 1 (friction) holds      {fmt(out['condition1_ok'])}")
+    print(f"  Condition 2 (rotation) holds      {fmt(out['condition2_ok'])}")
+    return 0

@@ -1,0 +1,139 @@
+"""The paper's passive-aligning design conditions (section IV), as pure functions.
+
+Symbols follow the paper:
+
+- ``beta`` (rad): angle between the driving force ``f_B`` (along the
+  end-effector axis) and the inward surface normal ``-n``.
+- ``mu_lim(|beta|) = tan|beta| * sqrt(1 + 3 / (1 - 3 sin^2|beta|))``: upper
+  bound of the contact force ratio ``|f_C^t| / |f_C^n|`` while pivoting
+  (eq. mulim).
+- Condition 1 (friction): ``mu_lim(|beta|max) <= eta * mu_S``.
+- Condition 2 (rotation): ``|f_B| sqrt(1 - 3 sin^2|beta|max) d_r / 2 > |tau_d|max``.
+
+The bound only exists while ``1 - 3 sin^2|beta| > 0``, i.e. ``|beta| <``
+:data:`BETA_DOMAIN_RAD` (about 35.26 deg); outside that the functions raise
+:class:`DomainError` instead of returning NaN.  Angles are radians; forces N;
+lengths m; torques N m.
+"""
+
+from __future__ import annotations
+
+import math
+
+BETA_DOMAIN_RAD = math.asin(1.0 / math.sqrt(3.0))
+"""Largest |beta| (exclusive) for which the paper's bounds are defined, rad."""
+
+
+class DomainError(ValueError):
+    """An input is outside the domain where the paper's conditions hold."""
+
+
+def _check_beta(beta_rad: float) -> float:
+    b = abs(float(beta_rad))
+    if not math.isfinite(b):
+        raise DomainError(f"beta must be finite, got {beta_rad!r}")
+    if b >= BETA_DOMAIN_RAD:
+        raise DomainError(
+            f"|beta| = {math.degrees(b):.2f} deg is outside the domain of the conditions "
+            f"(1 - 3 sin^2|beta| must be > 0, i.e. |beta| < {math.degrees(BETA_DOMAIN_RAD):.2f} deg)"
+        )
+    return b
+
+
+def _check_positive(name: str, value: float, allow_zero: bool = False) -> float:
+    v = float(value)
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        need = ">= 0" if allow_zero else "> 0"
+        raise DomainError(f"{name} must be finite and {need}, got {value!r}")
+    return v
+
+
+def cos_theta_max(beta_rad: float) -> float:
+    """Lower bound of ``cos(theta_max) = sqrt(1 - 3 sin^2|beta|)`` (eq. max_theta)."""
+    b = _check_beta(beta_rad)
+    return math.sqrt(1.0 - 3.0 * math.sin(b) ** 2)
+
+
+def mu_lim(beta_rad: float) -> float:
+    """Upper bound of the contact force ratio while pivoting at ``|beta|`` (eq. mulim)."""
+    b = _check_beta(beta_rad)
+    s2 = math.sin(b) ** 2
+    return math.tan(b) * math.sqrt(1.0 + 3.0 / (1.0 - 3.0 * s2))
+
+
+def condition1(beta_max_rad: float, mu_s: float, eta: float) -> bool:
+    """Condition 1: ``mu_lim(|beta|max) <= eta * mu_S``."""
+    _check_positive("mu_s", mu_s)
+    _check_eta(eta)
+    return mu_lim(beta_max_rad) <= eta * mu_s
+
+
+def condition2(force_n: float, beta_max_rad: float, d_r_m: float, tau_d_max_nm: float) -> bool:
+    """Condition 2: ``|f_B| sqrt(1 - 3 sin^2|beta|max) d_r / 2 > |tau_d|max``."""
+    f = _check_positive("force", force_n, allow_zero=True)
+    d = _check_positive("d_r", d_r_m)
+    t = _check_positive("tau_d_max", tau_d_max_nm, allow_zero=True)
+    return f * cos_theta_max(beta_max_rad) * d / 2.0 > t
+
+
+def _check_eta(eta: float) -> float:
+    e = float(eta)
+    if not (math.isfinite(e) and 0.0 < e <= 1.0):
+        raise DomainError(f"eta must be in (0, 1], got {eta!r}")
+    return e
+
+
+def min_mu_s(beta_max_rad: float, eta: float) -> float:
+    """Smallest static friction coefficient meeting Condition 1."""
+    return mu_lim(beta_max_rad) / _check_eta(eta)
+
+
+def min_force(beta_max_rad: float, d_r_m: float, tau_d_max_nm: float) -> float:
+    """Force (N) above which Condition 2 holds (the bound itself is excluded)."""
+    d = _check_positive("d_r", d_r_m)
+    t = _check_positive("tau_d_max", tau_d_max_nm, allow_zero=True)
+    return 2.0 * t / (d * cos_theta_max(beta_max_rad))
+
+
+def min_d_r(beta_max_rad: float, force_n: float, tau_d_max_nm: float) -> float:
+    """Foot-circle radius (m) above which Condition 2 holds for ``force_n``."""
+    f = _check_positive("force", force_n)
+    t = _check_positive("tau_d_max", tau_d_max_nm, allow_zero=True)
+    return 2.0 * t / (f * cos_theta_max(beta_max_rad))
+
+
+def max_beta_for_force(force_n: float, d_r_m: float, tau_d_max_nm: float) -> float:
+    """Largest |beta| (rad) for which Condition 2 still holds (supremum).
+
+    Raises :class:`DomainError` when no angle works (``f d_r / 2 <= tau``).
+    """
+    f = _check_positive("force", force_n)
+    d = _check_positive("d_r", d_r_m)
+    t = _check_positive("tau_d_max", tau_d_max_nm, allow_zero=True)
+    c = 2.0 * t / (f * d)  # required cos(theta_max)
+    if c >= 1.0:
+        raise DomainError(
+            f"Condition 2 fails even at beta = 0: f d_r / 2 = {f * d / 2:.4g} N m <= tau_d_max = {t:.4g} N m"
+        )
+    return math.asin(math.sqrt((1.0 - c * c) / 3.0))
+
+
+def max_beta_for_friction(mu_s: float, eta: float) -> float:
+    """Largest |beta| (rad) for which Condition 1 holds: the inverse of ``mu_lim``.
+
+    ``mu_lim`` rises monotonically from 0 to infinity on the domain, so any
+    positive ``eta * mu_s`` has exactly one solution; bisection to 1e-12 rad.
+    """
+    target = _check_positive("mu_s", mu_s) * _check_eta(eta)
+    lo, hi = 0.0, BETA_DOMAIN_RAD * (1.0 - 1e-12)
+    if mu_lim(hi) <= target:
+        return hi
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mu_lim(mid) <= target:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-13:
+            break
+    return lo

@@ -1,0 +1,71 @@
+"""Rotor-layout generators that expand to the canonical explicit rotor list.
+
+A layout is a convenience: ``vehicle.rotor_layout`` in the config is expanded
+here into the same entries a user would write under ``vehicle.rotors``, and
+``align-agent check --json`` prints the expansion so it can be pasted back.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..geometry import axis_angle_to_rot
+from .reader import ConfigError, Node
+
+LAYOUTS = ("hex_alternating", "tiltable_arms")
+
+
+def expand_layout(node: Node) -> list[dict]:
+    """Rotor dicts (``position``, ``axis``, ``spin``, ...) for ``vehicle.rotor_layout``.
+
+    ``hex_alternating``: ``count`` arms (even, >= 6) in the B x-y plane, arm i
+    at azimuth ``first_arm_deg + i * 360/count``, thrust axis = body up
+    (``-z_B``) tilted about the arm by ``+tilt_deg`` on even arms and
+    ``-tilt_deg`` on odd ones; spins alternate starting with ``spin_first``.
+    ``tiltable_arms``: same arms, untilted, each thrust axis rotatable about
+    its arm (``tilt_axis`` = arm direction) within ``tilt_range_deg``.
+    """
+    kind = node.string("type", choices=LAYOUTS)
+    count = node.integer("count", 6, ge=4, le=16)
+    arm = node.number("arm_length", gt=0.0, le=5.0)
+    height = node.number("height", 0.0)
+    first = math.radians(node.number("first_arm_deg", 30.0))
+    spin_first = node.integer("spin_first", 1, ge=-1, le=1)
+    if spin_first == 0:
+        raise ConfigError(node.key_path("spin_first"), "must be +1 or -1")
+    common = {
+        "torque_ratio": node.number("torque_ratio", 0.016, ge=0.0),
+        "thrust_min": node.number("thrust_min", 0.5),
+        "thrust_max": node.number("thrust_max", gt=0.0),
+    }
+    if kind == "hex_alternating":
+        tilt = math.radians(node.number("tilt_deg", gt=0.0, lt=90.0))
+        if count % 2:
+            raise ConfigError(node.key_path("count"), "alternating tilt needs an even rotor count")
+    else:
+        tilt_range = node.number("tilt_range_deg", 180.0, gt=0.0, le=180.0)
+    node.finish()
+    rotors = []
+    up_B = np.array([0.0, 0.0, -1.0])
+    for i in range(count):
+        psi = first + 2.0 * math.pi * i / count
+        e_r = np.array([math.cos(psi), math.sin(psi), 0.0])
+        entry = {"position": [_r(arm * e_r[0]), _r(arm * e_r[1]), height]}
+        if kind == "hex_alternating":
+            sign = 1.0 if i % 2 == 0 else -1.0
+            entry["axis"] = [_r(c) for c in axis_angle_to_rot(e_r, sign * tilt) @ up_B]
+        else:
+            entry["axis"] = [0.0, 0.0, -1.0]
+            entry["tilt_axis"] = [_r(e_r[0]), _r(e_r[1]), 0.0]
+            entry["tilt_range_deg"] = tilt_range
+        entry["spin"] = spin_first * (1 if i % 2 == 0 else -1)
+        entry.update(common)
+        rotors.append(entry)
+    return rotors
+
+
+def _r(x: float) -> float:
+    # Round so the expansion prints cleanly; 1e-12 is far below any tolerance.
+    return round(float(x), 12) + 0.0

@@ -1,0 +1,413 @@
+"""Typed, immutable configuration objects and the parser that builds them.
+
+Units: SI (kg, m, s, N, N m, rad) unless a key ends in ``_deg`` (degrees) or
+``_hz``.  Positions and axes are in the body frame B (FRD).  Positions given
+in the file are relative to the vehicle's geometric reference point;
+``vehicle.com_offset`` is the CoM in that reference, and :mod:`align_agent.vehicle`
+re-expresses everything about the CoM (DESIGN §2: B has its origin at the CoM).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .layouts import expand_layout
+from .reader import REQUIRED, ConfigError, Node
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Rotor:
+    """One output channel: a rotor with fixed (or, if ``tilt_axis`` is set, tiltable) thrust axis."""
+
+    position: Vec3  # m, B, geometric reference
+    axis: Vec3  # unit thrust direction, B (zero tilt for a tiltable arm)
+    spin: int  # +1: reaction torque along +axis (CW seen from the thrust side), -1 opposite
+    torque_ratio: float  # m: drag torque / thrust
+    thrust_min: float  # N (> 0 idle for unidirectional ESCs, < 0 for reversible)
+    thrust_max: float  # N
+    tilt_axis: Vec3 | None = None  # unit, B; tiltable arms only
+    tilt_range_deg: float = 180.0  # +- range of the tilt servo
+
+    @property
+    def reversible(self) -> bool:
+        return self.thrust_min < 0.0
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    mass: float  # kg
+    inertia: tuple[Vec3, Vec3, Vec3]  # kg m^2 about the CoM, B
+    com_offset: Vec3  # m, CoM in the geometric reference
+    rotors: tuple[Rotor, ...]
+    thrust_curve_k: float  # PX4 THR_MDL_FAC: T/T_max = (1-k) u + k u^2
+    allocator: str  # "fixed_tilt" | "tiltable_arm"
+    hover_margin: float  # fraction of each rotor's range kept free at hover
+
+
+@dataclass(frozen=True)
+class EndEffectorConfig:
+    position: Vec3  # m, tip-circle centre CC in the geometric reference, B
+    axis: Vec3  # a_B: unit, from the vehicle towards the surface
+    x_axis: Vec3 | None  # hint for x_E; None = the body axis least aligned with a_B
+    d_r: float  # m, radius of the foot circle
+    first_foot_deg: float  # azimuth of foot 1 from x_E about z_E
+    foot_radius: float  # m, radius of each spherical foot
+
+
+@dataclass(frozen=True)
+class ContactConfig:
+    mu_s: float  # static friction coefficient feet/surface
+    eta: float  # safety factor of Condition 1, (0, 1]
+    beta_max_deg: float  # largest expected |beta|
+    tau_d_max: float  # N m, largest expected disturbance torque
+    surface_normal: Vec3 | None  # unit, W, from the surface towards the vehicle; None = learn
+
+
+@dataclass(frozen=True)
+class ForceConfig:
+    target: float  # N, default push force
+    ramp: float  # N/s, default force ramp
+    kp: float  # force PI proportional gain (N/N)
+    ki: float  # force PI integral gain (1/s)
+    integral_limit: float  # N, clamp on ki * integral
+
+
+@dataclass(frozen=True)
+class MotionGains:
+    kp_pos: Vec3  # N/m
+    kd_pos: Vec3  # N s/m
+    ki_pos: Vec3  # N/(m s)
+    integral_limit: float  # N, clamp on the integral term per axis
+    kp_att: Vec3  # N m/rad
+    kd_att: Vec3  # N m s/rad
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    gain: tuple[float, ...]  # 1/s per wrench channel [fx fy fz tx ty tz]
+    max_gap: float  # s: a longer gap between samples re-anchors the observer
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    state_rate_hz: float
+    motion: MotionGains
+    observer: ObserverConfig
+
+
+@dataclass(frozen=True)
+class ApproachConfig:
+    speed: float  # m/s, commanded approach speed along the EE axis
+    max_impact_speed: float  # m/s
+    speed_gain: float  # 1/s, speed-loop bandwidth along the EE axis
+    max_distance: float  # m travelled along the axis before "nothing to touch"
+
+
+@dataclass(frozen=True)
+class FeetConfig:
+    gain_n_per_count: Vec3
+    contact_on_n: float  # N: a foot touches above this
+    contact_off_n: float  # N: and leaves below this
+    contact_samples: int  # consecutive samples needed to change a foot's state
+    stale_after: float  # s
+    tare_samples: int
+    tare_max_spread_n: float  # N: plausibility of a tare (spread of samples)
+
+
+@dataclass(frozen=True)
+class LimitsConfig:
+    max_force: float  # N
+    max_tilt_deg: float  # from the surface normal
+    slip_distance: float  # m of tangential travel of a touching foot
+    saturation_time: float  # s of continuous allocation saturation
+
+
+@dataclass(frozen=True)
+class LinksConfig:
+    fc: str
+    gcs: str | None
+    feet_port: str
+    feet_baud: int
+
+
+@dataclass(frozen=True)
+class MavlinkConfig:
+    system_id: int
+    signing_key_file: str | None
+    gcs_system_ids: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class LoggingConfig:
+    dir: str
+
+
+@dataclass(frozen=True)
+class InterlocksConfig:
+    allow_unsafe: bool
+
+
+@dataclass(frozen=True)
+class Config:
+    vehicle: VehicleConfig
+    end_effector: EndEffectorConfig
+    contact: ContactConfig
+    force: ForceConfig
+    control: ControlConfig
+    approach: ApproachConfig
+    feet: FeetConfig
+    limits: LimitsConfig
+    links: LinksConfig
+    mavlink: MavlinkConfig
+    logging: LoggingConfig
+    interlocks: InterlocksConfig
+    source: str = field(default="", compare=False)
+
+
+def parse(raw: object, source: str = "") -> Config:
+    """Build a :class:`Config` from a parsed YAML document; raises :class:`ConfigError`."""
+    top = Node(raw, "")
+    cfg = Config(
+        vehicle=_vehicle(top.section("vehicle", required=True)),
+        end_effector=_end_effector(top.section("end_effector", required=True)),
+        contact=_contact(top.section("contact", required=True)),
+        force=_force(top.section("force")),
+        control=_control(top.section("control")),
+        approach=_approach(top.section("approach")),
+        feet=_feet(top.section("feet")),
+        limits=_limits(top.section("limits")),
+        links=_links(top.section("links")),
+        mavlink=_mavlink(top.section("mavlink")),
+        logging=LoggingConfig(dir=_finish(top.section("logging"), lambda n: n.string("dir", "/var/log/align-agent"))),
+        interlocks=InterlocksConfig(
+            allow_unsafe=_finish(top.section("interlocks"), lambda n: n.boolean("allow_unsafe", False))
+        ),
+        source=source,
+    )
+    top.finish()
+    return cfg
+
+
+def _finish(node: Node, read):
+    value = read(node)
+    node.finish()
+    return value
+
+
+def _inertia(node: Node) -> tuple[Vec3, Vec3, Vec3]:
+    raw = node.raw_value("inertia", REQUIRED)
+    p = node.key_path("inertia")
+    if isinstance(raw, list) and len(raw) == 3 and all(isinstance(r, list) for r in raw):
+        rows = tuple(Node({"r": r}, p).vector("r", 3) for r in raw)
+        for i in range(3):
+            for j in range(3):
+                if abs(rows[i][j] - rows[j][i]) > 1e-9 * max(1.0, abs(rows[i][j])):
+                    raise ConfigError(p, "3x3 inertia must be symmetric")
+    else:
+        d = Node({"inertia": raw}, node.path).vector("inertia", 3)
+        rows = ((d[0], 0.0, 0.0), (0.0, d[1], 0.0), (0.0, 0.0, d[2]))
+    import numpy as np
+
+    eig = np.linalg.eigvalsh(np.array(rows))
+    if eig.min() <= 0:
+        raise ConfigError(p, f"must be positive definite (smallest eigenvalue {eig.min():.4g})")
+    a, b, c = sorted(eig)
+    if a + b < c * (1 - 1e-9):
+        raise ConfigError(p, "violates the triangle inequality of a rigid body's principal moments")
+    return rows  # type: ignore[return-value]
+
+
+def _rotor(n: Node, tiltable: bool) -> Rotor:
+    spin = n.integer("spin", ge=-1, le=1)
+    if spin == 0:
+        raise ConfigError(n.key_path("spin"), "must be +1 or -1")
+    r = Rotor(
+        position=n.vector("position", 3),
+        axis=n.vector("axis", 3, unit=True),
+        spin=spin,
+        torque_ratio=n.number("torque_ratio", ge=0.0, le=1.0),
+        thrust_min=n.number("thrust_min"),
+        thrust_max=n.number("thrust_max", gt=0.0),
+        tilt_axis=n.vector("tilt_axis", 3, unit=True) if tiltable else None,
+        tilt_range_deg=n.number("tilt_range_deg", 180.0, gt=0.0, le=180.0) if tiltable else 180.0,
+    )
+    if r.thrust_min >= r.thrust_max:
+        raise ConfigError(n.key_path("thrust_min"), f"must be below thrust_max ({r.thrust_max})")
+    if r.thrust_min < 0 and abs(r.thrust_min + r.thrust_max) > 1e-9:
+        raise ConfigError(n.key_path("thrust_min"), "a reversible rotor must be symmetric (thrust_min = -thrust_max)")
+    if tiltable and abs(sum(a * b for a, b in zip(r.axis, r.tilt_axis))) > 1e-3:
+        raise ConfigError(n.key_path("tilt_axis"), "must be perpendicular to the rotor axis")
+    n.finish()
+    return r
+
+
+def _vehicle(n: Node) -> VehicleConfig:
+    allocator = n.string("allocator", "fixed_tilt", choices=("fixed_tilt", "tiltable_arm"))
+    tiltable = allocator == "tiltable_arm"
+    if n.has("rotors") and n.has("rotor_layout"):
+        raise ConfigError(n.key_path("rotor_layout"), "give either rotors or rotor_layout, not both")
+    if n.has("rotor_layout"):
+        layout = n.section("rotor_layout")
+        entries = expand_layout(layout)
+        rotor_nodes = [Node(e, f"{layout.path}(rotor {i})") for i, e in enumerate(entries)]
+        n._read.add("rotors")
+    else:
+        n._read.add("rotor_layout")
+        rotor_nodes = n.sections("rotors")
+    rotors = tuple(_rotor(r, tiltable) for r in rotor_nodes)
+    if len(rotors) < (4 if tiltable else 6):
+        raise ConfigError(n.key_path("rotors"), f"{len(rotors)} rotors cannot give a 6-DoF wrench")
+    v = VehicleConfig(
+        mass=n.number("mass", gt=0.0, le=500.0),
+        inertia=_inertia(n),
+        com_offset=n.vector("com_offset", 3, (0.0, 0.0, 0.0)),
+        rotors=rotors,
+        thrust_curve_k=n.number("thrust_curve_k", 0.0, ge=0.0, le=1.0),
+        allocator=allocator,
+        hover_margin=n.number("hover_margin", 0.2, ge=0.0, lt=1.0),
+    )
+    n.finish()
+    return v
+
+
+def _end_effector(n: Node) -> EndEffectorConfig:
+    e = EndEffectorConfig(
+        position=n.vector("position", 3),
+        axis=n.vector("axis", 3, unit=True),
+        x_axis=n.vector("x_axis", 3, None),
+        d_r=n.number("d_r", gt=0.0, le=1.0),
+        first_foot_deg=n.number("first_foot_deg", 0.0),
+        foot_radius=n.number("foot_radius", 0.0, ge=0.0),
+    )
+    if e.foot_radius >= e.d_r:
+        raise ConfigError(n.key_path("foot_radius"), f"must be smaller than d_r ({e.d_r})")
+    if e.x_axis is not None:
+        nx = math.sqrt(sum(c * c for c in e.x_axis))
+        dot = abs(sum(a * b for a, b in zip(e.x_axis, e.axis)))
+        if nx < 1e-9 or dot / nx > 0.99:
+            raise ConfigError(n.key_path("x_axis"), "must not be (nearly) parallel to end_effector.axis")
+    n.finish()
+    return e
+
+
+def _contact(n: Node) -> ContactConfig:
+    from ..conditions import BETA_DOMAIN_RAD
+
+    c = ContactConfig(
+        mu_s=n.number("mu_s", gt=0.0, le=5.0),
+        eta=n.number("eta", 0.4, gt=0.0, le=1.0),
+        beta_max_deg=n.number("beta_max_deg", ge=0.0, lt=math.degrees(BETA_DOMAIN_RAD)),
+        tau_d_max=n.number("tau_d_max", ge=0.0),
+        surface_normal=n.vector("surface_normal", 3, None, unit=True),
+    )
+    n.finish()
+    return c
+
+
+def _force(n: Node) -> ForceConfig:
+    f = ForceConfig(
+        target=n.number("target", 20.0, gt=0.0),
+        ramp=n.number("ramp", 10.0, gt=0.0),
+        kp=n.number("kp", 0.3, ge=0.0, le=10.0),
+        ki=n.number("ki", 2.0, ge=0.0),
+        integral_limit=n.number("integral_limit", 10.0, ge=0.0),
+    )
+    n.finish()
+    return f
+
+
+def _control(n: Node) -> ControlConfig:
+    m = n.section("motion")
+    motion = MotionGains(
+        kp_pos=m.vector("kp_pos", 3, (36.0, 36.0, 36.0), ge=0.0),
+        kd_pos=m.vector("kd_pos", 3, (24.0, 24.0, 24.0), ge=0.0),
+        ki_pos=m.vector("ki_pos", 3, (4.0, 4.0, 4.0), ge=0.0),
+        integral_limit=m.number("integral_limit", 5.0, ge=0.0),
+        kp_att=m.vector("kp_att", 3, (8.0, 8.0, 6.0), ge=0.0),
+        kd_att=m.vector("kd_att", 3, (1.2, 1.2, 1.0), ge=0.0),
+    )
+    m.finish()
+    rate = n.number("state_rate_hz", 500.0, ge=50.0, le=2000.0)
+    o = n.section("observer")
+    obs = ObserverConfig(
+        gain=o.vector("gain", 6, (25.0, 25.0, 25.0, 25.0, 25.0, 25.0), gt=0.0),
+        max_gap=o.number("max_gap", 0.05, gt=0.0),
+    )
+    dt = 1.0 / rate
+    for i, k in enumerate(obs.gain):
+        if not 0.0 < k * dt < 2.0:
+            raise ConfigError(
+                f"{o.key_path('gain')}[{i}]",
+                f"K*dt = {k * dt:.3g} at {rate:g} Hz; the discrete observer needs 0 < K*dt < 2",
+            )
+    o.finish()
+    c = ControlConfig(state_rate_hz=rate, motion=motion, observer=obs)
+    n.finish()
+    return c
+
+
+def _approach(n: Node) -> ApproachConfig:
+    a = ApproachConfig(
+        speed=n.number("speed", 0.15, gt=0.0),
+        max_impact_speed=n.number("max_impact_speed", 0.3, gt=0.0, le=2.0),
+        speed_gain=n.number("speed_gain", 4.0, gt=0.0),
+        max_distance=n.number("max_distance", 0.5, gt=0.0),
+    )
+    if a.speed > a.max_impact_speed:
+        raise ConfigError(n.key_path("speed"), f"must not exceed approach.max_impact_speed ({a.max_impact_speed})")
+    n.finish()
+    return a
+
+
+def _feet(n: Node) -> FeetConfig:
+    f = FeetConfig(
+        gain_n_per_count=n.vector("gain_n_per_count", 3, (0.01, 0.01, 0.01)),
+        contact_on_n=n.number("contact_on_n", 0.6, gt=0.0),
+        contact_off_n=n.number("contact_off_n", 0.3, gt=0.0),
+        contact_samples=n.integer("contact_samples", 3, ge=1, le=100),
+        stale_after=n.number("stale_after", 0.05, gt=0.0),
+        tare_samples=n.integer("tare_samples", 100, ge=1),
+        tare_max_spread_n=n.number("tare_max_spread_n", 0.5, gt=0.0),
+    )
+    for i, g in enumerate(f.gain_n_per_count):
+        if g == 0.0:
+            raise ConfigError(f"{n.key_path('gain_n_per_count')}[{i}]", "must not be zero")
+    if f.contact_off_n >= f.contact_on_n:
+        raise ConfigError(n.key_path("contact_off_n"), f"must be below feet.contact_on_n ({f.contact_on_n})")
+    n.finish()
+    return f
+
+
+def _limits(n: Node) -> LimitsConfig:
+    lim = LimitsConfig(
+        max_force=n.number("max_force", 40.0, gt=0.0),
+        max_tilt_deg=n.number("max_tilt_deg", 15.0, gt=0.0, lt=90.0),
+        slip_distance=n.number("slip_distance", 0.005, gt=0.0),
+        saturation_time=n.number("saturation_time", 0.25, gt=0.0),
+    )
+    n.finish()
+    return lim
+
+
+def _links(n: Node) -> LinksConfig:
+    link = LinksConfig(
+        fc=n.string("fc", "udpout:127.0.0.1:14540"),
+        gcs=n.string("gcs", None, allow_none=True),
+        feet_port=n.string("feet_port", "/dev/ttyUSB0"),
+        feet_baud=n.integer("feet_baud", 460800, ge=1200),
+    )
+    n.finish()
+    return link
+
+
+def _mavlink(n: Node) -> MavlinkConfig:
+    m = MavlinkConfig(
+        system_id=n.integer("system_id", 1, ge=1, le=255),
+        signing_key_file=n.string("signing_key_file", None, allow_none=True),
+        gcs_system_ids=n.int_list("gcs_system_ids", (255,), ge=1, le=255),
+    )
+    n.finish()
+    return m

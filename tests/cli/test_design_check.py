@@ -1,0 +1,93 @@
+"""``align-agent design`` and ``check``: keys, numbers, exit codes."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from align_agent.cli import main
+from align_agent.config import builtin_path
+
+PAPER = ["--d-r", "0.0525", "--beta-max-deg", "6", "--tau-d-max", "0.5", "--eta", "0.4"]
+KEYS = {"mu_lim", "min_mu_s", "min_force_n", "min_d_r_m", "condition1_ok", "condition2_ok"}
+
+
+def run_json(capsys, argv):
+    code = main(argv)
+    return code, json.loads(capsys.readouterr().out)
+
+
+def test_design_paper_numbers(capsys):
+    code, out = run_json(capsys, ["design", *PAPER, "--json"])
+    assert code == 0
+    assert out.keys() >= KEYS
+    assert out["mu_lim"] == pytest.approx(0.213, abs=1e-3)
+    assert out["min_mu_s"] == pytest.approx(0.532, abs=1e-3)
+    assert out["min_force_n"] == pytest.approx(19.37, abs=0.01)
+    assert out["condition1_ok"] is None and out["condition2_ok"] is None and out["min_d_r_m"] is None
+
+
+def test_design_11_deg(capsys):
+    _, out = run_json(capsys, ["design", "--beta-max-deg", "11", "--json"])
+    assert out["mu_lim"] == pytest.approx(0.406, abs=1e-3)
+
+
+def test_design_group1_friction_fails_force_holds(capsys):
+    _, out = run_json(capsys, ["design", *PAPER, "--mu-s", "0.1", "--force", "20", "--json"])
+    assert out["condition1_ok"] is False
+    assert out["condition2_ok"] is True
+    assert out["min_d_r_m"] == pytest.approx(2 * 0.5 / (20 * 0.98347), rel=1e-3)
+
+
+def test_design_from_config_with_override(capsys):
+    _, out = run_json(capsys, ["design", "--config", "paper-hex", "--force", "5", "--json"])
+    assert out["condition1_ok"] is True
+    assert out["condition2_ok"] is False
+
+
+def test_design_out_of_domain_exits_2(capsys):
+    assert main(["design", "--beta-max-deg", "40"]) == 2
+    assert "outside the domain" in capsys.readouterr().err
+
+
+def test_check_ok_and_condition_failure(tmp_path, capsys):
+    assert main(["check", "--config", "paper-hex"]) == 0
+    raw = yaml.safe_load(builtin_path("paper-hex").read_text())
+    raw["contact"]["mu_s"] = 0.1
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    capsys.readouterr()
+    code, out = run_json(capsys, ["check", "--config", str(p), "--json"])
+    assert code == 1
+    assert out["condition1_ok"] is False and out["condition2_ok"] is True
+    assert len(out["rotors"]) == 6 and {"position", "axis", "spin"} <= out["rotors"][0].keys()
+
+
+@pytest.mark.parametrize(
+    ("patch", "key"),
+    [({"vehicle": {"mass": -3}}, "vehicle.mass"), ({"vehicle": {"wings": 2}}, "vehicle.wings")],
+)
+def test_check_invalid_config_exits_2_naming_the_key(tmp_path, patch, key):
+    raw = yaml.safe_load(builtin_path("paper-hex").read_text())
+    for sec, kv in patch.items():
+        raw[sec].update(kv)
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    # As a user runs it: the console script in a fresh process, no traceback.
+    r = subprocess.run(
+        [sys.executable, "-m", "align_agent.cli", "check", "--config", str(p)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2
+    assert key in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_usage_error_exits_2():
+    with pytest.raises(SystemExit) as e:
+        main(["check"])
+    assert e.value.code == 2

@@ -1,0 +1,156 @@
+"""Config loading: the shipped config, and one test per validation rule."""
+
+import copy
+
+import pytest
+import yaml
+
+from align_agent.config import ConfigError, builtin_names, builtin_path, load_config, load_mapping
+
+
+def base():
+    return yaml.safe_load(builtin_path("paper-hex").read_text())
+
+
+def test_builtin_config_is_found_and_valid():
+    assert "paper-hex" in builtin_names()
+    cfg = load_config("paper-hex")
+    assert cfg.end_effector.d_r == 0.0525
+    assert cfg.contact.eta == 0.4
+    assert cfg.contact.tau_d_max == 0.5
+    assert len(cfg.vehicle.rotors) == 6
+
+
+def test_config_objects_are_immutable():
+    cfg = load_config("paper-hex")
+    with pytest.raises(AttributeError):
+        cfg.vehicle.mass = 3.0  # type: ignore[misc]
+
+
+def _set(d, path, value):
+    keys = path.split(".")
+    for k in keys[:-1]:
+        d = d[int(k)] if k.isdigit() else d.setdefault(k, {})
+    last = keys[-1]
+    if value is _DELETE:
+        del d[last]
+    elif last.isdigit():
+        d[int(last)] = value
+    else:
+        d[last] = value
+
+
+_DELETE = object()
+HEX = {"type": "hex_alternating", "arm_length": 0.32, "tilt_deg": 30, "thrust_max": 22.0}
+
+# (key path to change, new value, key path the error must name, words in the reason)
+RULES = [
+    ("vehicle.mass", -3, "vehicle.mass", "> 0"),
+    ("vehicle.mass", "heavy", "vehicle.mass", "number"),
+    ("vehicle.mass", _DELETE, "vehicle.mass", "missing"),
+    ("vehicle.mas", 3.0, "vehicle.mas", "unknown key (did you mean 'mass'?)"),
+    ("extra_section", {}, "extra_section", "unknown key"),
+    ("vehicle.inertia", [0.1, -0.1, 0.2], "vehicle.inertia", "positive definite"),
+    ("vehicle.inertia", [0.01, 0.01, 0.5], "vehicle.inertia", "triangle"),
+    ("vehicle.inertia", [[0.1, 0.01, 0], [0, 0.1, 0], [0, 0, 0.2]], "vehicle.inertia", "symmetric"),
+    ("vehicle.rotors.3.axis", [0.0, 0.0, -1.3], "vehicle.rotors[3].axis", "not a unit vector (norm 1.3)"),
+    ("vehicle.rotors.2.spin", 0, "vehicle.rotors[2].spin", "+1 or -1"),
+    ("vehicle.rotors.1.thrust_min", 30.0, "vehicle.rotors[1].thrust_min", "below thrust_max"),
+    ("vehicle.rotors.1.thrust_min", -5.0, "vehicle.rotors[1].thrust_min", "symmetric"),
+    ("vehicle.rotors.0.position", [0.0, 0.0], "vehicle.rotors[0].position", "list of 3"),
+    ("vehicle.rotors.0.colour", "red", "vehicle.rotors[0].colour", "unknown key"),
+    ("vehicle.thrust_curve_k", 1.5, "vehicle.thrust_curve_k", "<= 1"),
+    ("vehicle.allocator", "magic", "vehicle.allocator", "one of"),
+    ("vehicle.rotor_layout", HEX, "vehicle.rotor_layout", "not both"),
+    ("vehicle.mass", 40.0, "vehicle.rotors", "hover needs"),
+    ("end_effector.axis", [0.0, 0.5, -0.5], "end_effector.axis", "not a unit vector"),
+    ("end_effector.x_axis", [0.0, 0.0, -2.0], "end_effector.x_axis", "parallel"),
+    ("end_effector.d_r", 0.0, "end_effector.d_r", "> 0"),
+    ("end_effector.foot_radius", 0.06, "end_effector.foot_radius", "smaller than d_r"),
+    ("end_effector.position", [0.0, 0.0, 0.1], "end_effector.position", "protrude"),
+    ("contact.mu_s", 0.0, "contact.mu_s", "> 0"),
+    ("contact.eta", 1.2, "contact.eta", "<= 1"),
+    ("contact.beta_max_deg", 40.0, "contact.beta_max_deg", "< 35.2"),
+    ("contact.tau_d_max", -1.0, "contact.tau_d_max", ">= 0"),
+    ("contact.surface_normal", [0.0, 0.0, 2.0], "contact.surface_normal", "unit"),
+    ("force.target", 50.0, "force.target", "limits.max_force"),
+    ("force.ramp", 0.0, "force.ramp", "> 0"),
+    ("control.observer.gain", [25.0, 25.0, 25.0, 25.0, 25.0, 1500.0], "control.observer.gain[5]", "0 < K*dt < 2"),
+    ("control.motion.kp_pos", [1.0, -1.0, 1.0], "control.motion.kp_pos[1]", ">= 0"),
+    ("control.state_rate_hz", 10, "control.state_rate_hz", ">= 50"),
+    ("approach.speed", 0.5, "approach.speed", "max_impact_speed"),
+    ("feet.contact_off_n", 1.0, "feet.contact_off_n", "below feet.contact_on_n"),
+    ("feet.gain_n_per_count", [0.01, 0.0, 0.01], "feet.gain_n_per_count[1]", "zero"),
+    ("feet.contact_samples", 1.5, "feet.contact_samples", "integer"),
+    ("limits.max_tilt_deg", 95.0, "limits.max_tilt_deg", "< 90"),
+    ("links.feet_baud", "fast", "links.feet_baud", "integer"),
+    ("links.fc", "", "links.fc", "non-empty string"),
+    ("mavlink.system_id", 0, "mavlink.system_id", ">= 1"),
+    ("mavlink.gcs_system_ids", [255, 300], "mavlink.gcs_system_ids[1]", "<= 255"),
+    ("interlocks.allow_unsafe", "yes", "interlocks.allow_unsafe", "true or false"),
+    ("logging.dir", 5, "logging.dir", "string"),
+]
+
+
+@pytest.mark.parametrize(("path", "value", "key", "words"), RULES, ids=[f"{r[0]}-{i}" for i, r in enumerate(RULES)])
+def test_validation_rule_names_the_key(path, value, key, words):
+    raw = base()
+    _set(raw, path, value if value is _DELETE else copy.deepcopy(value))
+    with pytest.raises(ConfigError) as e:
+        load_mapping(raw)
+    assert e.value.path == key
+    assert words in e.value.reason
+
+
+def test_rank_deficient_rotor_set_is_rejected():
+    raw = base()
+    for r in raw["vehicle"]["rotors"]:  # all rotors vertical: not fully actuated
+        r["axis"] = [0.0, 0.0, -1.0]
+    with pytest.raises(ConfigError) as e:
+        load_mapping(raw)
+    assert e.value.path == "vehicle.rotors"
+    assert "rank" in e.value.reason
+
+
+def test_layout_expands_to_the_explicit_list():
+    raw = base()
+    del raw["vehicle"]["rotors"]
+    raw["vehicle"]["rotor_layout"] = dict(HEX, first_arm_deg=30, torque_ratio=0.016, thrust_min=0.6)
+    from_layout = load_mapping(raw).vehicle.rotors
+    explicit = load_config("paper-hex").vehicle.rotors
+    for a, b in zip(from_layout, explicit):
+        assert a.position == pytest.approx(b.position, abs=1e-6)
+        assert a.axis == pytest.approx(b.axis, abs=1e-6)
+        assert a.spin == b.spin
+
+
+def test_bad_layout_key_is_named():
+    raw = base()
+    del raw["vehicle"]["rotors"]
+    raw["vehicle"]["rotor_layout"] = dict(HEX, tilt_deg=0)
+    with pytest.raises(ConfigError) as e:
+        load_mapping(raw)
+    assert e.value.path == "vehicle.rotor_layout.tilt_deg"
+
+
+def test_yaml_syntax_error_and_missing_file(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("vehicle: [1, 2\n")
+    with pytest.raises(ConfigError, match="not valid YAML at line"):
+        load_config(bad)
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_config(tmp_path / "missing.yaml")
+
+
+def test_top_level_must_be_a_mapping():
+    with pytest.raises(ConfigError, match="expected a mapping"):
+        load_mapping([1, 2, 3])
+
+
+def test_tiltable_arm_config_loads():
+    raw = base()
+    del raw["vehicle"]["rotors"]
+    raw["vehicle"]["allocator"] = "tiltable_arm"
+    raw["vehicle"]["rotor_layout"] = {"type": "tiltable_arms", "arm_length": 0.3, "thrust_max": 22.0}
+    cfg = load_mapping(raw)
+    assert all(r.tilt_axis is not None for r in cfg.vehicle.rotors)
