@@ -1,8 +1,10 @@
 """Bounded-variable least squares, active-set (Lawson-Hanson / Stark-Parker).
 
 Solves ``min ||M x - b||^2  s.t.  lo <= x <= hi`` for the small problems of
-control allocation (n <= 24), warm-started from a previous solution.  Pure
-numpy; no allocation of anything larger than the problem.
+control allocation (n <= 24), warm-started from a previous solution.  It
+works on the normal equations ``G = M^T M``, ``c = M^T b`` formed once, and
+keeps the bookkeeping in Python lists: for n = 6 that is several times
+faster than masked numpy operations, and this runs inside the control cycle.
 """
 
 from __future__ import annotations
@@ -23,51 +25,81 @@ def bvls(
 
     ``x0`` (clipped into the box) is the starting point; variables it leaves
     on a bound start in the bound set.  Terminates when the KKT conditions
-    hold to ``tol`` (scaled by ``|M|``) or after ``max_iter`` iterations
+    hold to ``tol`` (relative to ``|M| |b|``) or after ``max_iter`` iterations
     (default ``4 n + 10``), returning the best feasible point found.
     """
     n = M.shape[1]
-    x = np.clip(0.5 * (lo + hi) if x0 is None else x0, lo, hi)
-    span = hi - lo
-    eps = 1e-12 * np.maximum(span, 1.0)
-    free = (x > lo + eps) & (x < hi - eps)
-    scale = max(1.0, float(np.abs(M).max())) ** 2 * max(1.0, float(np.abs(b).max()))
-    gtol = tol * scale
+    lo_l, hi_l = lo.tolist(), hi.tolist()
+    x = np.clip(0.5 * (lo + hi) if x0 is None else x0, lo, hi).tolist()
+    eps = [1e-12 * max(h - lo_, 1.0) for lo_, h in zip(lo_l, hi_l)]
+    free = [lo_l[i] + eps[i] < x[i] < hi_l[i] - eps[i] for i in range(n)]
+    G = M.T @ M
+    c = M.T @ b
+    # The gradient M^T (M x - b) scales with |M| |b|.
+    gtol = tol * max(1.0, float(np.abs(M).max())) * max(1.0, float(np.abs(b).max()))
     if max_iter is None:
         max_iter = 4 * n + 10
+    xa = np.array(x)
     for _ in range(max_iter):
-        if free.any():
-            Mf = M[:, free]
-            r = b - M[:, ~free] @ x[~free]
-            z = np.linalg.lstsq(Mf, r, rcond=None)[0]
-            xf = x[free]
-            lof, hif = lo[free], hi[free]
-            out = (z < lof) | (z > hif)
-            if out.any():
-                # Step from the feasible point towards z up to the first bound.
-                d = z - xf
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    alpha_lo = np.where(d < 0, (lof - xf) / d, np.inf)
-                    alpha_hi = np.where(d > 0, (hif - xf) / d, np.inf)
-                alpha = float(np.clip(np.min(np.minimum(alpha_lo, alpha_hi)), 0.0, 1.0))
-                xf = xf + alpha * d
-                idx = np.flatnonzero(free)
-                at_lo = xf <= lof + eps[free]
-                at_hi = xf >= hif - eps[free]
-                xf = np.where(at_lo, lof, np.where(at_hi, hif, xf))
-                x[idx] = xf
-                hit = at_lo | at_hi
-                if not hit.any():  # numerical corner: force the worst offender out
-                    hit[int(np.argmax(np.maximum(lof - z, z - hif)))] = True
-                free[idx[hit]] = False
+        F = [i for i in range(n) if free[i]]
+        if F:
+            Bd = [i for i in range(n) if not free[i]]
+            rhs = c[F] - (G[np.ix_(F, Bd)] @ xa[Bd] if Bd else 0.0)
+            z = _solve(G[np.ix_(F, F)], rhs, len(F) > M.shape[0]).tolist()
+            # Step from the feasible point towards z, up to the first bound.
+            alpha, hit = 1.0, -1
+            for k, i in enumerate(F):
+                zi = z[k]
+                if zi < lo_l[i]:
+                    a = (lo_l[i] - x[i]) / (zi - x[i])
+                elif zi > hi_l[i]:
+                    a = (hi_l[i] - x[i]) / (zi - x[i])
+                else:
+                    continue
+                if a < alpha:
+                    alpha, hit = a, i
+            if hit >= 0:
+                alpha = max(0.0, alpha)
+                for k, i in enumerate(F):
+                    xi = x[i] + alpha * (z[k] - x[i])
+                    if xi <= lo_l[i] + eps[i]:
+                        x[i], free[i] = lo_l[i], False
+                    elif xi >= hi_l[i] - eps[i]:
+                        x[i], free[i] = hi_l[i], False
+                    else:
+                        x[i] = xi
+                if free[hit]:  # rounding kept it inside: put it on its bound
+                    free[hit] = False
+                    x[hit] = lo_l[hit] if z[F.index(hit)] < lo_l[hit] else hi_l[hit]
+                xa = np.array(x)
                 continue
-            x[free] = z
-        # KKT check on the bound variables.
-        g = M.T @ (M @ x - b)
-        at_lo = (~free) & (x <= lo + eps)
-        viol = np.where(at_lo, -g, 0.0) + np.where((~free) & ~at_lo, g, 0.0)
-        j = int(np.argmax(viol))
-        if viol[j] <= gtol:
-            return x
+            for k, i in enumerate(F):
+                x[i] = z[k]
+            xa = np.array(x)
+        # KKT on the bound variables: none may want to move into the box.
+        g = (G @ xa - c).tolist()
+        worst, j = gtol, -1
+        for i in range(n):
+            if free[i]:
+                continue
+            v = -g[i] if x[i] <= lo_l[i] + eps[i] else g[i]
+            if v > worst:
+                worst, j = v, i
+        if j < 0:
+            return xa
         free[j] = True
-    return x
+    return xa
+
+
+def _solve(Gf: np.ndarray, r: np.ndarray, rank_deficient: bool) -> np.ndarray:
+    """Solve the normal equations of the free set; the minimum-norm solution
+    (SVD) when there are more free variables than wrench rows (redundant rotor
+    sets) or the system is singular."""
+    if not rank_deficient:
+        try:
+            z = np.linalg.solve(Gf, r)
+            if np.isfinite(z).all():
+                return z
+        except np.linalg.LinAlgError:
+            pass
+    return np.linalg.lstsq(Gf, r, rcond=None)[0]

@@ -34,7 +34,7 @@ class FixedTiltAllocator:
         self.k = model.thrust_curve_k
         self.R_B_E = np.array(model.ee.R_B_E)
         self.n_motors = rs.n
-        self._tol = 1e-9 * self.hi
+        self._tol = 1e-9 * float(self.hi.max())
         self._warm: np.ndarray | None = None
 
     def wrench(self, thrust_n: np.ndarray, tilt_rad: np.ndarray | None = None) -> np.ndarray:

@@ -24,22 +24,30 @@ _GRAVITY_BLEND_SIN = math.sin(math.radians(10.0))
 
 
 def weighted_basis(R_B_E: np.ndarray, up_B: np.ndarray) -> np.ndarray:
-    """6x6 matrix ``W Q``: rows are priority-weighted wrench directions in B."""
+    """6x6 matrix ``W Q``: rows are priority-weighted wrench directions in B.
+
+    Runs on saturated control cycles, so it works on Python floats.
+    """
     w1, w2, w3, w4 = WEIGHTS
-    x_E, y_E, a = R_B_E[:, 0], R_B_E[:, 1], R_B_E[:, 2]
-    up_perp = up_B - float(up_B @ a) * a
-    s = float(np.linalg.norm(up_perp))
+    (xx, yx, ax), (xy, yy, ay), (xz, yz, az) = R_B_E.tolist()
+    ux, uy, uz = up_B.tolist()
+    d = ux * ax + uy * ay + uz * az
+    px, py, pz = ux - d * ax, uy - d * ay, uz - d * az
+    s = math.sqrt(px * px + py * py + pz * pz)
     if s > 1e-9:
-        e2 = up_perp / s
-        e3 = np.cross(a, e2)
+        e2 = (px / s, py / s, pz / s)
+        e3 = (ay * e2[2] - az * e2[1], az * e2[0] - ax * e2[2], ax * e2[1] - ay * e2[0])
     else:
-        e2, e3 = x_E, y_E
-    sigma = min(1.0, s / _GRAVITY_BLEND_SIN)
-    WQ = np.zeros((6, 6))
-    WQ[0, :3] = w1 * a
-    WQ[1, :3] = (w3 + (w1 - w3) * sigma) * e2
-    WQ[2, :3] = w3 * e3
-    WQ[3, 3:] = w2 * x_E
-    WQ[4, 3:] = w2 * y_E
-    WQ[5, 3:] = w4 * a
-    return WQ
+        e2, e3 = (xx, xy, xz), (yx, yy, yz)
+    k2 = w3 + (w1 - w3) * min(1.0, s / _GRAVITY_BLEND_SIN)
+    z = 0.0
+    return np.array(
+        (
+            (w1 * ax, w1 * ay, w1 * az, z, z, z),
+            (k2 * e2[0], k2 * e2[1], k2 * e2[2], z, z, z),
+            (w3 * e3[0], w3 * e3[1], w3 * e3[2], z, z, z),
+            (z, z, z, w2 * xx, w2 * xy, w2 * xz),
+            (z, z, z, w2 * yx, w2 * yy, w2 * yz),
+            (z, z, z, w4 * ax, w4 * ay, w4 * az),
+        )
+    )

@@ -12,12 +12,11 @@ import numpy as np
 def thrust_to_command(thrust_n: np.ndarray, thrust_max_n: np.ndarray, k: float) -> np.ndarray:
     """Normalised command for each thrust (N); the inverse of :func:`command_to_thrust`."""
     t = np.abs(thrust_n) / thrust_max_n
-    if k <= 1e-9:
-        u = t
-    else:
+    if k > 1e-9:
         a = 1.0 - k
-        u = (np.sqrt(a * a + 4.0 * k * t) - a) / (2.0 * k)
-    return np.copysign(np.minimum(u, 1.0), thrust_n)
+        t = (np.sqrt(a * a + 4.0 * k * t) - a) / (2.0 * k)
+    np.minimum(t, 1.0, out=t)
+    return np.copysign(t, thrust_n, out=t)
 
 
 def command_to_thrust(command: np.ndarray, thrust_max_n: np.ndarray, k: float) -> np.ndarray:

@@ -7,20 +7,22 @@ Kamel et al. 2018 decomposition: rotor i's force ``T_i u_i(alpha_i)``, with
 constant, so the static problem is linear; thrust and tilt follow as
 ``T_i = hypot(x_i, y_i)``, ``alpha_i = atan2(y_i, x_i)``.
 
-Limits: ``|T_i| <= T_max`` is a disc per arm, handled by bounded least
-squares on the box of the disc followed by up to three tightenings of the box
-to the disc along each offending arm's current direction (then a final radial
-scaling); the tilt range is enforced by clamping alpha.  Both are priority
-weighted like the fixed-tilt allocator, and flagged as ``saturated``.
+Limits: ``|T_i| <= T_max`` is a disc per arm.  When the pseudo-inverse
+leaves a disc, the wrench is split into the DESIGN §4 priority levels
+(``priority.py``'s basis) and added level by level, each scaled by the
+largest factor in [0, 1] that keeps every arm inside its disc (closed form
+per arm), so a lower level yields first.  The tilt range is enforced by
+clamping alpha.  Both are flagged as ``saturated``.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from ..vehicle import VehicleModel, effectiveness
 from .base import AllocationResult
-from .bvls import bvls
 from .priority import weighted_basis
 from .thrust_curve import thrust_to_command
 
@@ -34,11 +36,9 @@ class TiltableArmAllocator:
             raise ValueError("tiltable-arm allocation needs a tilt_axis on every rotor")
         self.u0 = np.array(rs.u_B)
         self.v = np.cross(rs.tilt_axis_B, self.u0)
-        self.r, self.spin, self.c = np.array(rs.r_B), np.array(rs.spin), np.array(rs.c)
-        A_x = effectiveness(self.r, self.u0, self.spin, self.c)
-        A_y = effectiveness(self.r, self.v, self.spin, self.c)
-        self.A = np.hstack((A_x, A_y))  # columns: x_1..x_n, y_1..y_n
-        self.A_pinv = np.linalg.pinv(self.A)
+        r, spin, c = np.array(rs.r_B), np.array(rs.spin), np.array(rs.c)
+        self.A = np.hstack((effectiveness(r, self.u0, spin, c), effectiveness(r, self.v, spin, c)))
+        self.A_pinv = np.linalg.pinv(self.A)  # columns of A: x_1..x_n, y_1..y_n
         self.t_min = np.array(rs.t_min)
         self.t_max = np.array(rs.t_max)
         self.tilt_range = np.array(rs.tilt_range)
@@ -54,49 +54,68 @@ class TiltableArmAllocator:
         n = self.n_motors
         xy = self.A_pinv @ w_B
         T = np.hypot(xy[:n], xy[n:])
-        saturated = False
-        if np.any(self.t_max * (1 + 1e-9) < T):
-            saturated = True
-            WQ = weighted_basis(self.R_B_E, _UP_DEFAULT if up_B is None else up_B)
-            M, b = WQ @ self.A, WQ @ w_B
-            bx = by = self.t_max.copy()
-            for _ in range(3):
-                lo, hi = -np.concatenate((bx, by)), np.concatenate((bx, by))
-                xy = bvls(M, b, lo, hi, x0=xy)
-                T = np.hypot(xy[:n], xy[n:])
-                over = self.t_max * (1 + 1e-9) < T
-                if not over.any():
-                    break
-                ang = np.arctan2(xy[n:], xy[:n])
-                bx = np.where(over, self.t_max * np.abs(np.cos(ang)) + 1e-9, bx)
-                by = np.where(over, self.t_max * np.abs(np.sin(ang)) + 1e-9, by)
-            scale = np.minimum(1.0, self.t_max / np.maximum(T, 1e-12))
-            xy = xy * np.concatenate((scale, scale))
+        saturated = bool(np.any(self.t_max * (1 + 1e-9) < T))
+        if saturated:
+            xy = self._prioritised(w_B, _UP_DEFAULT if up_B is None else up_B)
         alpha = np.arctan2(xy[n:], xy[:n])
         T = np.hypot(xy[:n], xy[n:])
         if self.t_min.min() >= 0:
-            # Unidirectional rotors: a negative x is reached by tilting, so T >= 0;
-            # lift below-idle thrusts to idle along their direction.
+            # Unidirectional rotors: negative x is reached by tilting, so T >= 0;
+            # a below-idle thrust is lifted to idle along its direction.
             low = self.t_min > T
             if low.any():
                 T = np.where(low, self.t_min, T)
-                saturated = saturated or bool(np.any(self.t_min[low] > 1e-9))
         else:
             # Reversible rotors: prefer the smaller tilt and a negative thrust.
-            flip = np.abs(alpha) > np.pi / 2
-            alpha = np.where(flip, alpha - np.copysign(np.pi, alpha), alpha)
+            flip = np.abs(alpha) > math.pi / 2
+            alpha = np.where(flip, alpha - np.copysign(math.pi, alpha), alpha)
             T = np.where(flip, -T, T)
         clamped = np.clip(alpha, -self.tilt_range, self.tilt_range)
-        if np.any(clamped != alpha):
-            saturated = True
-        alpha = clamped
+        saturated = saturated or bool(np.any(clamped != alpha))
         T = np.clip(T, self.t_min, self.t_max)
-        achieved = self.wrench(T, alpha)
+        achieved = self.wrench(T, clamped)
+        if not saturated:
+            # Idle lifting can leave the request unmet; say so.
+            saturated = bool(np.linalg.norm(achieved - w_B) > 1e-6 * max(1.0, float(np.linalg.norm(w_B))))
         return AllocationResult(
             thrust_n=T,
             command=thrust_to_command(T, self.t_max, self.k),
-            tilt_rad=alpha,
-            servo=alpha / self.tilt_range,
+            tilt_rad=clamped,
+            servo=clamped / self.tilt_range,
             achieved_wrench=achieved,
             saturated=saturated,
         )
+
+    def _prioritised(self, w_B: np.ndarray, up_B: np.ndarray) -> np.ndarray:
+        n = self.n_motors
+        WQ = weighted_basis(self.R_B_E, up_B)
+        weights = np.linalg.norm(WQ, axis=1)
+        Q = WQ / weights[:, None]  # orthonormal rows
+        order = np.argsort(-weights, kind="stable")
+        xy = np.zeros(2 * n)
+        i = 0
+        while i < 6:  # rows of equal weight form one level
+            j = i
+            while j < 6 and weights[order[j]] == weights[order[i]]:
+                j += 1
+            rows = order[i:j]
+            d = self.A_pinv @ (Q[rows].T @ (Q[rows] @ w_B))
+            xy = xy + _largest_step(xy, d, self.t_max, n) * d
+            i = j
+        return xy
+
+
+def _largest_step(xy: np.ndarray, d: np.ndarray, t_max: np.ndarray, n: int) -> float:
+    """Largest s in [0, 1] with |(x_i, y_i) + s (dx_i, dy_i)| <= t_max_i for every arm."""
+    cx, cy, dx, dy = xy[:n], xy[n:], d[:n], d[n:]
+    dd = dx * dx + dy * dy
+    cd = cx * dx + cy * dy
+    cc = cx * cx + cy * cy - t_max * t_max
+    s = 1.0
+    for i in range(n):
+        if dd[i] <= 1e-18:
+            continue
+        disc = cd[i] * cd[i] - dd[i] * cc[i]
+        root = (-cd[i] + math.sqrt(max(disc, 0.0))) / dd[i]
+        s = min(s, max(0.0, root))
+    return s

@@ -81,6 +81,7 @@ class MotionGains:
     kd_pos: Vec3  # N s/m
     ki_pos: Vec3  # N/(m s)
     integral_limit: float  # N, clamp on the integral term per axis
+    integral_zone: float  # m: the integral only runs while |position error| is below this
     kp_att: Vec3  # N m/rad
     kd_att: Vec3  # N m s/rad
 
@@ -324,8 +325,9 @@ def _control(n: Node) -> ControlConfig:
     motion = MotionGains(
         kp_pos=m.vector("kp_pos", 3, (36.0, 36.0, 36.0), ge=0.0),
         kd_pos=m.vector("kd_pos", 3, (24.0, 24.0, 24.0), ge=0.0),
-        ki_pos=m.vector("ki_pos", 3, (4.0, 4.0, 4.0), ge=0.0),
-        integral_limit=m.number("integral_limit", 5.0, ge=0.0),
+        ki_pos=m.vector("ki_pos", 3, (10.0, 10.0, 10.0), ge=0.0),
+        integral_limit=m.number("integral_limit", 3.0, ge=0.0),
+        integral_zone=m.number("integral_zone", 0.25, gt=0.0),
         kp_att=m.vector("kp_att", 3, (8.0, 8.0, 6.0), ge=0.0),
         kd_att=m.vector("kd_att", 3, (1.2, 1.2, 1.0), ge=0.0),
     )

@@ -91,3 +91,23 @@ def test_usage_error_exits_2():
     with pytest.raises(SystemExit) as e:
         main(["check"])
     assert e.value.code == 2
+
+
+def test_allocate_hover_and_saturation(capsys):
+    code, out = run_json(
+        capsys, ["allocate", "--config", "paper-hex", "--wrench", "0", "0", "-41.2", "0", "0", "0", "--json"]
+    )
+    assert code == 0
+    assert {"thrust_n", "command", "achieved_wrench", "saturated"} <= out.keys()
+    assert out["saturated"] is False and len(out["thrust_n"]) == 6
+    assert out["achieved_wrench"][2] == pytest.approx(-41.2, abs=1e-6)
+    _, out = run_json(
+        capsys, ["allocate", "--config", "paper-hex", "--wrench", "200", "0", "-41.2", "0", "0", "0", "--json"]
+    )
+    assert out["saturated"] is True
+
+
+def test_allocate_text_lists_every_rotor(capsys):
+    assert main(["allocate", "--config", "paper-hex", "--wrench", "0", "0", "-41.2", "0", "0", "0.5"]) == 0
+    text = capsys.readouterr().out
+    assert "achieved wrench" in text and text.count("spin") == 6

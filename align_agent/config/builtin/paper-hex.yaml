@@ -59,8 +59,9 @@ control:
   motion:
     kp_pos: [36.0, 36.0, 36.0]    # N/m    (m * (3 rad/s)^2 ~ 38)
     kd_pos: [24.0, 24.0, 24.0]    # N s/m
-    ki_pos: [4.0, 4.0, 4.0]       # N/(m s)
-    integral_limit: 5.0           # N
+    ki_pos: [10.0, 10.0, 10.0]    # N/(m s)
+    integral_limit: 3.0           # N
+    integral_zone: 0.25           # m: no integration while farther from the setpoint
     kp_att: [8.0, 8.0, 6.0]       # N m/rad
     kd_att: [1.2, 1.2, 1.0]       # N m s/rad
   observer:

@@ -1,0 +1,175 @@
+"""Contact indicators (paper section IV-A; DESIGN §3).
+
+- per-foot contact with hysteresis and a sample counter, ``n_contact`` (the paper's i);
+- ``beta``: angle between the EE axis and the inward surface normal ``-n``;
+- ``d_CC``: distance of the tip centre CC from the surface plane, taken
+  through the touching feet (they lie on the plane), so only the attitude and
+  the normal are needed;
+- ``delta``: mean over feet of RMSE(S_j / S_ref, 1), ``S_ref = |f_axis| / 3``;
+- slip: tangential travel of each touching foot since its touchdown.
+
+Surface normals ``n_W`` are unit vectors in W pointing from the surface
+towards the vehicle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class FootContactDetector:
+    """Hysteresis on each foot's force (N): on above ``on_n``, off below
+    ``off_n``, each only after ``samples`` consecutive samples agree."""
+
+    def __init__(self, on_n: float, off_n: float, samples: int):
+        if not 0.0 < off_n < on_n:
+            raise ValueError("need 0 < off_n < on_n")
+        self.on_n, self.off_n, self.samples = float(on_n), float(off_n), int(samples)
+        self.reset()
+
+    def reset(self) -> None:
+        self.touching = np.zeros(3, dtype=bool)
+        self._count = [0, 0, 0]
+
+    @property
+    def n_contact(self) -> int:
+        return int(self.touching.sum())
+
+    def update(self, forces_n) -> np.ndarray:
+        """Feed one sample of the three foot forces (N); returns the touching mask."""
+        for j in range(3):
+            f = float(forces_n[j])
+            flip = (f < self.off_n) if self.touching[j] else (f > self.on_n)
+            self._count[j] = self._count[j] + 1 if flip else 0
+            if self._count[j] >= self.samples:
+                self.touching[j] = not self.touching[j]
+                self._count[j] = 0
+        return self.touching
+
+
+def beta_of(R_W_B: np.ndarray, a_B: np.ndarray, n_W: np.ndarray) -> float:
+    """|beta| (rad): angle between the EE axis in W and ``-n_W``."""
+    c = -float(n_W @ (R_W_B @ a_B))
+    return math.acos(max(-1.0, min(1.0, c)))
+
+
+def dcc_of(R_W_B: np.ndarray, r_cc_B: np.ndarray, r_feet_B: np.ndarray, n_W: np.ndarray, touching) -> float:
+    """d_CC (m): mean over touching feet of ``|n . R (r_cc - r_foot)|``; NaN if none touches."""
+    nx, ny, nz = (R_W_B.T @ n_W).tolist()
+    d = (r_cc_B - r_feet_B).tolist()
+    total, k = 0.0, 0
+    for j in range(3):
+        if touching[j]:
+            dj = d[j]
+            total += abs(nx * dj[0] + ny * dj[1] + nz * dj[2])
+            k += 1
+    return total / k if k else math.nan
+
+
+class SurfaceNormal:
+    """The surface normal: configured, or learned as the mean ``-R a_B`` over the
+    first ``samples`` samples with all three feet touching."""
+
+    def __init__(self, configured_W=None, samples: int = 50):
+        self.n_W = None if configured_W is None else np.asarray(configured_W, dtype=float)
+        self.learned = False
+        self._samples = int(samples)
+        self._sum = np.zeros(3)
+        self._k = 0
+
+    @property
+    def known(self) -> bool:
+        return self.n_W is not None
+
+    def observe(self, R_W_B: np.ndarray, a_B: np.ndarray, n_contact: int) -> None:
+        if self.n_W is not None or n_contact < 3:
+            return
+        self._sum -= R_W_B @ a_B
+        self._k += 1
+        if self._k >= self._samples:
+            self.n_W = self._sum / np.linalg.norm(self._sum)
+            self.learned = True
+
+
+class DeltaWindow:
+    """The paper's delta over the last ``size`` samples with ``S_ref >= min_ref_n``."""
+
+    def __init__(self, size: int = 500, min_ref_n: float = 1.0 / 3.0):
+        self.ratio = np.zeros((size, 3))
+        self.size = int(size)
+        self.min_ref_n = float(min_ref_n)
+        self.count = 0
+        self._i = 0
+
+    def reset(self) -> None:
+        self.count = 0
+        self._i = 0
+
+    def push(self, forces_n, f_axis_n: float) -> None:
+        s_ref = abs(f_axis_n) / 3.0
+        if s_ref < self.min_ref_n:
+            return
+        r = self.ratio[self._i]
+        r[0], r[1], r[2] = forces_n[0] / s_ref, forces_n[1] / s_ref, forces_n[2] / s_ref
+        self._i = (self._i + 1) % self.size
+        self.count = min(self.count + 1, self.size)
+
+    def delta(self) -> float:
+        """Mean over feet of RMSE(S_j/S_ref, 1); NaN with no samples."""
+        if not self.count:
+            return math.nan
+        e = self.ratio[: self.count] - 1.0
+        return float(np.mean(np.sqrt(np.mean(e * e, axis=0))))
+
+
+def delta_of(forces_n: np.ndarray, f_axis_n: np.ndarray) -> float:
+    """The paper's delta of whole sequences (n, 3) and (n,), for reports."""
+    forces_n = np.asarray(forces_n, dtype=float)
+    s_ref = np.abs(np.asarray(f_axis_n, dtype=float)) / 3.0
+    ok = s_ref > 0
+    e = forces_n[ok] / s_ref[ok, None] - 1.0
+    return float(np.mean(np.sqrt(np.mean(e * e, axis=0)))) if ok.any() else math.nan
+
+
+class SlipMonitor:
+    """Tangential travel (m) of each touching foot since its touchdown.
+
+    Uses the foot's estimated contact point ``p_W + R r_foot`` (no velocity
+    integration, so noise does not accumulate); ``slipped`` latches once a
+    foot has travelled ``limit_m`` along the surface.  Pass the surface
+    normal, or ``-R a_B`` as a proxy while it is unknown.
+    """
+
+    def __init__(self, limit_m: float):
+        self.limit_m = float(limit_m)
+        self.reset()
+
+    def reset(self) -> None:
+        self._anchor: list[list[float] | None] = [None, None, None]
+        self.travel = [0.0, 0.0, 0.0]
+        self.slipped = False
+        self.slipped_foot = -1
+
+    def update(self, p_W, R_W_B, r_feet_B, touching, n_W) -> bool:
+        # One matrix product, then Python floats: 3 feet x 3 axes is too small for numpy.
+        x = (r_feet_B @ R_W_B.T + p_W).tolist()
+        nx, ny, nz = n_W.tolist() if hasattr(n_W, "tolist") else n_W
+        for j in range(3):
+            if not touching[j]:
+                self._anchor[j] = None
+                self.travel[j] = 0.0
+                continue
+            a = self._anchor[j]
+            if a is None:
+                self._anchor[j] = x[j]
+                continue
+            dx, dy, dz = x[j][0] - a[0], x[j][1] - a[1], x[j][2] - a[2]
+            dn = dx * nx + dy * ny + dz * nz
+            dx, dy, dz = dx - dn * nx, dy - dn * ny, dz - dn * nz
+            t = math.sqrt(dx * dx + dy * dy + dz * dz)
+            self.travel[j] = t
+            if t >= self.limit_m and not self.slipped:
+                self.slipped, self.slipped_foot = True, j
+        return self.slipped

@@ -1,0 +1,138 @@
+"""One control cycle, without I/O: sense (observer + contact indicators), then act
+(hybrid law + allocation).  The daemon's state machine sits between the two and
+decides the :class:`Command`; the benchmark drives the same object.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..allocation import AllocationResult, make_allocator
+from ..config.model import Config
+from ..vehicle import VehicleModel, build
+from .contact import DeltaWindow, FootContactDetector, SlipMonitor, SurfaceNormal, beta_of, dcc_of
+from .dynamics import bias_wrench
+from .law import HybridController
+from .observer import MomentumObserver, ee_force_on_surface
+from .state import MotionReference, VehicleState
+
+
+@dataclass
+class Command:
+    """What the control law should do this cycle (chosen by the state machine).
+
+    ``s_lin``/``s_ang``: selection blend in [0, 1]; ``f_ref``: N along a;
+    ``approach_speed``: m/s speed limit while no foot touches (None = off).
+    """
+
+    ref: MotionReference
+    s_lin: float = 0.0
+    s_ang: float = 0.0
+    f_ref: float = 0.0
+    approach_speed: float | None = None
+
+
+@dataclass
+class Indicators:
+    """What the sensors say this cycle."""
+
+    t: float = 0.0  # s, state timestamp
+    feet_n: np.ndarray = field(default_factory=lambda: np.zeros(3))  # N per foot
+    touching: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=bool))
+    n_contact: int = 0
+    f_est: float = 0.0  # N, EE force on the surface along a (observer)
+    f_feet: float = 0.0  # N, sum of the feet
+    beta: float = math.nan  # rad, EE axis vs the surface normal (NaN: normal unknown)
+    dcc: float = math.nan  # m
+    tilt: float = 0.0  # rad, EE axis vs the normal (or vs "up" while unknown)
+    slipped: bool = False
+    observer_valid: bool = False
+    v_axis: float = 0.0  # m/s, CoM velocity along a (towards the surface)
+
+
+class ControlCore:
+    def __init__(self, cfg: Config, model: VehicleModel | None = None):
+        self.cfg = cfg
+        self.model = m = model or build(cfg)
+        ee = m.ee
+        self.a_B = np.array(ee.a_B)
+        self.r_cc_B = np.array(ee.r_cc_B)
+        self.r_feet_B = np.array(ee.r_feet_B)
+        oc = cfg.control.observer
+        self.observer = MomentumObserver(m.mass, m.J, oc.gain, oc.max_gap)
+        fc = cfg.feet
+        self.feet = FootContactDetector(fc.contact_on_n, fc.contact_off_n, fc.contact_samples)
+        self.normal = SurfaceNormal(cfg.contact.surface_normal)
+        self.slip = SlipMonitor(cfg.limits.slip_distance)
+        self.delta = DeltaWindow(size=int(cfg.control.state_rate_hz))  # the last second
+        self.law = HybridController(m.mass, m.J, ee.R_B_E, cfg.control.motion, cfg.force, cfg.limits.max_force)
+        self.allocator = make_allocator(m)
+        self.applied = np.zeros(6)  # achieved wrench of the last command
+        self.last: AllocationResult | None = None
+        self._t_prev: float | None = None
+        self.ind = Indicators()
+        self.h = np.zeros(6)
+
+    def sense(self, state: VehicleState, feet_n: np.ndarray) -> Indicators:
+        """Observer and contact indicators for a new state sample and foot forces (N)."""
+        m = self.model
+        self.h = bias_wrench(m.mass, m.J, state.v_B, state.w_B, state.R_W_B)  # shared with act()
+        w_e = self.observer.update(state, self.applied, self.h)
+        ind = self.ind
+        ind.t = state.t
+        ind.feet_n = feet_n
+        touching = self.feet.update(feet_n)
+        ind.touching = touching
+        n = ind.n_contact = int(touching.sum())
+        ind.f_est = ee_force_on_surface(w_e, self.a_B)
+        f1, f2, f3 = feet_n.tolist()
+        ind.f_feet = f1 + f2 + f3
+        ind.observer_valid = self.observer.valid
+        R = state.R_W_B
+        self.normal.observe(R, self.a_B, n)
+        n_W = self.normal.n_W
+        axis_W = R @ self.a_B
+        ind.v_axis = float(self.a_B @ state.v_B)
+        if n_W is not None:
+            ind.beta = beta_of(R, self.a_B, n_W)
+            ind.tilt = ind.beta
+            ind.dcc = dcc_of(R, self.r_cc_B, self.r_feet_B, n_W, touching) if n else math.nan
+            proxy = n_W
+        else:
+            ind.beta = ind.dcc = math.nan
+            ind.tilt = math.acos(max(-1.0, min(1.0, -float(axis_W[2]))))  # from "up" (-z_W)
+            proxy = -axis_W
+        if n:
+            ind.slipped = self.slip.update(state.p_W, R, self.r_feet_B, touching, proxy)
+            self.delta.push(feet_n, ind.f_feet)
+        else:
+            self.slip.reset()
+            ind.slipped = False
+        return ind
+
+    def act(self, state: VehicleState, cmd: Command) -> AllocationResult:
+        """Actuation wrench for ``cmd`` and its allocation; remembers what was applied."""
+        dt = 0.0 if self._t_prev is None else max(0.0, state.t - self._t_prev)
+        self._t_prev = state.t
+        w_a = self.law.update(
+            state,
+            cmd.ref,
+            dt,
+            s_lin=cmd.s_lin,
+            s_ang=cmd.s_ang,
+            f_ref=cmd.f_ref,
+            f_est=self.ind.f_est,
+            in_contact=self.ind.n_contact > 0,
+            approach_speed=cmd.approach_speed,
+            approach_gain=self.cfg.approach.speed_gain,
+            h=self.h if self.ind.t == state.t else None,
+        )
+        up_B = -state.R_W_B[2, :]
+        res = self.allocator.allocate(w_a, up_B)
+        self.applied = res.achieved_wrench
+        self.last = res
+        self.w_a = w_a
+        return res

@@ -1,0 +1,227 @@
+"""The hybrid motion/force control law of the paper's section III.
+
+III.B  motion control   ``w_mot = M dv_ref - D_v e_v - K_p e_p``
+III.C  force control    ``f = f_ref - k_p e_f - k_i \\int e_f``,  ``e_f = f_est - f_ref``
+III.D  hybrid law       ``w_a = Lambda w_mot + w_f + C v + g``
+
+generalised to any end-effector axis ``a_B`` (DESIGN §3): the selection
+``Lambda`` is built in the EE frame E (z_E = a_B) and rotated into B, so the
+top-mounted ``a_B = [0, 0, -1]`` gives the paper's ``diag(1,1,0,0,0,1)``.
+All wrenches are body frame (FRD) about the CoM: ``[fx fy fz tx ty tz]``,
+N and N m.  Everything here is pure: time enters only as ``dt`` arguments.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config.model import ForceConfig, MotionGains
+from ..geometry import vee
+from .dynamics import bias_wrench
+from .state import MotionReference, VehicleState
+
+# ---------------------------------------------------------------------------
+# III.B Motion control
+
+
+def pose_errors(state: VehicleState, ref: MotionReference) -> tuple[np.ndarray, np.ndarray]:
+    """SE(3) errors in B: ``e_p = [R^T (p - p_ref); e_R]``, ``e_v = [v_B - R^T v_ref; w - R^T R_ref w_ref]``.
+
+    ``e_R = 0.5 vee(R_ref^T R - R^T R_ref)`` (rad, small-angle exact).
+    """
+    R = state.R_W_B
+    Rt = R.T
+    E = ref.R_W_B.T @ R
+    e_p = np.empty(6)
+    e_v = np.empty(6)
+    e_p[:3] = Rt @ (state.p_W - ref.p_W)
+    e_p[3:] = 0.5 * vee(E - E.T)
+    if ref.moving:
+        e_v[:3] = state.v_B - Rt @ ref.v_W
+        e_v[3:] = state.w_B - E.T @ ref.w_B
+    else:
+        e_v[:3] = state.v_B
+        e_v[3:] = state.w_B
+    return e_p, e_v
+
+
+class MotionController:
+    """6-DoF pose controller with optional position integral.
+
+    The integral is clamped to ``integral_limit`` and runs only within
+    ``integral_zone`` of the setpoint (anti-windup).
+
+    Gains are per body axis; ``K_p = diag(kp_pos, kp_att)`` (N/m, N m/rad),
+    ``D_v = diag(kd_pos, kd_att)`` (N s/m, N m s/rad), ``ki_pos`` (N/(m s)).
+    """
+
+    def __init__(self, mass: float, J: np.ndarray, gains: MotionGains):
+        self.mass = float(mass)
+        self.J = np.array(J, dtype=float)
+        self.Kp = np.array(gains.kp_pos + gains.kp_att, dtype=float)
+        self.Dv = np.array(gains.kd_pos + gains.kd_att, dtype=float)
+        self.Ki = np.array(gains.ki_pos, dtype=float)
+        self.i_limit = float(gains.integral_limit)
+        self.i_zone2 = float(gains.integral_zone) ** 2
+        self.integral = np.zeros(3)  # N: Ki * \int e_p (linear, B)
+
+    def reset_integral(self) -> None:
+        self.integral[:] = 0.0
+
+    def wrench(
+        self, state: VehicleState, ref: MotionReference, dt: float, integrate_mask: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``w_mot`` (6,).  ``integrate_mask`` (3x3 projector, B) selects the
+        position directions whose integral may grow (released axes must not wind up)."""
+        e_p, e_v = pose_errors(state, ref)
+        # Conditional integration: not during large transients (no wind-up on steps).
+        if dt > 0.0 and self.Ki.any() and float(e_p[:3] @ e_p[:3]) < self.i_zone2:
+            step = self.Ki * e_p[:3] * dt
+            if integrate_mask is not None:
+                step = integrate_mask @ step
+            np.clip(self.integral + step, -self.i_limit, self.i_limit, out=self.integral)
+        w = -self.Kp * e_p - self.Dv * e_v
+        w[:3] -= self.integral
+        if ref.moving:  # feed-forward M dv_ref
+            Rt = state.R_W_B.T
+            w[:3] += self.mass * (Rt @ ref.a_W)
+            w[3:] += self.J @ (Rt @ ref.R_W_B @ ref.dw_B)
+        return w
+
+
+# ---------------------------------------------------------------------------
+# III.C Force control
+
+
+class ForceController:
+    """PI force control along the EE axis.
+
+    ``f = f_ref - k_p e_f - k_i \\int e_f`` with ``e_f = f_est - f_ref`` (N);
+    the integral runs only while ``integrate`` is true (a foot touches), is
+    clamped to ``integral_limit``, is frozen while the output saturates in the
+    direction it would push, and is cleared by :meth:`reset`.  Output in
+    ``[0, max_force]``: the EE can push, never pull.
+    """
+
+    def __init__(self, cfg: ForceConfig, max_force: float):
+        self.kp, self.ki = float(cfg.kp), float(cfg.ki)
+        self.i_limit = float(cfg.integral_limit)
+        self.max_force = float(max_force)
+        self.integral = 0.0  # N: k_i \int e_f
+
+    def reset(self) -> None:
+        self.integral = 0.0
+
+    def update(self, f_ref: float, f_est: float, dt: float, integrate: bool) -> float:
+        e_f = f_est - f_ref
+        f = f_ref - self.kp * e_f - self.integral
+        if integrate and dt > 0.0:
+            # Conditional integration: no wind-up against a saturated output.
+            pushing_past_max = f >= self.max_force and e_f < 0.0
+            pulling_past_zero = f <= 0.0 and e_f > 0.0
+            if not (pushing_past_max or pulling_past_zero):
+                self.integral = min(self.i_limit, max(-self.i_limit, self.integral + self.ki * e_f * dt))
+                f = f_ref - self.kp * e_f - self.integral
+        return min(self.max_force, max(0.0, f))
+
+
+def approach_force(f_cmd: float, v_axis: float, v_limit: float, speed_gain: float, mass: float) -> float:
+    """Speed-limited push while no foot touches (N along the EE axis).
+
+    A speed loop ``m k_v (v_limit - v_axis)`` caps the push ``f_cmd``; above
+    ``v_limit`` it brakes.  ``v_axis`` is the CoM velocity along a (m/s,
+    positive towards the surface).  Bounds the impact speed at first contact.
+    """
+    return min(f_cmd, mass * speed_gain * (v_limit - v_axis))
+
+
+# ---------------------------------------------------------------------------
+# III.D Hybrid motion/force control
+
+
+def selection_matrix(R_B_E: np.ndarray, s_lin: float, s_ang: float) -> np.ndarray:
+    """``Lambda`` (6x6) in B, blended: 0 = full motion control, 1 = the paper's selection.
+
+    Linear: ``I - s_lin z_E z_E^T`` (z_E force-controlled);
+    angular: ``I - s_ang (x_E x_E^T + y_E y_E^T)`` (rotation about x_E, y_E passive).
+    Blending the two weights separately lets the passive axes be released at
+    first contact only (roll/pitch stay controlled in free air).
+    """
+    a = R_B_E[:, 2]
+    aa = np.outer(a, a)
+    L = np.zeros((6, 6))
+    L[:3, :3] = np.eye(3) - s_lin * aa
+    L[3:, 3:] = (1.0 - s_ang) * np.eye(3) + s_ang * aa
+    return L
+
+
+class HybridController:
+    """``w_a = Lambda w_mot + w_f + C v + g``: motion, force and selection together.
+
+    Call :meth:`update` once per state sample.  Gravity and Coriolis terms
+    are added after the selection and are never scaled.
+    """
+
+    def __init__(
+        self, mass: float, J: np.ndarray, R_B_E: np.ndarray, motion: MotionGains, force: ForceConfig, max_force: float
+    ):
+        self.mass = float(mass)
+        self.J = np.array(J, dtype=float)
+        self.R_B_E = np.array(R_B_E, dtype=float)
+        self.a_B = self.R_B_E[:, 2].copy()
+        self.motion = MotionController(mass, J, motion)
+        self.force = ForceController(force, max_force)
+        self._L_cache: tuple[float, float, np.ndarray] | None = None
+        self.last_w_mot = np.zeros(6)
+        self.last_f_axis = 0.0
+
+    def selection(self, s_lin: float, s_ang: float) -> np.ndarray:
+        c = self._L_cache
+        if c is None or c[0] != s_lin or c[1] != s_ang:
+            c = (s_lin, s_ang, selection_matrix(self.R_B_E, s_lin, s_ang))
+            self._L_cache = c
+        return c[2]
+
+    def update(
+        self,
+        state: VehicleState,
+        ref: MotionReference,
+        dt: float,
+        *,
+        s_lin: float = 0.0,
+        s_ang: float = 0.0,
+        f_ref: float = 0.0,
+        f_est: float = 0.0,
+        in_contact: bool = False,
+        approach_speed: float | None = None,
+        approach_gain: float = 4.0,
+        h: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Actuation wrench ``w_a`` (6,) for one sample.
+
+        ``s_lin``/``s_ang``: selection blend (0 free flight, 1 interaction).
+        ``f_ref``: force reference along a (N); ``f_est``: estimated EE force on
+        the surface along a (N).  ``approach_speed``: if given (no foot
+        touching), the push is speed-limited to it (m/s).  ``h``: ``C v + g``
+        at ``state`` if the caller already has it.
+        """
+        L = self.selection(s_lin, s_ang)
+        lin_mask = L[:3, :3] if s_lin > 0.0 else None
+        w_mot = self.motion.wrench(state, ref, dt, lin_mask)
+        if s_lin > 0.0:
+            f = self.force.update(f_ref, f_est, dt, integrate=in_contact)
+            if approach_speed is not None:
+                v_axis = float(self.a_B @ state.v_B)
+                f = approach_force(f, v_axis, approach_speed, approach_gain, self.mass)
+            f *= s_lin  # bumpless: the force path fades in with the selection
+        else:
+            self.force.reset()
+            f = 0.0
+        w_a = L @ w_mot
+        w_a[:3] += f * self.a_B
+        if h is None:
+            h = bias_wrench(self.mass, self.J, state.v_B, state.w_B, state.R_W_B)
+        w_a += h
+        self.last_w_mot = w_mot
+        self.last_f_axis = f
+        return w_a

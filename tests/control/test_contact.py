@@ -1,0 +1,125 @@
+"""Contact indicators: hysteresis, beta, d_CC, delta, slip, normal learning."""
+
+import math
+
+import numpy as np
+import pytest
+
+from align_agent import vehicle
+from align_agent.config import load_config
+from align_agent.control import (
+    DeltaWindow,
+    FootContactDetector,
+    SlipMonitor,
+    SurfaceNormal,
+    beta_of,
+    dcc_of,
+    delta_of,
+)
+from align_agent.geometry import euler_to_rot
+
+CEILING_N_W = np.array([0.0, 0.0, 1.0])  # from the ceiling down towards the vehicle (NED)
+
+
+@pytest.fixture(scope="module")
+def ee():
+    return vehicle.build(load_config("paper-hex")).ee
+
+
+def test_hysteresis_and_sample_counter():
+    d = FootContactDetector(on_n=0.6, off_n=0.3, samples=3)
+    seq = [0.7, 0.7, 0.7, 0.5, 0.5, 0.2, 0.2, 0.7, 0.2, 0.2, 0.2]
+    states = [bool(d.update([f, 0, 0])[0]) for f in seq]
+    assert states == [False, False, True, True, True, True, True, True, True, True, False]
+
+
+def test_single_noisy_sample_does_not_toggle():
+    d = FootContactDetector(0.6, 0.3, 2)
+    for f in [0.0, 5.0, 0.0, 5.0, 0.0]:
+        d.update([f, f, f])
+    assert d.n_contact == 0
+
+
+@pytest.mark.parametrize("tilt_deg", [0.0, 3.0, 6.0, 11.0])
+def test_beta_and_dcc_on_one_foot(ee, tilt_deg):
+    R = euler_to_rot(0.0, math.radians(tilt_deg), 0.0)
+    beta = beta_of(R, ee.a_B, CEILING_N_W)
+    assert beta == pytest.approx(math.radians(tilt_deg), abs=1e-12)
+    # i = 1 (foot 1 at +x_E): the paper's d_CC = |l_O| sin|beta| with |l_O| = d_r.
+    assert dcc_of(R, ee.r_cc_B, ee.r_feet_B, CEILING_N_W, [True, False, False]) == pytest.approx(
+        ee.d_r * math.sin(beta), abs=1e-12
+    )
+    assert math.isnan(dcc_of(R, ee.r_cc_B, ee.r_feet_B, CEILING_N_W, [False] * 3))
+
+
+def test_dcc_on_two_feet_is_half_d_r(ee):
+    R = euler_to_rot(0.0, -math.radians(4.0), 0.0)  # feet 2 and 3 (at -x_E) up
+    d = dcc_of(R, ee.r_cc_B, ee.r_feet_B, CEILING_N_W, [False, True, True])
+    assert d == pytest.approx(ee.d_r / 2 * math.sin(math.radians(4.0)), abs=1e-12)
+
+
+def test_delta_zero_for_equal_share_and_the_papers_formula():
+    w = DeltaWindow(size=100)
+    for _ in range(50):
+        w.push([5.0, 5.0, 5.0], 15.0)
+    assert w.delta() == pytest.approx(0.0)
+    rng = np.random.default_rng(0)
+    feet = rng.uniform(0, 10, (80, 3))
+    f_axis = feet.sum(axis=1) * rng.uniform(0.9, 1.1, 80)
+    w.reset()
+    for f, a in zip(feet, f_axis):
+        w.push(f, a)
+    s_ref = f_axis / 3
+    expected = np.mean([np.sqrt(np.mean((feet[:, j] / s_ref - 1) ** 2)) for j in range(3)])
+    assert w.delta() == pytest.approx(expected)
+    assert delta_of(feet, f_axis) == pytest.approx(expected)
+
+
+def test_delta_of_one_foot_carrying_all():
+    assert delta_of(np.array([[15.0, 0, 0]]), np.array([15.0])) == pytest.approx((2 + 1 + 1) / 3)
+
+
+def test_delta_window_ignores_tiny_loads_and_rolls_over():
+    w = DeltaWindow(size=3, min_ref_n=1.0)
+    w.push([0.1, 0.1, 0.1], 0.3)
+    assert math.isnan(w.delta())
+    for _ in range(5):
+        w.push([3, 3, 3], 9)
+    assert w.count == 3
+
+
+def test_slip_monitor_latches_on_tangential_travel(ee):
+    sm = SlipMonitor(limit_m=0.005)
+    R = np.eye(3)
+    p = np.zeros(3)
+    touching = [True, False, False]
+    sm.update(p, R, ee.r_feet_B, touching, CEILING_N_W)
+    sm.update(p + [0, 0, 0.004], R, ee.r_feet_B, touching, CEILING_N_W)  # spring compression: normal
+    assert not sm.slipped
+    sm.update(p + [0.004, 0.0, 0.0], R, ee.r_feet_B, touching, CEILING_N_W)
+    assert not sm.slipped
+    sm.update(p + [0.004, 0.004, 0.0], R, ee.r_feet_B, touching, CEILING_N_W)
+    assert sm.slipped and sm.slipped_foot == 0
+
+
+def test_pivoting_about_a_foot_is_not_slip(ee):
+    sm = SlipMonitor(limit_m=0.005)
+    r_f = ee.r_feet_B[0]
+    P = np.array([0.0, 0.0, -3.0])
+    for deg in np.linspace(6, 0, 30):
+        R = euler_to_rot(0.0, math.radians(deg), 0.0)
+        sm.update(P - R @ r_f, R, ee.r_feet_B, [True, False, False], CEILING_N_W)
+    assert not sm.slipped and sm.travel[0] < 1e-9
+
+
+def test_surface_normal_learned_at_full_contact(ee):
+    sn = SurfaceNormal(samples=10)
+    R = euler_to_rot(0.02, -0.01, 0.3)
+    for _ in range(20):
+        sn.observe(R, ee.a_B, n_contact=2)
+    assert not sn.known
+    for _ in range(10):
+        sn.observe(R, ee.a_B, n_contact=3)
+    assert sn.learned
+    np.testing.assert_allclose(sn.n_W, -R @ ee.a_B)
+    assert SurfaceNormal(CEILING_N_W).known
