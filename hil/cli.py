@@ -1,0 +1,93 @@
+"""``align-hil``: the software-in-the-loop harness as a command."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import tempfile
+from pathlib import Path
+
+from align_agent.config import ConfigError
+
+from .scenario import builtin_names, load_scenario
+
+
+def _serve(args) -> int:
+    from .sim import Harness
+
+    scn = load_scenario(args.scenario, args.seed)
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f"align-hil-{scn.name}-"))
+    out.mkdir(parents=True, exist_ok=True)
+    h = Harness(scn, transport=args.transport, realtime=args.realtime, out_dir=out, autostart=args.autostart)
+    stop = {"now": False}
+
+    def _stop(*_):
+        stop["now"] = True
+
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
+    cfg_path = h.write_daemon_config(out / "daemon.yaml", log_dir=str(out / "daemon-logs"))
+    ep = h.endpoints()
+    ep.daemon_config = str(cfg_path)
+    info = {
+        **ep.as_dict(),
+        "out_dir": str(out),
+        "scenario": scn.name,
+        "seed": int(scn.raw["seed"]),
+        "transport": args.transport,
+        "realtime": bool(args.realtime),
+    }
+    print(json.dumps(info), flush=True)
+    try:
+        h.run(duration=args.duration, stop=lambda: stop["now"])
+    finally:
+        h.save_truth(out / "truth.npz")
+        figures = h.figures()
+        (out / "harness.json").write_text(json.dumps(figures, indent=1, default=str))
+        h.close()
+    return 0
+
+
+def _list(args) -> int:
+    for name in builtin_names():
+        scn = load_scenario(name)
+        print(f"{name:14s} {scn.raw['description']}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="align-hil", description="Software-in-the-loop harness for align-agent.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    s = sub.add_parser("serve", help="run the harness as a standing vehicle; prints its endpoints as JSON")
+    s.add_argument("--scenario", required=True, help="built-in scenario name or scenario file")
+    s.add_argument("--seed", type=int, default=None)
+    s.add_argument("--realtime", action="store_true", help="pace by the wall clock (default: lockstep)")
+    s.add_argument("--transport", choices=("udp", "pty"), default="udp", help="companion link transport")
+    s.add_argument("--out", help="directory for the daemon config and the ground-truth log")
+    s.add_argument("--duration", type=float, default=None, help="stop after this much sim time (s)")
+    s.add_argument(
+        "--autostart",
+        action="store_true",
+        help="arm and enter OFFBOARD by itself once the companion streams (0.5 s and 1 s later)",
+    )
+    s.set_defaults(func=_serve)
+    s = sub.add_parser("list", help="built-in scenarios")
+    s.set_defaults(func=_list)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as e:
+        print(f"align-hil {args.command}: invalid scenario: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,400 @@
+"""The fake PX4-style flight controller: what the daemon and a ground station talk to.
+
+- HEARTBEAT (1 Hz) from component 1 as a PX4 autopilot (autopilot 12),
+  armed bit in ``base_mode``, PX4 custom mode (main mode << 16 | sub mode << 24;
+  OFFBOARD = main mode 6).
+- COMMAND_LONG: ARM_DISARM, DO_SET_MODE, SET_MESSAGE_INTERVAL,
+  REQUEST_MESSAGE, REQUEST_AUTOPILOT_CAPABILITIES; ACK at once; unknown
+  commands addressed to it: UNSUPPORTED.
+- Streams per link with their own intervals: ODOMETRY (and the compact
+  ATTITUDE_QUATERNION + LOCAL_POSITION_NED pair), ATTITUDE,
+  GLOBAL_POSITION_INT, SYS_STATUS, EXTENDED_SYS_STATE...
+- Parameter protocol over the values of a ``firmware_params/`` file; INT32
+  values are byte-wise encoded in the float field, as PX4 does.
+- SET_ACTUATOR_CONTROL_TARGET group 0 is a pass-through mixer: controls[i] is
+  rotor i's normalised command, used while armed in OFFBOARD.
+- Offboard-loss failsafe: in OFFBOARD with no setpoint for COM_OF_LOSS_T s,
+  switch to AUTO LOITER with the harness's own hold controller.
+- Forwarding between the ground-station and companion links, as PX4 does
+  with MAV_x_FORWARD: everything not addressed to the autopilot itself.
+
+Clock: every timestamp (``time_usec``, ``time_boot_ms``) is simulation time.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+
+from .links import mavlink2 as mav
+from .params import INT32, Param
+from .physics.body import quat_to_rot
+
+PX4_MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6, "STABILIZED": 7}
+PX4_AUTO_LOITER = 3
+FC_COMPONENT = 1
+NAN21 = [math.nan] + [0.0] * 20
+
+STREAM_IDS = {
+    mav.MAVLINK_MSG_ID_ODOMETRY: "ODOMETRY",
+    mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: "ATTITUDE_QUATERNION",
+    mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: "LOCAL_POSITION_NED",
+    mav.MAVLINK_MSG_ID_ATTITUDE: "ATTITUDE",
+    mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: "GLOBAL_POSITION_INT",
+    mav.MAVLINK_MSG_ID_SYS_STATUS: "SYS_STATUS",
+    mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: "EXTENDED_SYS_STATE",
+    mav.MAVLINK_MSG_ID_BATTERY_STATUS: "BATTERY_STATUS",
+    mav.MAVLINK_MSG_ID_HEARTBEAT: "HEARTBEAT",
+}
+
+
+def encode_param(p: Param) -> float:
+    if p.type == INT32:
+        return struct.unpack("<f", struct.pack("<i", int(round(p.value))))[0]
+    return float(p.value)
+
+
+def decode_param(value: float, ptype: int) -> float:
+    if ptype == INT32:
+        return float(struct.unpack("<i", struct.pack("<f", value))[0])
+    return float(value)
+
+
+class Stream:
+    """A message stream on one link: interval (s, 0 = off) and next due time."""
+
+    def __init__(self, interval: float):
+        self.interval = interval
+        self.next = 0.0
+
+
+class FakeFlightController:
+    def __init__(
+        self,
+        params: dict[str, Param],
+        links: dict,
+        n_motors: int,
+        state_hz: float,
+        sysid: int = 1,
+        velocity_frame: int = mav.MAV_FRAME_BODY_FRD,
+    ):
+        self.params = dict(params)
+        self.param_names = sorted(self.params)
+        self.links = links  # {"companion": link, "gcs": link}
+        self.sysid = sysid
+        self.armed = False
+        self.main_mode = PX4_MAIN["POSCTL"]
+        self.sub_mode = 0
+        self.motor_cmd = np.zeros(n_motors)
+        self.servo_cmd = np.zeros(n_motors)
+        self.velocity_frame = velocity_frame
+        self.sp_time_usec = -1  # time_usec of the last setpoint
+        self.sp_sim_t = -math.inf  # sim time it arrived
+        self.sp_count = 0
+        self.failsafe = False
+        self.hold_engage_requested = False
+        self.events: list[str] = []  # human-readable log of what happened
+        self.streams = {
+            "companion": {mav.MAVLINK_MSG_ID_ODOMETRY: Stream(1.0 / state_hz)},
+            "gcs": {
+                mav.MAVLINK_MSG_ID_ODOMETRY: Stream(1.0 / 30),
+                mav.MAVLINK_MSG_ID_ATTITUDE: Stream(1.0 / 30),
+                mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: Stream(1.0 / 30),
+                mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: Stream(1.0 / 30),
+                mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: Stream(1.0 / 10),
+                mav.MAVLINK_MSG_ID_SYS_STATUS: Stream(1.0),
+                mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: Stream(1.0),
+                mav.MAVLINK_MSG_ID_BATTERY_STATUS: Stream(1.0),
+            },
+        }
+        self.next_heartbeat = 0.0
+        self.commands_seen = 0
+        self.pending_once: list[tuple[str, int]] = []  # REQUEST_MESSAGE answers due
+
+    # ------------------------------------------------------------------ state
+    @property
+    def offboard(self) -> bool:
+        return self.main_mode == PX4_MAIN["OFFBOARD"]
+
+    @property
+    def custom_mode(self) -> int:
+        return (self.main_mode << 16) | (self.sub_mode << 24)
+
+    def param(self, name: str, default: float = 0.0) -> float:
+        p = self.params.get(name)
+        return p.value if p is not None else default
+
+    def setpoints_fresh(self, t: float) -> bool:
+        return t - self.sp_sim_t < 0.5
+
+    def _event(self, t: float, text: str) -> None:
+        self.events.append(f"{t:9.3f} {text}")
+
+    def events_has(self, text: str) -> bool:
+        return any(e.endswith(text) for e in self.events)
+
+    # --------------------------------------------------------------- incoming
+    def handle(self, link_name: str, msg, t: float) -> None:
+        typ = msg.get_type()
+        other = "gcs" if link_name == "companion" else "companion"
+        to_me = self._addressed_to_me(msg)
+        if typ == "SET_ACTUATOR_CONTROL_TARGET":
+            if msg.target_system in (0, self.sysid):
+                self._setpoint(msg, t)
+            return
+        if typ == "COMMAND_LONG" and msg.target_system in (0, self.sysid):
+            if msg.target_component == FC_COMPONENT or (msg.target_component == 0 and self._knows(msg.command)):
+                self._command(link_name, msg, t)
+        elif typ == "PARAM_REQUEST_LIST" and to_me:
+            self._param_list(link_name)
+        elif typ == "PARAM_REQUEST_READ" and to_me:
+            self._param_read(link_name, msg)
+        elif typ == "PARAM_SET" and to_me:
+            self._param_set(link_name, msg, t)
+        if not (to_me and getattr(msg, "target_component", 0) == FC_COMPONENT):
+            self.links[other].forward(msg)
+
+    def _addressed_to_me(self, msg) -> bool:
+        ts = getattr(msg, "target_system", None)
+        tc = getattr(msg, "target_component", None)
+        return ts in (0, self.sysid) and tc in (0, FC_COMPONENT)
+
+    def _setpoint(self, msg, t: float) -> None:
+        n = self.motor_cmd.shape[0]
+        controls = np.array(msg.controls[:n], dtype=float)
+        if not np.all(np.isfinite(controls)):
+            self._event(t, "setpoint with non-finite controls ignored")
+            return
+        if msg.group_mlx == 0:
+            self.motor_cmd = controls
+            self.sp_time_usec = msg.time_usec
+            self.sp_sim_t = t
+            self.sp_count += 1
+        elif msg.group_mlx == 1:
+            self.servo_cmd = controls
+
+    @staticmethod
+    def _knows(cmd: int) -> bool:
+        return cmd in (
+            mav.MAV_CMD_COMPONENT_ARM_DISARM,
+            mav.MAV_CMD_DO_SET_MODE,
+            mav.MAV_CMD_SET_MESSAGE_INTERVAL,
+            mav.MAV_CMD_REQUEST_MESSAGE,
+            mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+        )
+
+    def _ack(self, link_name, msg, result) -> None:
+        link = self.links[link_name]
+        link.send(link.mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
+
+    def _command(self, link_name: str, msg, t: float) -> None:
+        self.commands_seen += 1
+        c = msg.command
+        R = mav
+        if c == R.MAV_CMD_COMPONENT_ARM_DISARM:
+            want = msg.param1 > 0.5
+            if want and self.offboard and not self.setpoints_fresh(t):
+                self._ack(link_name, msg, R.MAV_RESULT_DENIED)
+                self.statustext("Arming denied: no offboard setpoints", R.MAV_SEVERITY_CRITICAL)
+                return
+            if want != self.armed:
+                self.armed = want
+                self._event(t, "armed" if want else "disarmed")
+                self.hold_engage_requested = want
+            self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
+        elif c == R.MAV_CMD_DO_SET_MODE:
+            main, sub = int(round(msg.param2)), int(round(msg.param3))
+            if not (int(msg.param1) & R.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) or main not in PX4_MAIN.values():
+                self._ack(link_name, msg, R.MAV_RESULT_DENIED)
+                return
+            if main == PX4_MAIN["OFFBOARD"] and not self.setpoints_fresh(t):
+                self._ack(link_name, msg, R.MAV_RESULT_DENIED)
+                self.statustext("Switching to Offboard is currently not available", R.MAV_SEVERITY_CRITICAL)
+                return
+            if main != self.main_mode or sub != self.sub_mode:
+                leaving_offboard = self.offboard and main != PX4_MAIN["OFFBOARD"]
+                self.main_mode, self.sub_mode = main, sub
+                self.failsafe = False
+                self._event(t, f"mode main={main} sub={sub}")
+                if leaving_offboard or main != PX4_MAIN["OFFBOARD"]:
+                    self.hold_engage_requested = True
+            self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
+        elif c == R.MAV_CMD_SET_MESSAGE_INTERVAL:
+            mid, us = int(msg.param1), msg.param2
+            if mid not in STREAM_IDS:
+                self._ack(link_name, msg, R.MAV_RESULT_UNSUPPORTED)
+                return
+            streams = self.streams[link_name]
+            if us < 0:
+                streams.pop(mid, None)
+            elif us == 0:
+                streams.setdefault(mid, Stream(1.0 / 30))
+            else:
+                streams[mid] = Stream(us * 1e-6)
+            self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
+        elif c in (R.MAV_CMD_REQUEST_MESSAGE, R.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
+            mid = 148 if c == R.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES else int(msg.param1)
+            if mid == R.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+                self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
+                self._autopilot_version(link_name)
+            elif mid in STREAM_IDS:
+                self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
+                self.pending_once.append((link_name, mid))
+            else:
+                self._ack(link_name, msg, R.MAV_RESULT_UNSUPPORTED)
+        else:
+            self._ack(link_name, msg, R.MAV_RESULT_UNSUPPORTED)
+
+    def _autopilot_version(self, link_name: str) -> None:
+        link = self.links[link_name]
+        caps = (
+            mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+            | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+            | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+            | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        )
+        version = (1 << 24) | (13 << 16) | (3 << 8) | 255  # 1.13.3 release
+        link.send(link.mav.autopilot_version_encode(caps, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 1))
+
+    # -------------------------------------------------------------- parameters
+    def _param_value(self, link_name: str, name: str) -> None:
+        link = self.links[link_name]
+        p = self.params[name]
+        idx = self.param_names.index(name)
+        link.send(link.mav.param_value_encode(name.encode(), encode_param(p), p.type, len(self.param_names), idx))
+
+    def _param_list(self, link_name: str) -> None:
+        for name in self.param_names:
+            self._param_value(link_name, name)
+
+    def _param_read(self, link_name: str, msg) -> None:
+        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
+        name = name.rstrip("\x00")
+        if msg.param_index >= 0 and not name:
+            if msg.param_index < len(self.param_names):
+                self._param_value(link_name, self.param_names[msg.param_index])
+            return
+        if name in self.params:
+            self._param_value(link_name, name)
+
+    def _param_set(self, link_name: str, msg, t: float) -> None:
+        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="replace")
+        name = name.rstrip("\x00")
+        if name not in self.params:
+            return  # PX4 ignores unknown names (no PARAM_VALUE)
+        p = self.params[name]
+        p.value = decode_param(msg.param_value, p.type)
+        self._event(t, f"param {name} = {p.value:g}")
+        self._param_value(link_name, name)
+
+    # ----------------------------------------------------------------- outgoing
+    def statustext(self, text: str, severity: int = mav.MAV_SEVERITY_INFO) -> None:
+        for link in self.links.values():
+            link.send(link.mav.statustext_encode(severity, text[:50].encode()))
+
+    def check_failsafe(self, t: float) -> None:
+        if self.armed and self.offboard and t - self.sp_sim_t > self.param("COM_OF_LOSS_T", 1.0):
+            self.main_mode, self.sub_mode = PX4_MAIN["AUTO"], PX4_AUTO_LOITER
+            self.failsafe = True
+            self.hold_engage_requested = True
+            self._event(t, "failsafe: offboard lost, holding")
+            self.statustext("Failsafe enabled: no offboard", mav.MAV_SEVERITY_CRITICAL)
+
+    def heartbeat(self, t: float) -> None:
+        if t < self.next_heartbeat:
+            return
+        self.next_heartbeat = t + 1.0
+        base = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mav.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
+        state = mav.MAV_STATE_ACTIVE if self.armed else mav.MAV_STATE_STANDBY
+        for link in self.links.values():
+            link.send(
+                link.mav.heartbeat_encode(mav.MAV_TYPE_HEXAROTOR, mav.MAV_AUTOPILOT_PX4, base, self.custom_mode, state)
+            )
+
+    def emit(self, t: float, est, links=("companion", "gcs")) -> None:
+        """Send every stream of ``links`` that is due at sim time ``t`` (s); ``est`` = (t, p, v, R, w)."""
+        if self.pending_once:
+            for link_name, mid in self.pending_once:
+                self._send_one(link_name, mid, t, est)
+            self.pending_once.clear()
+        for link_name in links:
+            streams = self.streams[link_name]
+            for mid, st in streams.items():
+                if st.interval > 0 and t + 1e-9 >= st.next:
+                    st.next = max(st.next + st.interval, t) if st.next > 0 else t + st.interval
+                    self._send_one(link_name, mid, t, est)
+
+    def _send_one(self, link_name: str, mid: int, t: float, est) -> None:
+        link = self.links[link_name]
+        m = link.mav
+        _, p, v, q, w = est
+        R = quat_to_rot(q)
+        t_us = int(round(t * 1e6))
+        t_ms = int(round(t * 1e3))
+        if mid == mav.MAVLINK_MSG_ID_ODOMETRY:
+            vel = R.T @ v if self.velocity_frame == mav.MAV_FRAME_BODY_FRD else v
+            link.send(
+                m.odometry_encode(
+                    t_us,
+                    mav.MAV_FRAME_LOCAL_NED,
+                    self.velocity_frame,
+                    p[0],
+                    p[1],
+                    p[2],
+                    q,
+                    vel[0],
+                    vel[1],
+                    vel[2],
+                    w[0],
+                    w[1],
+                    w[2],
+                    NAN21,
+                    NAN21,
+                    0,
+                    mav.MAV_ESTIMATOR_TYPE_VISION,
+                    100,
+                )
+            )
+        elif mid == mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
+            link.send(m.attitude_quaternion_encode(t_ms, q[0], q[1], q[2], q[3], w[0], w[1], w[2], [0.0] * 4))
+        elif mid == mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
+            link.send(m.local_position_ned_encode(t_ms, p[0], p[1], p[2], v[0], v[1], v[2]))
+        elif mid == mav.MAVLINK_MSG_ID_ATTITUDE:
+            roll = math.atan2(R[2, 1], R[2, 2])
+            pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+            yaw = math.atan2(R[1, 0], R[0, 0])
+            link.send(m.attitude_encode(t_ms, roll, pitch, yaw, w[0], w[1], w[2]))
+        elif mid == mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
+            lat0, lon0 = 47.3977, 8.5456  # a fixed local origin
+            lat = lat0 + math.degrees(p[0] / 6378137.0)
+            lon = lon0 + math.degrees(p[1] / (6378137.0 * math.cos(math.radians(lat0))))
+            alt_mm = int(-p[2] * 1000)
+            yaw = math.atan2(R[1, 0], R[0, 0])
+            link.send(
+                m.global_position_int_encode(
+                    t_ms,
+                    int(lat * 1e7),
+                    int(lon * 1e7),
+                    488000 + alt_mm,
+                    alt_mm,
+                    int(v[0] * 100),
+                    int(v[1] * 100),
+                    int(v[2] * 100),
+                    int(math.degrees(yaw) % 360 * 100),
+                )
+            )
+        elif mid == mav.MAVLINK_MSG_ID_SYS_STATUS:
+            link.send(m.sys_status_encode(0, 0, 0, 200, 24000, 1500, 90, 0, 0, 0, 0, 0, 0))
+        elif mid == mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
+            link.send(
+                m.extended_sys_state_encode(
+                    0, mav.MAV_LANDED_STATE_IN_AIR if self.armed else mav.MAV_LANDED_STATE_ON_GROUND
+                )
+            )
+        elif mid == mav.MAVLINK_MSG_ID_BATTERY_STATUS:
+            link.send(m.battery_status_encode(0, 0, 0, 2500, [4000] * 6 + [65535] * 4, 1500, -1, -1, 90))
+        elif mid == mav.MAVLINK_MSG_ID_HEARTBEAT:
+            self.next_heartbeat = 0.0
+            self.heartbeat(t)

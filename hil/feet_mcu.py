@@ -1,0 +1,89 @@
+"""The foot MCU: DESIGN §5.3 frames on a pseudo-terminal.
+
+Frame (24 bytes, little-endian): sync A5 5A, version 1, seq u16, t_us u32,
+raw[3] i32, status u8, CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF) over
+bytes 2..21.  This encoder is written independently of the daemon's parser.
+"""
+
+from __future__ import annotations
+
+import os
+import pty
+import struct
+import termios
+import tty
+
+SYNC = b"\xa5\x5a"
+VERSION = 1
+_BODY = struct.Struct("<BHIiiiB")
+
+
+def _table() -> list[int]:
+    out = []
+    for i in range(256):
+        crc = i << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+        out.append(crc)
+    return out
+
+
+_TABLE = _table()
+
+
+def crc16_ccitt_false(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no xor-out)."""
+    crc = 0xFFFF
+    for byte in data:
+        crc = ((crc << 8) & 0xFFFF) ^ _TABLE[((crc >> 8) ^ byte) & 0xFF]
+    return crc
+
+
+def encode_frame(seq: int, t_us: int, raw: list[int], status: int = 0) -> bytes:
+    body = _BODY.pack(VERSION, seq & 0xFFFF, t_us & 0xFFFFFFFF, raw[0], raw[1], raw[2], status & 0xFF)
+    return SYNC + body + struct.pack("<H", crc16_ccitt_false(body))
+
+
+class FootMcu:
+    """Owns a pty pair; the daemon opens :attr:`port` like a USB serial adapter."""
+
+    def __init__(self):
+        self.master, slave = pty.openpty()
+        tty.setraw(slave)
+        attrs = termios.tcgetattr(slave)
+        attrs[3] &= ~termios.ECHO
+        termios.tcsetattr(slave, termios.TCSANOW, attrs)
+        self.port = os.ttyname(slave)
+        self._slave = slave  # kept open so the pty survives reader reconnects
+        os.set_blocking(self.master, False)
+        self.seq = 0
+        self.unplugged = False
+        self.bytes_dropped = 0
+
+    def send(self, t_us: int, raw: list[int], status: int = 0) -> None:
+        if self.unplugged:
+            return
+        self.write(encode_frame(self.seq, t_us, raw, status))
+        self.seq = (self.seq + 1) & 0xFFFF
+
+    def write(self, data: bytes) -> None:
+        try:
+            os.write(self.master, data)
+        except BlockingIOError:
+            self.bytes_dropped += len(data)  # reader not keeping up: a real UART drops too
+        except OSError:
+            self.bytes_dropped += len(data)
+
+    def drain_input(self) -> None:
+        try:
+            while os.read(self.master, 4096):
+                pass
+        except (BlockingIOError, OSError):
+            pass
+
+    def close(self) -> None:
+        for fd in (self.master, self._slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass

@@ -1,0 +1,153 @@
+"""MAVLink transports of the fake flight controller: a UDP server (like PX4's
+``udpin`` ports) and a pseudo-terminal (like a TELEM UART).
+
+Each link owns its own pymavlink ``MAVLink`` object (sequence numbers,
+parser); nothing is shared between links or threads (DESIGN §9).
+"""
+
+from __future__ import annotations
+
+import os
+import pty
+import socket
+import termios
+import tty
+
+os.environ.setdefault("MAVLINK20", "1")
+
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+
+class _Link:
+    def __init__(self, name: str, sysid: int, compid: int):
+        self.name = name
+        self.mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self.mav.robust_parsing = True
+        self.bad_frames = 0
+        self.rx_messages = 0
+        self.tx_bytes = 0
+        self.enabled = True  # fault injection: a disabled link drops both ways
+
+    def _parse(self, data: bytes) -> list:
+        out = []
+        try:
+            msgs = self.mav.parse_buffer(data) or []
+        except Exception:  # a malformed frame must never take the vehicle down
+            self.bad_frames += 1
+            return out
+        for m in msgs:
+            if m.get_type() == "BAD_DATA":
+                self.bad_frames += 1
+            else:
+                out.append(m)
+        self.rx_messages += len(out)
+        return out
+
+    def send(self, msg) -> None:
+        self.write(msg.pack(self.mav))
+
+    def forward(self, msg) -> None:
+        """Send another link's message unchanged (its ids and signature kept)."""
+        self.write(bytes(msg.get_msgbuf()))
+
+
+class UdpServerLink(_Link):
+    """Bound to ``host:port`` (0 = any free port); replies to the last peer heard."""
+
+    def __init__(self, name: str, sysid: int, compid: int, host: str = "127.0.0.1", port: int = 0):
+        super().__init__(name, sysid, compid)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((host, port))
+        self.sock.setblocking(False)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        self.host, self.port = self.sock.getsockname()
+        self.peer = None
+        self.url = f"udpout:{self.host}:{self.port}"  # what the other side opens
+
+    def fileno(self) -> int:
+        return self.sock.fileno()
+
+    def recv(self) -> list:
+        out = []
+        while True:
+            try:
+                data, addr = self.sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                return out
+            except OSError:
+                return out
+            if not self.enabled:
+                continue
+            self.peer = addr
+            out += self._parse(data)
+
+    def recv_one(self) -> list:
+        """One datagram's messages (the lockstep path: one syscall, no EAGAIN probe)."""
+        try:
+            data, addr = self.sock.recvfrom(65535)
+        except OSError:
+            return []
+        if not self.enabled:
+            return []
+        self.peer = addr
+        return self._parse(data)  # [] for a datagram of garbage: the caller just waits on
+
+    def write(self, data: bytes) -> None:
+        if self.peer is None or not self.enabled:
+            return
+        try:
+            self.sock.sendto(data, self.peer)
+            self.tx_bytes += len(data)
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+class PtyLink(_Link):
+    """The flight controller's end of a pty; the other side opens :attr:`url` (a path,baud)."""
+
+    def __init__(self, name: str, sysid: int, compid: int, baud: int = 921600):
+        super().__init__(name, sysid, compid)
+        self.master, self._slave = pty.openpty()
+        tty.setraw(self._slave)
+        attrs = termios.tcgetattr(self._slave)
+        attrs[3] &= ~termios.ECHO
+        termios.tcsetattr(self._slave, termios.TCSANOW, attrs)
+        os.set_blocking(self.master, False)
+        self.path = os.ttyname(self._slave)
+        self.url = f"{self.path},{baud}"
+
+    def fileno(self) -> int:
+        return self.master
+
+    def recv(self) -> list:
+        out = []
+        while True:
+            try:
+                data = os.read(self.master, 65536)
+            except (BlockingIOError, InterruptedError):
+                return out
+            except OSError:
+                return out
+            if not data:
+                return out
+            if self.enabled:
+                out += self._parse(data)
+
+    def write(self, data: bytes) -> None:
+        if not self.enabled:
+            return
+        try:
+            os.write(self.master, data)
+            self.tx_bytes += len(data)
+        except (BlockingIOError, OSError):
+            pass
+
+    def close(self) -> None:
+        for fd in (self.master, self._slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass

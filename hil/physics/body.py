@@ -1,0 +1,113 @@
+"""6-DoF rigid body: state and one integration step.
+
+State: ``p_W`` (m, NED), ``v_W`` (m/s), quaternion ``q`` ([w,x,y,z], B->W),
+``w_B`` (rad/s, FRD), about the *true* centre of mass.  Semi-implicit
+Euler (velocity first, position from the mean velocity) with an exact
+quaternion exponential for the attitude.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+G_W = np.array([0.0, 0.0, 9.80665])
+
+
+def cross3(a, b) -> np.ndarray:
+    """Cross product of two 3-vectors; np.cross costs ~10 us a call, this ~1 us."""
+    a0, a1, a2 = a.tolist() if hasattr(a, "tolist") else a
+    b0, b1, b2 = b.tolist() if hasattr(b, "tolist") else b
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
+
+
+def quat_mul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def quat_to_rot(q) -> np.ndarray:
+    w, x, y, z = q
+    return np.array(
+        (
+            (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+        )
+    )
+
+
+def rot_to_quat(R: np.ndarray) -> tuple[float, float, float, float]:
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0:
+        s = math.sqrt(t + 1.0) * 2
+        q = (0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s)
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) * 2
+        q = ((R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s)
+    elif R[1, 1] > R[2, 2]:
+        s = math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2]) * 2
+        q = ((R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s)
+    else:
+        s = math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2
+        q = ((R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s)
+    q = tuple(float(c) for c in q)
+    return q if q[0] >= 0 else tuple(-c for c in q)
+
+
+@dataclass
+class BodyState:
+    p_W: np.ndarray
+    v_W: np.ndarray
+    q: tuple[float, float, float, float]
+    w_B: np.ndarray
+
+    def copy(self) -> BodyState:
+        return BodyState(self.p_W.copy(), self.v_W.copy(), tuple(self.q), self.w_B.copy())
+
+    @property
+    def R_W_B(self) -> np.ndarray:
+        return quat_to_rot(self.q)
+
+
+class RigidBody:
+    """Mass ``m`` (kg) and inertia ``J`` (3x3, kg m^2, B, about the CoM)."""
+
+    def __init__(self, mass: float, J: np.ndarray):
+        self.m = float(mass)
+        self.J = np.array(J, dtype=float)
+        self.J_inv = np.linalg.inv(self.J)
+
+    def step(self, s: BodyState, f_W: np.ndarray, tau_B: np.ndarray, dt: float) -> None:
+        """Advance ``s`` in place by ``dt`` under world force ``f_W`` (gravity
+        excluded, N) and body torque ``tau_B`` (N m)."""
+        # Python floats: for 3-vectors several times cheaper than numpy calls.
+        # Position by the mean of old and new velocity: exact under a constant
+        # force, so free fall keeps its energy.
+        fx, fy, fz = f_W.tolist()
+        k = dt / self.m
+        vx, vy, vz = s.v_W.tolist()
+        ux, uy, uz = vx + k * fx, vy + k * fy, vz + k * (fz + self.m * G_W[2])
+        px, py, pz = s.p_W.tolist()
+        h = 0.5 * dt
+        s.v_W = np.array((ux, uy, uz))
+        s.p_W = np.array((px + h * (vx + ux), py + h * (vy + uy), pz + h * (vz + uz)))
+        w = s.w_B
+        Jw = self.J @ w
+        s.w_B = w + dt * (self.J_inv @ (tau_B - cross3(w, Jw)))
+        wx, wy, wz = s.w_B.tolist()
+        n = math.sqrt(wx * wx + wy * wy + wz * wz)
+        if n > 1e-12:
+            half = 0.5 * n * dt
+            c = math.sin(half) / n
+            q = quat_mul(s.q, (math.cos(half), wx * c, wy * c, wz * c))
+            norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+            s.q = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)

@@ -1,0 +1,47 @@
+"""A bounded, band-limited disturbance torque (N m), optionally opposing alignment.
+
+``random``: each axis a first-order low-pass of white noise (cut-off
+``bandwidth_hz``), scaled so that the vector magnitude stays within
+``amplitude``.  With ``oppose_fraction`` > 0, time is cut into windows of
+``1 / bandwidth_hz`` s; each window, with that probability, the torque is
+``amplitude`` about the axis that turns the end-effector away from the
+surface normal instead (the worst case of the paper's Condition 2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .body import cross3
+
+
+class TorqueDisturbance:
+    def __init__(self, amplitude: float, bandwidth_hz: float, oppose_fraction: float, rng: np.random.Generator):
+        self.A = float(amplitude)
+        self.bw = max(1e-3, float(bandwidth_hz))
+        self.frac = float(oppose_fraction)
+        self.rng = rng
+        self.x = np.zeros(3)
+        self.window_end = 0.0
+        self.opposing = False
+
+    def sample(self, t: float, dt: float, axis_W: np.ndarray, n_W: np.ndarray) -> np.ndarray:
+        """Disturbance torque in W at time ``t`` (s); ``axis_W`` is the EE axis, ``n_W`` the surface normal."""
+        if self.A <= 0.0:
+            return np.zeros(3)
+        if t >= self.window_end:
+            self.window_end = t + 1.0 / self.bw
+            self.opposing = self.rng.random() < self.frac
+        a = math.exp(-2.0 * math.pi * self.bw * dt)
+        # Unit-variance stationary process per axis.
+        self.x = a * self.x + math.sqrt(1.0 - a * a) * self.rng.standard_normal(3)
+        if self.opposing:
+            k = cross3(axis_W, -n_W)  # rotating about k turns the axis towards -n
+            nk = float(np.linalg.norm(k))
+            if nk > 1e-6:
+                return -self.A * k / nk
+        v = self.x / 3.0  # |x| rarely exceeds 3 sigma; the clip below bounds it anyway
+        m = float(np.linalg.norm(v))
+        return self.A * (v if m <= 1.0 else v / m)

@@ -1,0 +1,241 @@
+"""The simulated vehicle: rigid body + rotors + feet contact + disturbance.
+
+Built from the daemon's own config (the *nominal* vehicle) and the
+scenario's mismatch, so the controller never sees the plant's true mass,
+inertia, CoM or thrust coefficient.  Geometry is recomputed here from the
+config values, independently of the daemon's code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from align_agent.config.model import Config
+
+from .body import BodyState, RigidBody, cross3, quat_to_rot, rot_to_quat
+from .disturbance import TorqueDisturbance
+from .feet import FeetContact, Surface
+from .rotors import RotorBank
+
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
+_NO3 = np.zeros(3, dtype=bool)
+_DOWN = np.array([0.0, 0.0, 1.0])
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def _rot_about(axis, ang) -> np.ndarray:
+    a = _unit(axis)
+    K = np.array(((0, -a[2], a[1]), (a[2], 0, -a[0]), (-a[1], a[0], 0)))
+    return np.eye(3) + math.sin(ang) * K + (1 - math.cos(ang)) * K @ K
+
+
+def ee_frame(cfg: Config) -> np.ndarray:
+    """Columns x_E, y_E, z_E (= a_B) in B, from the config (as DESIGN §2 defines them)."""
+    e = cfg.end_effector
+    z = _unit(e.axis)
+    if e.x_axis is not None:
+        hint = np.asarray(e.x_axis, dtype=float)
+    else:
+        hint = np.eye(3)[int(np.argmin(np.abs(z)))]
+    x = _unit(hint - (hint @ z) * z)
+    return np.column_stack((x, np.cross(z, x), z))
+
+
+def foot_points_ref(cfg: Config) -> np.ndarray:
+    """Foot contact points (3, 3) in the config's geometric reference frame (B axes)."""
+    e = cfg.end_effector
+    E = ee_frame(cfg)
+    cc = np.asarray(e.position, dtype=float)
+    phi0 = math.radians(e.first_foot_deg)
+    return np.array(
+        [
+            cc
+            + e.d_r * (math.cos(phi0 + j * 2 * math.pi / 3) * E[:, 0] + math.sin(phi0 + j * 2 * math.pi / 3) * E[:, 1])
+            for j in range(3)
+        ]
+    )
+
+
+@dataclass
+class StepTruth:
+    """Ground truth after a physics step."""
+
+    t: float
+    contact_force_W: np.ndarray  # total force of the surface on the feet, N
+    feet_fn: np.ndarray  # (3,) normal force per foot, N
+    feet_sliding: np.ndarray  # (3,) bool
+    feet_slip_m: np.ndarray  # (3,) cumulative slip, m
+    tau_d_W: np.ndarray  # disturbance torque, N m
+    crashed: bool
+
+
+class Plant:
+    def __init__(self, cfg: Config, scn: dict, rng: np.random.Generator):
+        v, e = cfg.vehicle, cfg.end_effector
+        pl = scn["plant"]
+        self.cfg = cfg
+        self.rng = rng
+        self.mass = v.mass * float(pl["mass_scale"])
+        J = np.array(v.inertia, dtype=float) * float(pl["inertia_scale"])
+        self.body = RigidBody(self.mass, J)
+        # True CoM in the reference frame, and its error w.r.t. what the config says.
+        self.com_error_B = np.asarray(pl["com_error"], dtype=float)
+        com_true = np.asarray(v.com_offset, dtype=float) + self.com_error_B
+        self.rotors = RotorBank(
+            [np.asarray(r.position) - com_true for r in v.rotors],
+            [_unit(r.axis) for r in v.rotors],
+            [r.spin for r in v.rotors],
+            [r.torque_ratio for r in v.rotors],
+            [r.thrust_min for r in v.rotors],
+            [r.thrust_max for r in v.rotors],
+            v.thrust_curve_k,
+            float(pl["motor_tau"]),
+            float(pl["thrust_scale"]),
+        )
+        self.E_B = ee_frame(cfg)
+        self.a_B = self.E_B[:, 2]
+        self.feet_B = foot_points_ref(cfg) - com_true  # contact points, about the true CoM
+        self.cc_B = np.asarray(e.position, dtype=float) - com_true
+        centres = self.feet_B - e.foot_radius * self.a_B
+        # Hull: rotor hubs and prop tips, and the EE rim behind the feet.
+        hull = []
+        rp = float(pl["prop_radius"])
+        for r, u in zip(self.rotors.r_B, self.rotors.u_B):
+            t1 = _unit(np.cross(u, [1.0, 0, 0]) if abs(u[0]) < 0.9 else np.cross(u, [0, 1.0, 0]))
+            t2 = np.cross(u, t1)
+            hull.append(r)
+            hull += [r + rp * (math.cos(k * math.pi / 2) * t1 + math.sin(k * math.pi / 2) * t2) for k in range(4)]
+        rim = e.d_r + 0.015
+        for k in range(6):
+            ang = k * math.pi / 3
+            hull.append(
+                self.cc_B
+                - e.foot_radius * self.a_B
+                + rim * (math.cos(ang) * self.E_B[:, 0] + math.sin(ang) * self.E_B[:, 1])
+            )
+        self.hull_B = np.array(hull)
+        # Initial state and the surface placed relative to the initial EE tip.
+        ini = scn["initial"]
+        R0 = _rot_about([0, 0, 1], math.radians(float(ini.get("yaw_deg", 0.0))))
+        p_ref0 = np.asarray(ini["position"], dtype=float)  # where the config's CoM is
+        p0 = p_ref0 + R0 @ self.com_error_B
+        self.state = BodyState(p0, np.zeros(3), rot_to_quat(R0), np.zeros(3))
+        self.surface, self.surface_tilt_rad = self._make_surface(scn["surface"], R0, p0)
+        self.feet = FeetContact(centres, e.foot_radius, self.surface) if self.surface else None
+        d = scn["disturbance"]
+        self.disturbance = TorqueDisturbance(
+            float(d["torque_amplitude"]), float(d["bandwidth_hz"]), float(d["oppose_fraction"]), rng
+        )
+        self.substeps = int(scn["rates"].get("contact_substeps", 2))
+        self.t = 0.0
+        self.crashed = False
+        self.crash_reason = ""
+        self.last = StepTruth(0.0, np.zeros(3), np.zeros(3), np.zeros(3, bool), np.zeros(3), np.zeros(3), False)
+
+    def _make_surface(self, s: dict, R0: np.ndarray, p0: np.ndarray):
+        if not s.get("present", True):
+            return None, 0.0
+        axis_W = R0 @ self.a_B
+        n_nom = _unit(s["normal"]) if s.get("normal") is not None else -axis_W
+        tilt = s.get("tilt_deg", 0.0)
+        tilt_deg = float(self.rng.uniform(*tilt)) if isinstance(tilt, (list, tuple)) else float(tilt)
+        # Tilt about a random axis in the nominal plane.
+        helper = np.array([1.0, 0, 0]) if abs(n_nom[0]) < 0.9 else np.array([0, 1.0, 0])
+        u = _unit(np.cross(n_nom, helper))
+        w = np.cross(n_nom, u)
+        phi = self.rng.uniform(0, 2 * math.pi)
+        n = _rot_about(math.cos(phi) * u + math.sin(phi) * w, math.radians(tilt_deg)) @ n_nom
+        tip0 = p0 + R0 @ self.cc_B
+        mu_s = float(s["mu_s"])
+        mu_k = float(s["mu_k"]) if s.get("mu_k") is not None else 0.8 * mu_s
+        surf = Surface(
+            P_W=tip0 + float(s["gap"]) * (-n_nom),
+            n_W=n,
+            mu_s=mu_s,
+            mu_k=min(mu_k, mu_s),
+            k_n=float(s["k_n"]),
+            c_n=float(s["c_n"]),
+            k_t=float(s["k_t"]),
+            c_t=float(s["c_t"]),
+        )
+        return surf, math.radians(tilt_deg)
+
+    def step(self, dt: float, command: np.ndarray, armed: bool, n_steps: int = 1) -> StepTruth:
+        """Advance by ``n_steps`` physics steps of ``dt`` (s) with rotor ``command`` held.
+
+        The command, the disturbance sample and the crash check are per call
+        (one state period); rotor lag, contact and the rigid body per step,
+        with contact sub-steps near the surface.  Returns the ground truth.
+        """
+        target = self.rotors.target_thrust(command, armed)
+        s = self.state
+        R = quat_to_rot(s.q)
+        n_W = self.surface.n_W if self.surface else _DOWN
+        tau_d_W = self.disturbance.sample(self.t, dt * n_steps, R @ self.a_B, n_W)
+        near = self.surface is not None and float(((self.feet.c_B @ R.T + s.p_W - self.surface.P_W) @ n_W).min()) < 0.02
+        k = self.substeps if near else 1
+        h = dt / k
+        f_c = _ZERO3
+        for step in range(n_steps):
+            self.rotors.step(target, dt)
+            w_rot = self.rotors.wrench_B()
+            for i in range(k):
+                if step or i:
+                    R = quat_to_rot(s.q)
+                if near:
+                    f_c, tau_c = self.feet.wrench(s.p_W, s.v_W, R, s.w_B)
+                    tau_B = w_rot[3:] + tau_c + R.T @ tau_d_W
+                else:
+                    tau_B = w_rot[3:] + R.T @ tau_d_W
+                self.body.step(s, R @ w_rot[:3] + f_c, tau_B, h)
+        self.t += dt * n_steps
+        if self.feet is not None and not near:
+            self.feet.reset()
+        self._check_crash(quat_to_rot(s.q))
+        feet = self.feet.feet if self.feet is not None else None
+        self.last = StepTruth(
+            t=self.t,
+            contact_force_W=f_c,
+            feet_fn=np.array([f.f_n for f in feet]) if feet else _ZERO3,
+            feet_sliding=np.array([f.sliding for f in feet]) if feet else _NO3,
+            feet_slip_m=np.array([f.slip_m for f in feet]) if feet else _ZERO3,
+            tau_d_W=tau_d_W,
+            crashed=self.crashed,
+        )
+        return self.last
+
+    def _check_crash(self, R: np.ndarray) -> None:
+        if self.crashed:
+            return
+        s = self.state
+        if self.surface is not None:
+            d = (self.hull_B @ R.T + s.p_W - self.surface.P_W) @ self.surface.n_W
+            if float(d.min()) < 0.0:
+                self.crashed, self.crash_reason = True, "a non-foot part hit the surface"
+                return
+        if R[2, 2] < math.cos(math.radians(70.0)):
+            self.crashed, self.crash_reason = True, "capsized (tilt beyond 70 deg)"
+
+    # Ground-truth views -------------------------------------------------
+    def foot_axis_forces(self) -> np.ndarray:
+        """Per-foot force along the EE axis (what each foot's load cell measures), N."""
+        if self.feet is None or not any(f.f_n > 0.0 for f in self.feet.feet):
+            return _ZERO3
+        axis_W = quat_to_rot(self.state.q) @ self.a_B
+        return np.array([max(0.0, -float(f.force_W @ axis_W)) for f in self.feet.feet])
+
+    def reference_pose(self):
+        """Pose and velocity of the config's CoM point (what mocap tracks): p_W, v_W, q, w_B."""
+        s = self.state
+        R = quat_to_rot(s.q)
+        p = s.p_W - R @ self.com_error_B
+        v = s.v_W - R @ cross3(s.w_B, self.com_error_B)
+        return p, v, s.q, s.w_B.copy()

@@ -1,0 +1,358 @@
+"""The harness loop: physics, fake flight controller and foot MCU together.
+
+Lockstep (default): after sending the state for time t, wait for the
+companion's setpoint whose ``time_usec`` echoes t, then advance the physics
+by one state period with it; runs as fast as the daemon answers and is
+deterministic per seed.  Lockstep engages only while a companion streams
+setpoints (one received within the last second of wall time); otherwise,
+and in real-time mode, the loop is paced by the wall clock and applies the
+latest setpoint whenever it arrives.
+
+A disarmed vehicle stays where it is, as if on a stand; the harness has no
+floor.
+"""
+
+from __future__ import annotations
+
+import math
+import select
+import selectors
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .fc import PX4_MAIN, FakeFlightController
+from .feet_mcu import FootMcu
+from .hold import HoldController
+from .links import PtyLink, UdpServerLink
+from .links import mavlink2 as mav
+from .params import default_params_dir, read_params
+from .physics.body import quat_to_rot
+from .physics.plant import Plant
+from .scenario import Scenario, write_daemon_config
+from .sensors import PressureSensors, StateEstimate
+from .truth import TruthLog, outcome_figures
+
+
+@dataclass
+class Endpoints:
+    daemon_url: str
+    gcs_url: str
+    feet_pty: str
+    daemon_config: str | None = None
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+class Harness:
+    def __init__(
+        self,
+        scn: Scenario,
+        transport: str = "udp",
+        realtime: bool = False,
+        out_dir: Path | None = None,
+        lockstep_timeout: float = 0.25,
+        autostart: bool = False,
+    ):
+        self.scn = scn
+        self.cfg = cfg = scn.config
+        raw = scn.raw
+        ss = np.random.SeedSequence(int(raw["seed"]))
+        seeds = ss.spawn(6)
+        r_plant, r_est, r_feet = (np.random.default_rng(s) for s in seeds[:3])
+        self._ready_seeds = seeds[3:]
+        self.plant = Plant(cfg, raw, r_plant)
+        self.estimator = StateEstimate(raw["noise"], r_est)
+        self.pressure = PressureSensors(
+            cfg.feet.gain_n_per_count, raw["noise"]["feet_noise_n"], raw["noise"]["feet_offset_counts"], r_feet
+        )
+        rates = raw["rates"]
+        self.state_hz = float(rates["state_hz"])
+        self.n_phys = max(1, int(round(float(rates["physics_hz"]) / self.state_hz)))
+        self.dt_state = 1.0 / self.state_hz
+        self.feet_period = 1.0 / float(rates["feet_hz"])
+        self.realtime = realtime
+        self.lockstep_timeout = lockstep_timeout
+        self.out_dir = Path(out_dir) if out_dir else None
+        # Transports.
+        sysid = cfg.mavlink.system_id
+        if transport == "pty":
+            companion = PtyLink("companion", sysid, 1)
+        else:
+            companion = UdpServerLink("companion", sysid, 1)
+        gcs = UdpServerLink("gcs", sysid, 1)
+        self.links = {"companion": companion, "gcs": gcs}
+        self.feet = FootMcu()
+        fc_cfg = raw.get("fc", {}) or {}
+        params = read_params(default_params_dir() / fc_cfg.get("params_file", "px4-v1.13-fixed-tilt-hex.params"))
+        for name, value in (fc_cfg.get("param_overrides") or {}).items():
+            params[name].value = float(value)
+        vframe = mav.MAV_FRAME_LOCAL_NED if fc_cfg.get("velocity_frame") == "local" else mav.MAV_FRAME_BODY_FRD
+        self.fc = FakeFlightController(params, self.links, len(cfg.vehicle.rotors), self.state_hz, sysid, vframe)
+        self.hold = HoldController(cfg)
+        self.truth = TruthLog()
+        self.sel = selectors.DefaultSelector()
+        for name, link in self.links.items():
+            self.sel.register(link.fileno(), selectors.EVENT_READ, name)
+        self.sel.register(self.feet.master, selectors.EVENT_READ, "feet")
+        self.t = 0.0
+        self.next_feet_t = 0.0
+        self.est = None
+        self.last_sp_wall = -math.inf
+        self._sp_count_seen = 0
+        self.ticks = 0
+        self.lockstep_ticks = 0
+        self.lockstep_misses = 0
+        self.wait_wall = 0.0  # s spent waiting for the companion in lockstep
+        self.spin_s = 0.002  # lockstep: busy-poll this long before blocking
+        self.t_ready: float | None = None  # sim time of the companion's first setpoint
+        self.autostart = autostart
+        self.wall_start = None
+        self.hold_cmd = np.zeros(len(cfg.vehicle.rotors))
+
+    # ---------------------------------------------------------------- set-up
+    def endpoints(self) -> Endpoints:
+        return Endpoints(self.links["companion"].url, self.links["gcs"].url, self.feet.port)
+
+    def write_daemon_config(self, path: Path, log_dir: str | None = None) -> Path:
+        ep = self.endpoints()
+        links = {"fc": ep.daemon_url, "feet_port": ep.feet_pty, "feet_baud": self.cfg.links.feet_baud}
+        return write_daemon_config(self.scn, Path(path), links, log_dir)
+
+    # ------------------------------------------------------------------ loop
+    def service(self, timeout: float = 0.0) -> None:
+        """Handle whatever arrived on the links (waiting up to ``timeout`` s)."""
+        for key, _ in self.sel.select(timeout):
+            name = key.data
+            if name == "feet":
+                self.feet.drain_input()
+                continue
+            for msg in self.links[name].recv():
+                self.fc.handle(name, msg, self.t)
+        self._note_setpoints()
+
+    def _note_setpoints(self) -> None:
+        if self.fc.sp_count != self._sp_count_seen:
+            self._sp_count_seen = self.fc.sp_count
+            self.last_sp_wall = time.monotonic()
+            if self.t_ready is None:
+                self._on_companion_ready()
+
+    def _on_companion_ready(self) -> None:
+        """The companion streams: from here on the run is deterministic per seed.
+
+        How long the harness idled before depends on the wall clock, so every
+        noise stream restarts from the seed now (the vehicle sat still, so
+        nothing physical depended on them).
+        """
+        self.t_ready = self.t
+        r_plant, r_est, r_feet = (np.random.default_rng(s) for s in self._ready_seeds)
+        self.plant.disturbance.rng = r_plant
+        self.plant.disturbance.window_end = self.t
+        self.estimator.rng = r_est
+        self.pressure.rng = r_feet
+        self.fc._event(self.t, "companion streaming")
+
+    def _autostart(self) -> None:
+        """``--autostart``: arm 0.5 s and enter OFFBOARD 1 s after the companion streams."""
+        if self.t_ready is None:
+            return
+        fc = self.fc
+        if not fc.armed and self.t >= self.t_ready + 0.5 and not fc.events_has("armed"):
+            fc.armed = True
+            fc.hold_engage_requested = True
+            fc._event(self.t, "armed")
+        if fc.armed and not fc.offboard and self.t >= self.t_ready + 1.0 and not fc.events_has("mode main=6"):
+            fc.main_mode, fc.sub_mode = 6, 0
+            fc._event(self.t, "mode main=6 sub=0")
+
+    @property
+    def lockstep(self) -> bool:
+        return not self.realtime and time.monotonic() - self.last_sp_wall < 1.0
+
+    def tick(self) -> None:
+        """One state period: physics, feet frames, state streams, truth."""
+        fc, plant = self.fc, self.plant
+        if fc.hold_engage_requested:
+            p, _, q, _ = plant.reference_pose()
+            self.hold.engage(p, quat_to_rot(q))
+            fc.hold_engage_requested = False
+        armed = fc.armed
+        if armed and not fc.offboard and self.est is not None:
+            _, p, v, q, w = self.est
+            self.hold_cmd = self.hold.command(p, v, quat_to_rot(q), w)
+        dt = self.dt_state / self.n_phys
+        if not armed:
+            plant.t += self.dt_state  # on the stand
+            plant.state.v_W[:] = 0.0
+            plant.state.w_B[:] = 0.0
+        else:
+            plant.step(dt, fc.motor_cmd if fc.offboard else self.hold_cmd, True, self.n_phys)
+        self.t = plant.t
+        while self.next_feet_t <= self.t + 1e-12:
+            raw = self.pressure.raw(plant.foot_axis_forces())
+            self.feet.send(int(round(self.next_feet_t * 1e6)), raw, self.pressure.fault)
+            self.next_feet_t += self.feet_period
+        self.est = self.estimator.sample(self.t, *plant.reference_pose())
+        fc.check_failsafe(self.t)
+        # The companion's state first: the rest overlaps with its computation.
+        fc.emit(self.t, self.est, ("companion",))
+        fc.emit(self.t, self.est, ("gcs",))
+        fc.heartbeat(self.t)
+        self._record(armed)
+        self.ticks += 1
+
+    def _record(self, armed: bool) -> None:
+        pl = self.plant
+        s = pl.state
+        R = quat_to_rot(s.q)
+        tr = pl.last
+        axis_W = R @ pl.a_B
+        beta = dcc = math.nan
+        if pl.surface is not None:
+            n = pl.surface.n_W
+            beta = math.acos(max(-1.0, min(1.0, -float(axis_W @ n))))
+            touching = tr.feet_fn > 0
+            if touching.any():
+                n_B = R.T @ n
+                dcc = float(np.mean(np.abs((pl.cc_B - pl.feet_B[touching]) @ n_B)))
+        p, v, _, w = pl.reference_pose()
+        fa = pl.foot_axis_forces()
+        fax = -float(tr.contact_force_W @ axis_W)
+        self.truth.add(
+            [
+                self.t,
+                *p,
+                *v,
+                *s.q,
+                *w,
+                *tr.feet_fn,
+                *fa,
+                *tr.contact_force_W,
+                fax,
+                *tr.tau_d_W,
+                *tr.feet_sliding,
+                *tr.feet_slip_m,
+                beta,
+                dcc,
+                float(armed),
+                float(self.fc.offboard),
+                float(pl.crashed),
+            ]
+        )
+
+    def wait_for_setpoint(self) -> bool:
+        """Lockstep: wait (servicing links) for the setpoint that echoes the last state."""
+        want = int(round(self.t * 1e6))
+        start = time.monotonic()
+        deadline = start + self.lockstep_timeout
+        link = self.links["companion"]
+        fast = isinstance(link, UdpServerLink)
+        try:
+            while True:
+                # >= want - 999: the compact state pair carries milliseconds only.
+                if self.fc.sp_time_usec >= want - 999:
+                    return True
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                if fast:
+                    # Wake-up latency dominates lockstep speed on this machine: spin on
+                    # non-blocking receives for a short while before blocking in select.
+                    msgs = link.recv_one()
+                    if not msgs and time.monotonic() - start > self.spin_s:
+                        ready, _, _ = select.select((link.sock,), (), (), min(left, 0.02))
+                        msgs = link.recv_one() if ready else None
+                        if msgs is None:
+                            self.service(0.0)
+                            continue
+                    for msg in msgs:
+                        self.fc.handle("companion", msg, self.t)
+                    self._note_setpoints()
+                else:
+                    self.service(min(left, 0.05))
+        finally:
+            self.wait_wall += time.monotonic() - start
+
+    def run(self, duration: float | None = None, stop=lambda: False, on_tick=None) -> None:
+        """Run until ``duration`` s of sim time, or ``stop()`` returns true."""
+        self.wall_start = time.monotonic()
+        wall_t0, sim_t0 = self.wall_start, self.t
+        while not stop() and (duration is None or self.t < duration - 1e-9):
+            lockstep = self.lockstep
+            if not lockstep or self.ticks % 10 == 0:
+                self.service(0.0)  # ground station, feet input; lockstep polls the companion itself
+            if self.autostart:
+                self._autostart()
+            self.tick()
+            if on_tick is not None:
+                on_tick(self)
+            if lockstep:
+                self.lockstep_ticks += 1
+                if not self.wait_for_setpoint():
+                    self.lockstep_misses += 1
+                wall_t0, sim_t0 = time.monotonic(), self.t  # re-anchor real-time pacing
+            else:
+                # Real-time pacing: service the links until the wall clock catches up.
+                while True:
+                    ahead = (self.t - sim_t0) - (time.monotonic() - wall_t0)
+                    if ahead <= 0:
+                        break
+                    self.service(ahead)
+
+    # --------------------------------------------------------------- results
+    def figures(self) -> dict:
+        n_W = self.plant.surface.n_W if self.plant.surface is not None else None
+        out = outcome_figures(self.truth, n_W, self.cfg.limits.slip_distance)
+        wall = time.monotonic() - self.wall_start if self.wall_start else 0.0
+        out.update(
+            crashed=bool(self.plant.crashed),
+            crash_reason=self.plant.crash_reason,
+            sim_time_s=round(self.t, 6),
+            wall_time_s=round(wall, 3),
+            realtime_factor=round(self.t / wall, 2) if wall > 0 else None,
+            lockstep_ticks=self.lockstep_ticks,
+            lockstep_misses=self.lockstep_misses,
+            lockstep_wait_s=round(self.wait_wall, 3),
+            surface_tilt_deg=math.degrees(self.plant.surface_tilt_rad),
+            attitude_bias_deg=self.estimator.bias_deg,
+            fc_events=list(self.fc.events),
+            setpoints_received=self.fc.sp_count,
+            bad_frames={k: link.bad_frames for k, link in self.links.items()},
+        )
+        return out
+
+    def save_truth(self, path: Path) -> Path:
+        n_W = self.plant.surface.n_W if self.plant.surface is not None else np.full(3, np.nan)
+        self.truth.save(
+            path,
+            {
+                "scenario": self.scn.name,
+                "seed": int(self.scn.raw["seed"]),
+                "surface_n_W": n_W,
+                "state_hz": self.state_hz,
+            },
+        )
+        return path
+
+    def close(self) -> None:
+        try:
+            self.sel.close()
+        except Exception:
+            pass
+        for link in self.links.values():
+            link.close()
+        self.feet.close()
+
+
+def mode_name(fc: FakeFlightController) -> str:
+    for k, v in PX4_MAIN.items():
+        if v == fc.main_mode:
+            return k
+    return str(fc.main_mode)
+
+
+__all__ = ["Endpoints", "Harness", "mode_name"]

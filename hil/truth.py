@@ -1,0 +1,128 @@
+"""Ground truth: recorded every state tick, saved as ``truth.npz``, and the
+outcome figures only the harness can know (DESIGN §5.6)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+COLUMNS = (
+    "t",
+    "px",
+    "py",
+    "pz",
+    "vx",
+    "vy",
+    "vz",
+    "qw",
+    "qx",
+    "qy",
+    "qz",
+    "wx",
+    "wy",
+    "wz",
+    "fn1",
+    "fn2",
+    "fn3",
+    "fa1",
+    "fa2",
+    "fa3",
+    "fcx",
+    "fcy",
+    "fcz",
+    "fax",
+    "tdx",
+    "tdy",
+    "tdz",
+    "slide1",
+    "slide2",
+    "slide3",
+    "slip1",
+    "slip2",
+    "slip3",
+    "beta",
+    "dcc",
+    "armed",
+    "offboard",
+    "crashed",
+)
+IDX = {c: i for i, c in enumerate(COLUMNS)}
+
+
+class TruthLog:
+    """Rows of :data:`COLUMNS`, in SI units (``beta`` in rad)."""
+
+    def __init__(self, capacity: int = 1 << 16):
+        self.rows = np.zeros((capacity, len(COLUMNS)))
+        self.n = 0
+
+    def add(self, row) -> None:
+        if self.n == self.rows.shape[0]:
+            self.rows = np.vstack((self.rows, np.zeros_like(self.rows)))
+        self.rows[self.n] = row
+        self.n += 1
+
+    @property
+    def data(self) -> np.ndarray:
+        return self.rows[: self.n]
+
+    def col(self, name: str) -> np.ndarray:
+        return self.data[:, IDX[name]]
+
+    def save(self, path: Path, meta: dict) -> None:
+        np.savez_compressed(
+            path, data=self.data, columns=np.array(COLUMNS), **{k: np.array(v) for k, v in meta.items()}
+        )
+
+
+def outcome_figures(
+    log: TruthLog, n_W: np.ndarray | None, slip_limit_m: float = 0.005, normal_min_n: float = 1.0
+) -> dict:
+    """``slipped``, ``mu_max``, ``impact_speed_m_s``, ``crashed``, ``max_tilt_deg``,
+    ``dcc_final_m``, ``delta`` (ground truth), ``time_first_contact_s``."""
+    d = log.data
+    out = {
+        "slipped": False,
+        "mu_max": None,
+        "impact_speed_m_s": None,
+        "crashed": bool(d[:, IDX["crashed"]].any()) if len(d) else False,
+        "max_tilt_deg": None,
+        "dcc_final_m": None,
+        "delta_truth": None,
+        "time_first_contact_s": None,
+        "slip_max_m": 0.0,
+    }
+    if not len(d) or n_W is None:
+        return out
+    slip = d[:, [IDX["slip1"], IDX["slip2"], IDX["slip3"]]]
+    out["slip_max_m"] = float(slip.max())
+    out["slipped"] = bool(out["slip_max_m"] >= slip_limit_m)
+    fc = d[:, [IDX["fcx"], IDX["fcy"], IDX["fcz"]]]
+    fn = fc @ n_W
+    ft = np.linalg.norm(fc - np.outer(fn, n_W), axis=1)
+    loaded = fn > normal_min_n
+    if loaded.any():
+        out["mu_max"] = float(np.max(ft[loaded] / fn[loaded]))
+    feet_fn = d[:, [IDX["fn1"], IDX["fn2"], IDX["fn3"]]]
+    touching = (feet_fn > 0).any(axis=1)
+    if touching.any():
+        k = int(np.argmax(touching))
+        out["time_first_contact_s"] = float(d[k, IDX["t"]])
+        v = d[max(0, k - 1), [IDX["vx"], IDX["vy"], IDX["vz"]]]
+        out["impact_speed_m_s"] = float(abs(v @ n_W))
+        out["max_tilt_deg"] = float(math.degrees(np.nanmax(d[touching, IDX["beta"]])))
+        last = touching.copy()
+        t_last = d[touching, IDX["t"]].max()
+        last &= d[:, IDX["t"]] >= t_last - 1.0
+        out["dcc_final_m"] = float(np.nanmedian(d[last, IDX["dcc"]]))
+    # delta: per-foot load cells against S_ref = |f_axis| / 3, f_axis from the F/T sensor.
+    fa = d[:, [IDX["fa1"], IDX["fa2"], IDX["fa3"]]]
+    f_axis = np.abs(d[:, IDX["fax"]])
+    ok = loaded & (f_axis > normal_min_n)
+    if ok.any():
+        s_ref = f_axis[ok] / 3.0
+        e = fa[ok] / s_ref[:, None] - 1.0
+        out["delta_truth"] = float(np.mean(np.sqrt(np.mean(e * e, axis=0))))
+    return out
