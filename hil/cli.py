@@ -28,6 +28,10 @@ def _serve(args) -> int:
 
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
+    # Fault switches for tests and demonstrations: SIGUSR1 cuts (and restores) the
+    # companion link both ways, SIGUSR2 unplugs (and replugs) the foot sensors.
+    signal.signal(signal.SIGUSR1, lambda *_: h.toggle_companion_link())
+    signal.signal(signal.SIGUSR2, lambda *_: h.toggle_feet())
     cfg_path = h.write_daemon_config(out / "daemon.yaml", log_dir=str(out / "daemon-logs"))
     ep = h.endpoints()
     ep.daemon_config = str(cfg_path)

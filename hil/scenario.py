@@ -33,6 +33,8 @@ DEFAULTS: dict[str, Any] = {
         "thrust_scale": 1.0,
         "motor_tau": 0.03,
         "prop_radius": 0.165,
+        "foot_protrusion": 0.015,
+        "ee_rim_margin": 0.0075,
     },
     "surface": {
         "present": True,

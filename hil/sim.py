@@ -303,6 +303,16 @@ class Harness:
                         break
                     self.service(ahead)
 
+    # ---------------------------------------------------------------- faults
+    def toggle_companion_link(self) -> None:
+        link = self.links["companion"]
+        link.enabled = not link.enabled
+        self.fc._event(self.t, "companion link " + ("restored" if link.enabled else "cut"))
+
+    def toggle_feet(self) -> None:
+        self.feet.unplugged = not self.feet.unplugged
+        self.fc._event(self.t, "feet " + ("unplugged" if self.feet.unplugged else "plugged in"))
+
     # --------------------------------------------------------------- results
     def figures(self) -> dict:
         n_W = self.plant.surface.n_W if self.plant.surface is not None else None

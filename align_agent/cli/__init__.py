@@ -7,9 +7,9 @@ import sys
 
 from ..conditions import DomainError
 from ..config import ConfigError
-from . import allocate, check, design
+from . import allocate, check, design, gcs, run
 
-SUBCOMMANDS = {"design": design, "check": check, "allocate": allocate}
+SUBCOMMANDS = {"design": design, "check": check, "allocate": allocate, "run": run, "gcs": gcs}
 
 
 class UsageError(Exception):

@@ -127,11 +127,26 @@ class LimitsConfig:
 
 
 @dataclass(frozen=True)
+class SequenceConfig:
+    """Timing of the interaction sequence (s of flight-controller time, m)."""
+
+    tare_time: float  # free-flight window for the foot tare and the observer bias
+    handover_time: float  # z_E motion control faded out over this
+    release_axes_time: float  # passive axes released over this at first contact
+    restore_time: float  # full motion control restored over this (release, abort)
+    align_timeout: float  # CONTACT longer than this without full contact: abort
+    backoff: float  # m, retreat along -a after a release or an abort
+    abort_force_rate: float  # N/s, force ramp-down when aborting
+    contact_lost_time: float  # no foot touching this long after ALIGNED: abort
+
+
+@dataclass(frozen=True)
 class LinksConfig:
     fc: str
     gcs: str | None
     feet_port: str
     feet_baud: int
+    fc_stale_after: float  # s without a state sample: FAULT
 
 
 @dataclass(frozen=True)
@@ -161,6 +176,7 @@ class Config:
     approach: ApproachConfig
     feet: FeetConfig
     limits: LimitsConfig
+    sequence: SequenceConfig
     links: LinksConfig
     mavlink: MavlinkConfig
     logging: LoggingConfig
@@ -180,6 +196,7 @@ def parse(raw: object, source: str = "") -> Config:
         approach=_approach(top.section("approach")),
         feet=_feet(top.section("feet")),
         limits=_limits(top.section("limits")),
+        sequence=_sequence(top.section("sequence")),
         links=_links(top.section("links")),
         mavlink=_mavlink(top.section("mavlink")),
         logging=LoggingConfig(dir=_finish(top.section("logging"), lambda n: n.string("dir", "/var/log/align-agent"))),
@@ -311,7 +328,7 @@ def _contact(n: Node) -> ContactConfig:
 def _force(n: Node) -> ForceConfig:
     f = ForceConfig(
         target=n.number("target", 20.0, gt=0.0),
-        ramp=n.number("ramp", 10.0, gt=0.0),
+        ramp=n.number("ramp", 40.0, gt=0.0),
         kp=n.number("kp", 0.3, ge=0.0, le=10.0),
         ki=n.number("ki", 2.0, ge=0.0),
         integral_limit=n.number("integral_limit", 10.0, ge=0.0),
@@ -394,12 +411,28 @@ def _limits(n: Node) -> LimitsConfig:
     return lim
 
 
+def _sequence(n: Node) -> SequenceConfig:
+    q = SequenceConfig(
+        tare_time=n.number("tare_time", 0.4, gt=0.0, le=10.0),
+        handover_time=n.number("handover_time", 0.5, gt=0.0, le=10.0),
+        release_axes_time=n.number("release_axes_time", 0.1, gt=0.0, le=5.0),
+        restore_time=n.number("restore_time", 0.3, gt=0.0, le=5.0),
+        align_timeout=n.number("align_timeout", 8.0, gt=0.0),
+        backoff=n.number("backoff", 0.15, ge=0.0, le=2.0),
+        abort_force_rate=n.number("abort_force_rate", 100.0, gt=0.0),
+        contact_lost_time=n.number("contact_lost_time", 0.1, gt=0.0),
+    )
+    n.finish()
+    return q
+
+
 def _links(n: Node) -> LinksConfig:
     link = LinksConfig(
         fc=n.string("fc", "udpout:127.0.0.1:14540"),
         gcs=n.string("gcs", None, allow_none=True),
         feet_port=n.string("feet_port", "/dev/ttyUSB0"),
         feet_baud=n.integer("feet_baud", 460800, ge=1200),
+        fc_stale_after=n.number("fc_stale_after", 0.1, gt=0.0, le=5.0),
     )
     n.finish()
     return link

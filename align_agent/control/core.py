@@ -129,6 +129,7 @@ class ControlCore:
             approach_speed=cmd.approach_speed,
             approach_gain=self.cfg.approach.speed_gain,
             h=self.h if self.ind.t == state.t else None,
+            f_ff=0.0 if self.observer.learning_bias else -float(self.a_B @ self.observer.bias[:3]),
         )
         up_B = -state.R_W_B[2, :]
         res = self.allocator.allocate(w_a, up_B)

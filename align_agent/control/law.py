@@ -20,6 +20,8 @@ from ..geometry import vee
 from .dynamics import bias_wrench
 from .state import MotionReference, VehicleState
 
+_ZERO33 = np.zeros((3, 3))
+
 # ---------------------------------------------------------------------------
 # III.B Motion control
 
@@ -196,6 +198,7 @@ class HybridController:
         approach_speed: float | None = None,
         approach_gain: float = 4.0,
         h: np.ndarray | None = None,
+        f_ff: float = 0.0,
     ) -> np.ndarray:
         """Actuation wrench ``w_a`` (6,) for one sample.
 
@@ -203,25 +206,30 @@ class HybridController:
         ``f_ref``: force reference along a (N); ``f_est``: estimated EE force on
         the surface along a (N).  ``approach_speed``: if given (no foot
         touching), the push is speed-limited to it (m/s).  ``h``: ``C v + g``
-        at ``state`` if the caller already has it.
+        at ``state`` if the caller already has it.  ``f_ff`` (N along a):
+        model-error compensation on the released axis (the observer's
+        free-flight bias); without it, z_E has nothing to cancel a thrust or
+        mass mismatch once its position control is released.
         """
         L = self.selection(s_lin, s_ang)
-        lin_mask = L[:3, :3] if s_lin > 0.0 else None
+        # No position integral along released axes, nor at all while the
+        # passive axes are free (it would act about the touching foot).
+        lin_mask = (_ZERO33 if s_ang > 0.0 else L[:3, :3]) if s_lin > 0.0 else None
         w_mot = self.motion.wrench(state, ref, dt, lin_mask)
         if s_lin > 0.0:
             f = self.force.update(f_ref, f_est, dt, integrate=in_contact)
             if approach_speed is not None:
                 v_axis = float(self.a_B @ state.v_B)
                 f = approach_force(f, v_axis, approach_speed, approach_gain, self.mass)
-            f *= s_lin  # bumpless: the force path fades in with the selection
+            self.last_f_axis = f
+            f = s_lin * (f + f_ff)  # bumpless: the force path fades in with the selection
         else:
             self.force.reset()
-            f = 0.0
+            f = self.last_f_axis = 0.0
         w_a = L @ w_mot
         w_a[:3] += f * self.a_B
         if h is None:
             h = bias_wrench(self.mass, self.J, state.v_B, state.w_B, state.R_W_B)
         w_a += h
         self.last_w_mot = w_mot
-        self.last_f_axis = f
         return w_a

@@ -63,7 +63,9 @@ class FeetContact:
         self.feet = [FootState() for _ in range(3)]
 
     def reset(self) -> None:
-        self.feet = [FootState() for _ in range(3)]
+        """Feet off the surface: contact state cleared, cumulative slip kept."""
+        slips = [f.slip_m for f in self.feet]
+        self.feet = [FootState(slip_m=s) for s in slips]
 
     def wrench(self, p_W, v_W, R_W_B, w_B) -> tuple[np.ndarray, np.ndarray]:
         """Total contact force (W, N) and torque about the CoM (B, N m); updates foot states."""
@@ -77,7 +79,7 @@ class FeetContact:
             c_W = p_W + R_W_B @ self.c_B[j]
             depth = self.r - s.distance(c_W)
             if depth <= 0.0:
-                foot.anchor, foot.sliding, foot.f_n = None, False, 0.0
+                foot.anchor, foot.sliding, foot.f_n = None, False, 0.0  # slip_m stays cumulative
                 foot.force_W = np.zeros(3)
                 continue
             r_cp_B = self.c_B[j] - self.r * n_B  # contact point about the CoM

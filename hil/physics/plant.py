@@ -105,7 +105,7 @@ class Plant:
         self.feet_B = foot_points_ref(cfg) - com_true  # contact points, about the true CoM
         self.cc_B = np.asarray(e.position, dtype=float) - com_true
         centres = self.feet_B - e.foot_radius * self.a_B
-        # Hull: rotor hubs and prop tips, and the EE rim behind the feet.
+        # Hull: rotor hubs and prop tips, and the rim of the EE face.
         hull = []
         rp = float(pl["prop_radius"])
         for r, u in zip(self.rotors.r_B, self.rotors.u_B):
@@ -113,13 +113,13 @@ class Plant:
             t2 = np.cross(u, t1)
             hull.append(r)
             hull += [r + rp * (math.cos(k * math.pi / 2) * t1 + math.sin(k * math.pi / 2) * t2) for k in range(4)]
-        rim = e.d_r + 0.015
-        for k in range(6):
-            ang = k * math.pi / 3
+        # The EE face: a disc just enclosing the feet, set back by the feet's protrusion.
+        rim = e.d_r + float(pl["ee_rim_margin"])
+        recess = float(pl["foot_protrusion"])
+        for k in range(12):
+            ang = k * math.pi / 6
             hull.append(
-                self.cc_B
-                - e.foot_radius * self.a_B
-                + rim * (math.cos(ang) * self.E_B[:, 0] + math.sin(ang) * self.E_B[:, 1])
+                self.cc_B - recess * self.a_B + rim * (math.cos(ang) * self.E_B[:, 0] + math.sin(ang) * self.E_B[:, 1])
             )
         self.hull_B = np.array(hull)
         # Initial state and the surface placed relative to the initial EE tip.

@@ -1,9 +1,9 @@
 name: paper-group4
-description: "Paper group 4: |beta| range B [7, 11 deg], mu_S ~ 1.2. Both conditions hold."
+description: "Paper group 4: |beta| range B [7, 11 deg], mu_S ~ 1.2. Both conditions hold (21 N: at 11 deg Condition 2 needs 20.2 N)."
 config: paper-hex
 config_overrides:
   contact: {mu_s: 1.2, beta_max_deg: 11.0}
-  force: {target: 20.0}
+  force: {target: 21.0}
   interlocks: {allow_unsafe: false}
 duration: 60.0
 surface:

@@ -49,7 +49,7 @@ contact:
 
 force:
   target: 20.0                    # N (paper: at least 20 N for Condition 2)
-  ramp: 10.0                      # N/s
+  ramp: 40.0                      # N/s: fast, a lightly loaded foot slips easily
   kp: 0.3
   ki: 2.0                         # 1/s
   integral_limit: 10.0            # N
@@ -89,11 +89,22 @@ limits:
   slip_distance: 0.005            # m
   saturation_time: 0.25           # s
 
+sequence:
+  tare_time: 0.4                  # s: foot tare and observer bias in free flight
+  handover_time: 0.5              # s: z_E motion control faded out
+  release_axes_time: 0.1          # s: passive axes released at first contact
+  restore_time: 0.3               # s: full motion control restored (release, abort)
+  align_timeout: 8.0              # s in CONTACT without full contact: abort
+  backoff: 0.15                   # m: retreat along -a after release or abort
+  abort_force_rate: 100.0         # N/s
+  contact_lost_time: 0.1          # s with no foot after ALIGNED: abort
+
 links:
   fc: "udpout:127.0.0.1:14540"
   gcs: null
   feet_port: "/dev/ttyUSB0"
   feet_baud: 460800
+  fc_stale_after: 0.1             # s without flight-controller state: FAULT
 
 mavlink:
   system_id: 1

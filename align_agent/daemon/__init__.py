@@ -1,0 +1,1 @@
+"""The onboard daemon: links, state machine, and the event loop that runs them."""

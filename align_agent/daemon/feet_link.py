@@ -1,0 +1,160 @@
+"""Foot pressure sensors: the DESIGN §5.3 frame parser, calibration and tare.
+
+Frames (24 bytes, little-endian): sync A5 5A, version u8 = 1, seq u16,
+t_us u32, raw[3] i32, status u8 (bit j = sensor j+1 fault), CRC-16/CCITT-FALSE
+over bytes 2..21.  The parser is pure (bytes in, frames out) and never
+raises on input: garbage is skipped and counted, a bad CRC drops one byte
+and resynchronises.  :class:`FeetPort` is the pyserial edge.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+import fastcrc
+
+SYNC = b"\xa5\x5a"
+FRAME_LEN = 24
+VERSION = 1
+_BODY = struct.Struct("<BHIiiiB")
+_crc = fastcrc.crc16.ibm_3740  # CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF
+
+
+@dataclass(frozen=True)
+class FootFrame:
+    seq: int
+    t_us: int
+    raw: tuple[int, int, int]
+    status: int
+
+
+class FootFrameParser:
+    """Byte stream to frames, with counters of everything dropped."""
+
+    def __init__(self):
+        self.buf = bytearray()
+        self.frames = 0
+        self.bad_crc = 0
+        self.bad_version = 0
+        self.skipped_bytes = 0
+        self.seq_gaps = 0
+        self._last_seq: int | None = None
+
+    def feed(self, data: bytes) -> list[FootFrame]:
+        buf = self.buf
+        buf += data
+        out: list[FootFrame] = []
+        while True:
+            i = buf.find(SYNC)
+            if i < 0:
+                keep = 1 if buf[-1:] == b"\xa5" else 0  # a sync may straddle reads
+                self.skipped_bytes += len(buf) - keep
+                del buf[: len(buf) - keep]
+                break
+            if i:
+                self.skipped_bytes += i
+                del buf[:i]
+            if len(buf) < FRAME_LEN:
+                break
+            body = bytes(buf[2:22])
+            crc = buf[22] | (buf[23] << 8)
+            if _crc(body) != crc:
+                self.bad_crc += 1
+                self.skipped_bytes += 1
+                del buf[:1]  # resynchronise from the next byte
+                continue
+            version, seq, t_us, r1, r2, r3, status = _BODY.unpack(body)
+            del buf[:FRAME_LEN]
+            if version != VERSION:
+                self.bad_version += 1
+                continue
+            if self._last_seq is not None:
+                gap = (seq - self._last_seq - 1) & 0xFFFF
+                if gap and gap < 0x8000:  # a huge "gap" is a reordering or an MCU reset, not loss
+                    self.seq_gaps += gap
+            self._last_seq = seq
+            self.frames += 1
+            out.append(FootFrame(seq, t_us, (r1, r2, r3), status))
+        if len(buf) > 4 * FRAME_LEN:  # cannot happen with the loop above; a bound for safety
+            self.skipped_bytes += len(buf) - FRAME_LEN
+            del buf[: len(buf) - FRAME_LEN]
+        return out
+
+    def counters(self) -> dict:
+        return {"frames": self.frames, "bad_crc": self.bad_crc, "bad_version": self.bad_version,
+                "skipped_bytes": self.skipped_bytes, "seq_gaps": self.seq_gaps}
+
+
+class FootCalibration:
+    """Newtons = ``gain_j (raw_j - offset_j)``; offsets come from a tare.
+
+    A tare averages ``samples`` frames; it is implausible (and the old
+    offsets stay) when a sensor reports a fault, or the spread of a foot's
+    samples exceeds ``max_spread_n`` (the foot is touching or the sensor is
+    noisy).
+    """
+
+    def __init__(self, gains, samples: int, max_spread_n: float):
+        self.gain = tuple(float(g) for g in gains)
+        self.offset: tuple[float, float, float] | None = None
+        self.samples = int(samples)
+        self.max_spread_n = float(max_spread_n)
+        self._acc: list[tuple[int, int, int]] | None = None
+        self.failure = ""
+
+    @property
+    def calibrated(self) -> bool:
+        return self.offset is not None
+
+    @property
+    def taring(self) -> bool:
+        return self._acc is not None
+
+    def start_tare(self) -> None:
+        self._acc = []
+        self.failure = ""
+
+    def add(self, frame: FootFrame) -> None:
+        if self._acc is None:
+            return
+        if frame.status:
+            self._acc = None
+            self.failure = f"sensor fault bits 0x{frame.status:02x}"
+            return
+        self._acc.append(frame.raw)
+        if len(self._acc) >= self.samples:
+            acc, self._acc = self._acc, None
+            cols = list(zip(*acc))
+            for j, c in enumerate(cols):
+                spread = (max(c) - min(c)) * abs(self.gain[j])
+                if spread > self.max_spread_n:
+                    self.failure = f"foot {j + 1} spread {spread:.2f} N > {self.max_spread_n:.2f} N"
+                    return
+            self.offset = tuple(sum(c) / len(c) for c in cols)
+
+    def forces(self, raw) -> tuple[float, float, float]:
+        if self.offset is None:
+            return (0.0, 0.0, 0.0)
+        g, o = self.gain, self.offset
+        return (g[0] * (raw[0] - o[0]), g[1] * (raw[1] - o[1]), g[2] * (raw[2] - o[2]))
+
+
+class FeetPort:
+    """The serial port (pyserial), opened non-blocking."""
+
+    def __init__(self, port: str, baud: int):
+        import serial
+
+        self.ser = serial.Serial(port, baud, timeout=0)
+        self.port = port
+
+    def fileno(self) -> int:
+        return self.ser.fileno()
+
+    def read(self) -> bytes:
+        n = self.ser.in_waiting
+        return self.ser.read(n or 1)
+
+    def close(self) -> None:
+        self.ser.close()

@@ -1,0 +1,33 @@
+"""Condition interlocks for PUSH (DESIGN §5.2): pure checks with the numbers."""
+
+from __future__ import annotations
+
+import math
+
+from .. import conditions as cond
+from ..config.model import Config
+
+
+def push_denial(cfg: Config, force_n: float) -> str | None:
+    """Why a push of ``force_n`` (N) must be denied, or None when allowed.
+
+    Condition 1 depends on the configured friction, Condition 2 on the
+    asked force.  ``interlocks.allow_unsafe`` lifts both (as the paper's
+    deliberate failure experiments did); the limit on ``limits.max_force``
+    always applies.
+    """
+    if not math.isfinite(force_n) or force_n <= 0.0:
+        return f"PUSH denied: force must be > 0 N, asked {force_n:.1f} N"
+    if force_n > cfg.limits.max_force:
+        return f"PUSH denied: {force_n:.1f} N exceeds limits.max_force {cfg.limits.max_force:.1f} N"
+    if cfg.interlocks.allow_unsafe:
+        return None
+    c = cfg.contact
+    beta = math.radians(c.beta_max_deg)
+    if not cond.condition1(beta, c.mu_s, c.eta):
+        return (f"PUSH denied: Condition 1 needs mu_S >= {cond.min_mu_s(beta, c.eta):.2f}, "
+                f"configured {c.mu_s:.2f}")
+    if not cond.condition2(force_n, beta, cfg.end_effector.d_r, c.tau_d_max):
+        need = cond.min_force(beta, cfg.end_effector.d_r, c.tau_d_max)
+        return f"PUSH denied: Condition 2 needs >= {need:.1f} N, asked {force_n:.1f} N"
+    return None

@@ -1,0 +1,337 @@
+"""The daemon: one single-threaded event loop (DESIGN §9 on the GIL).
+
+Each new flight-controller state sample runs one control cycle:
+observer and contact indicators -> state machine -> hybrid law ->
+allocation -> one SET_ACTUATOR_CONTROL_TARGET echoing the sample's
+``time_usec``.  Foot frames are read before the state in the same wake-up.
+Telemetry, heartbeats and staleness checks run on the monotonic clock at
+their own rates; nothing in the cycle's path waits.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import selectors
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..config.model import Config
+from ..control.core import ControlCore
+from .feet_link import FeetPort, FootCalibration, FootFrameParser
+from .mavlink_io import (
+    CMD_ABORT,
+    CMD_ENABLE,
+    CMD_PUSH,
+    CMD_RELEASE,
+    CMD_SETPOINT,
+    COMPONENT,
+    FC_COMPONENT,
+    M,
+    StateDecoder,
+    fc_mode,
+    link_fd,
+    open_link,
+    send_statustext,
+)
+from .state_machine import INTERACTION, UNSUPPORTED, Inputs, Machine, Request, S
+
+log = logging.getLogger("align_agent")
+
+TELEMETRY_HZ = 20.0
+_CMD_KIND = {CMD_PUSH: "push", CMD_RELEASE: "release", CMD_ABORT: "abort", CMD_SETPOINT: "setpoint"}
+
+
+class Daemon:
+    def __init__(self, cfg: Config, log_dir: str | None = None):
+        self.cfg = cfg
+        self.core = ControlCore(cfg)
+        self.sm = Machine(cfg, self.core.a_B)
+        self.sysid = cfg.mavlink.system_id
+        self.log_dir = Path(log_dir or cfg.logging.dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.pushes = open(self.log_dir / "pushes.jsonl", "a", buffering=1)
+        self.fc = open_link(cfg.links.fc, self.sysid)
+        self.gcs = open_link(cfg.links.gcs, self.sysid) if cfg.links.gcs else None
+        self.links = [c for c in (self.fc, self.gcs) if c is not None]
+        self.decoder = StateDecoder()
+        self.parser = FootFrameParser()
+        fc = cfg.feet
+        self.calib = FootCalibration(fc.gain_n_per_count, fc.tare_samples, fc.tare_max_spread_n)
+        self.calib.start_tare()  # the first tare at start-up, so forces read sensibly at once
+        self.feet: FeetPort | None = None
+        self.feet_last = -math.inf  # monotonic time of the last good frame
+        self.feet_raw = (0, 0, 0)
+        self.feet_status = 0
+        self.feet_retry = 0.0
+        self.sel = selectors.DefaultSelector()
+        self.sel.register(link_fd(self.fc), selectors.EVENT_READ, self.fc)
+        if self.gcs is not None:
+            self.sel.register(link_fd(self.gcs), selectors.EVENT_READ, self.gcs)
+        self._open_feet()
+        self.armed = self.offboard = False
+        self.state_last = -math.inf  # monotonic time of the last state sample
+        self.last_state = None
+        self.request: tuple | None = None  # (Request, command id, conn, src sys, src comp)
+        self.sigterm = False
+        self.running = True
+        self.tare_failed = ""
+        self.cycles = 0
+        self.missed = 0
+        self.bad_commands = 0
+        self.next_hb = 0.0
+        self.next_tm = 0.0
+        self.next_interval_req = 0.0
+        self.out = None
+        self.controls = [0.0] * 8
+
+    # -------------------------------------------------------------- set-up
+    def _open_feet(self) -> None:
+        try:
+            self.feet = FeetPort(self.cfg.links.feet_port, self.cfg.links.feet_baud)
+            self.sel.register(self.feet.fileno(), selectors.EVENT_READ, "feet")
+            log.info("foot sensors on %s", self.cfg.links.feet_port)
+        except Exception as e:  # a missing adapter is a state, not a crash
+            self.feet = None
+            log.warning("cannot open foot sensors %s: %s", self.cfg.links.feet_port, e)
+
+    def _close_feet(self, why: str) -> None:
+        if self.feet is not None:
+            try:
+                self.sel.unregister(self.feet.fileno())
+            except Exception:
+                pass
+            self.feet.close()
+            self.feet = None
+            log.warning("foot sensor link lost: %s", why)
+
+    # ---------------------------------------------------------------- run
+    def run(self) -> int:
+        signal.signal(signal.SIGTERM, self._on_signal)
+        signal.signal(signal.SIGINT, self._on_signal)
+        log.info("align-agent up: system %d component %d, fc %s", self.sysid, COMPONENT, self.cfg.links.fc)
+        while self.running:
+            now = time.monotonic()
+            self._timers(now)
+            events = self.sel.select(0.01)
+            latest = None
+            # Feet first: a state sample in the same wake-up must see this foot data.
+            for key, _ in events:
+                if key.data == "feet":
+                    self._read_feet()
+            for key, _ in events:
+                if key.data != "feet":
+                    latest = self._read_mavlink(key.data, latest)
+            if latest is not None:
+                self._cycle(*latest)
+            elif self.last_state is not None and time.monotonic() - self.state_last > self.cfg.links.fc_stale_after:
+                self._step_without_state()
+            elif self.request is not None and self.last_state is None:
+                self._reject_pending("no flight-controller state yet")
+        self.pushes.close()
+        log.info("align-agent stopped after %d cycles (%d state samples skipped)", self.cycles, self.missed)
+        return 0
+
+    def _on_signal(self, signum, frame) -> None:
+        self.sigterm = True
+        if self.sm.state not in INTERACTION:
+            self.running = False
+
+    # -------------------------------------------------------------- inputs
+    def _read_feet(self) -> None:
+        try:
+            data = self.feet.read()
+        except Exception as e:
+            self._close_feet(str(e))
+            return
+        for fr in self.parser.feed(data):
+            self.calib.add(fr)
+            self.feet_raw, self.feet_status = fr.raw, fr.status
+            self.feet_last = time.monotonic()
+        if self.calib.failure:
+            self.tare_failed, self.calib.failure = self.calib.failure, ""
+
+    def _read_mavlink(self, conn, latest):
+        for _ in range(1000):  # bounded: a flood cannot starve the loop
+            try:
+                msg = conn.recv_msg()
+            except Exception:  # robust parsing is on; this is a transport error
+                break
+            if msg is None:
+                break
+            typ = msg.get_type()
+            if typ == "BAD_DATA":
+                continue
+            if conn is self.fc and msg.get_srcComponent() == FC_COMPONENT:
+                if typ == "HEARTBEAT" and msg.autopilot != M.MAV_AUTOPILOT_INVALID:
+                    self.armed, self.offboard = fc_mode(msg)
+                    continue
+                s = self.decoder.decode(msg)
+                if s is not None:
+                    if latest is not None:
+                        self.missed += 1
+                    latest = s
+                    continue
+            if typ == "COMMAND_LONG":
+                self._on_command(conn, msg)
+        return latest
+
+    def _on_command(self, conn, msg) -> None:
+        if msg.target_system != self.sysid or msg.target_component != COMPONENT:
+            return
+        src = msg.get_srcSystem()
+        if src not in self.cfg.mavlink.gcs_system_ids:
+            self.bad_commands += 1
+            log.warning("command %d from system %d ignored: not in mavlink.gcs_system_ids", msg.command, src)
+            return
+        c = msg.command
+        if c == CMD_ENABLE:
+            req = Request("enable" if msg.param1 >= 0.5 else "disable")
+        elif c == CMD_PUSH:
+            req = Request("push", force=_finite(msg.param1), ramp=_finite(msg.param2), hold=_finite(msg.param3))
+        elif c in (CMD_RELEASE, CMD_ABORT):
+            req = Request(_CMD_KIND[c])
+        elif c == CMD_SETPOINT:
+            req = Request("setpoint", xyz=(msg.param1, msg.param2, msg.param3), yaw=msg.param4)
+        else:
+            conn.mav.command_ack_send(c, UNSUPPORTED, 0, 0, src, msg.get_srcComponent())
+            return
+        if self.request is not None and self.request[1] == c:
+            return  # a retry of the pending one: one answer will come
+        if self.request is not None:
+            self._answer(self.request, 1, "busy: another command pending")  # TEMPORARILY_REJECTED
+        self.request = (req, c, conn, src, msg.get_srcComponent())
+
+    # --------------------------------------------------------------- cycle
+    def _feet_ok(self, now: float) -> bool:
+        return (self.feet is not None and self.calib.calibrated and self.feet_status == 0
+                and now - self.feet_last <= self.cfg.feet.stale_after)
+
+    def _cycle(self, time_usec: int, st) -> None:
+        now = time.monotonic()
+        self.state_last = now
+        self.last_state = (time_usec, st)
+        core = self.core
+        feet_n = np.array(self.calib.forces(self.feet_raw))
+        ind = core.sense(st, feet_n)
+        req = self.request
+        inp = Inputs(
+            t=st.t, state=st, ind=ind, fc_ok=True, armed=self.armed, offboard=self.offboard,
+            feet_ok=self._feet_ok(now), saturated=bool(core.last is not None and core.last.saturated),
+            request=req[0] if req else None, sigterm=self.sigterm, tare_failed=self.tare_failed,
+            f_cmd=core.law.last_f_axis,
+        )
+        self.tare_failed = ""
+        out = self.sm.step(inp)
+        if out.stream:
+            res = core.act(st, out.cmd)
+            controls = self.controls
+            n = res.command.shape[0]
+            controls[:n] = res.command.tolist()
+            self.fc.mav.set_actuator_control_target_send(time_usec, 0, self.sysid, FC_COMPONENT, controls)
+            if res.servo is not None:
+                servo = res.servo.tolist() + [0.0] * (8 - n)
+                self.fc.mav.set_actuator_control_target_send(time_usec, 1, self.sysid, FC_COMPONENT, servo)
+        self.cycles += 1
+        self._after_step(out)
+
+    def _step_without_state(self) -> None:
+        """No fresh state: let the machine see the stale link (FAULT, stop streaming)."""
+        time_usec, st = self.last_state
+        inp = Inputs(t=st.t, state=st, ind=self.core.ind, fc_ok=False, armed=self.armed, offboard=self.offboard,
+                     feet_ok=self._feet_ok(time.monotonic()),
+                     request=self.request[0] if self.request else None, sigterm=self.sigterm)
+        self._after_step(self.sm.step(inp))
+
+    def _after_step(self, out) -> None:
+        self.out = out
+        if self.request is not None and out.ack is not None:
+            self._answer(self.request, *out.ack)
+            self.request = None
+        for ev in out.events:
+            log.info("%s", ev.text)
+            self._statustext(ev.severity, ev.text)
+        if out.tare:
+            self.calib.start_tare()
+        if out.bias == "start":
+            self.core.observer.start_bias()
+        elif out.bias == "freeze":
+            self.core.observer.freeze_bias()
+        if out.reset_contact:
+            self.core.feet.reset()
+            self.core.slip.reset()
+            self.core.delta.reset()
+        if out.push_record is not None:
+            rec = dict(out.push_record, delta=_num(self.core.delta.delta()))
+            self.pushes.write(json.dumps(rec) + "\n")
+        if out.exit:
+            self.running = False
+
+    def _answer(self, req, result: int, text: str) -> None:
+        _, cmd, conn, src, comp = req
+        conn.mav.command_ack_send(cmd, result, 0, 0, src, comp)
+        if text:
+            log.info("command %d from %d: result %d: %s", cmd, src, result, text)
+            send_statustext(conn, 4 if result else 6, text)
+
+    def _reject_pending(self, why: str) -> None:
+        self._answer(self.request, 1, f"rejected: {why}")
+        self.request = None
+
+    # --------------------------------------------------------------- timers
+    def _timers(self, now: float) -> None:
+        if now >= self.next_hb:
+            self.next_hb = now + 1.0
+            for c in self.links:
+                c.mav.heartbeat_send(M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID, 0,
+                                     int(self.sm.state), M.MAV_STATE_ACTIVE)
+        if now >= self.next_tm and self.last_state is not None:
+            self.next_tm = now + 1.0 / TELEMETRY_HZ
+            self._telemetry()
+        if now >= self.next_interval_req and now - self.state_last > 1.0:
+            # Ask for the state stream until it flows (and again if it stops).
+            self.next_interval_req = now + 2.0
+            self.fc.mav.command_long_send(self.sysid, FC_COMPONENT, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
+                                          M.MAVLINK_MSG_ID_ODOMETRY, 1e6 / self.cfg.control.state_rate_hz,
+                                          0, 0, 0, 0, 0)
+        if self.feet is None and now >= self.feet_retry:
+            self.feet_retry = now + 1.0
+            self._open_feet()
+
+    def _telemetry(self) -> None:
+        ind = self.core.ind
+        t_ms = int(ind.t * 1000) & 0xFFFFFFFF
+        vals = (
+            (b"f_ref", self.sm.f_ref),
+            (b"f_est", ind.f_est),
+            (b"n_contact", float(ind.n_contact)),
+            (b"beta_deg", math.degrees(ind.beta)),
+            (b"dcc_mm", ind.dcc * 1000.0),
+            (b"delta", self.core.delta.delta()),
+        )
+        for c in self.links:
+            for name, v in vals:
+                c.mav.named_value_float_send(t_ms, name, float(v))
+
+    def _statustext(self, severity: int, text: str) -> None:
+        for c in self.links:
+            send_statustext(c, severity, text)
+
+    def status(self) -> dict:
+        return {"state": self.sm.state.name, "cycles": self.cycles, "missed": self.missed,
+                "feet": self.parser.counters(), "bad_state": self.decoder.bad, "bad_commands": self.bad_commands}
+
+
+def _finite(x: float) -> float:
+    return x if math.isfinite(x) else 0.0
+
+
+def _num(x: float):
+    return x if math.isfinite(x) else None
+
+
+__all__ = ["Daemon", "S"]

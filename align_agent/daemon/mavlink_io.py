@@ -1,0 +1,127 @@
+"""MAVLink edge of the daemon: connections, state decoding, and what it sends.
+
+``MAVLINK20`` is set before pymavlink is imported (DESIGN §9).  One
+connection object per link, used from the single control thread only.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+
+os.environ["MAVLINK20"] = "1"
+
+import numpy as np  # noqa: E402
+from pymavlink import mavutil  # noqa: E402
+
+from ..control.state import VehicleState  # noqa: E402
+from ..geometry import quat_to_rot  # noqa: E402
+
+M = mavutil.mavlink
+COMPONENT = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
+FC_COMPONENT = 1
+PX4_OFFBOARD = 6
+
+# ALIGN_* commands (DESIGN §5.2).
+CMD_ENABLE, CMD_PUSH, CMD_RELEASE, CMD_ABORT, CMD_SETPOINT = 31010, 31011, 31012, 31013, 31014
+
+
+def open_link(url: str, sysid: int):
+    """A pymavlink connection for ``url`` as the daemon's component."""
+    conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=COMPONENT, dialect="common",
+                                      autoreconnect=True)
+    conn.mav.robust_parsing = True
+    return conn
+
+
+def link_fd(conn) -> int:
+    port = getattr(conn, "port", None)
+    if port is not None and hasattr(port, "fileno"):
+        return port.fileno()
+    return conn.fd
+
+
+class StateDecoder:
+    """ODOMETRY (either velocity frame) or the ATTITUDE_QUATERNION + LOCAL_POSITION_NED pair
+    to ``(time_usec, VehicleState)``; rejects non-finite samples (counted)."""
+
+    def __init__(self):
+        self.bad = 0
+        self._lpn = None
+
+    def decode(self, msg):
+        typ = msg.get_type()
+        if typ == "ODOMETRY":
+            vals = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed, msg.yawspeed, *msg.q)
+            if not all(math.isfinite(v) for v in vals):
+                self.bad += 1
+                return None
+            try:
+                R = quat_to_rot(msg.q)
+            except ValueError:
+                self.bad += 1
+                return None
+            v = np.array((msg.vx, msg.vy, msg.vz))
+            if msg.child_frame_id == M.MAV_FRAME_BODY_FRD:
+                v_B = v
+            elif msg.child_frame_id in (M.MAV_FRAME_LOCAL_NED, 0):
+                v_B = R.T @ v
+            else:
+                self.bad += 1
+                return None
+            st = VehicleState(msg.time_usec * 1e-6, np.array((msg.x, msg.y, msg.z)), v_B, R,
+                              np.array((msg.rollspeed, msg.pitchspeed, msg.yawspeed)))
+            return msg.time_usec, st
+        if typ == "LOCAL_POSITION_NED":
+            self._lpn = msg
+            return None
+        if typ == "ATTITUDE_QUATERNION":
+            lpn = self._lpn
+            if lpn is None:
+                return None
+            q = (msg.q1, msg.q2, msg.q3, msg.q4)
+            vals = (*q, msg.rollspeed, msg.pitchspeed, msg.yawspeed, lpn.x, lpn.y, lpn.z, lpn.vx, lpn.vy, lpn.vz)
+            if not all(math.isfinite(v) for v in vals):
+                self.bad += 1
+                return None
+            try:
+                R = quat_to_rot(q)
+            except ValueError:
+                self.bad += 1
+                return None
+            t_usec = msg.time_boot_ms * 1000
+            st = VehicleState.from_world_velocity(t_usec * 1e-6, (lpn.x, lpn.y, lpn.z), (lpn.vx, lpn.vy, lpn.vz), R,
+                                                  (msg.rollspeed, msg.pitchspeed, msg.yawspeed))
+            return t_usec, st
+        return None
+
+
+def fc_mode(hb) -> tuple[bool, bool]:
+    """(armed, offboard) from a PX4 HEARTBEAT."""
+    armed = bool(hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
+    offboard = bool(hb.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) and (
+        (hb.custom_mode >> 16) & 0xFF) == PX4_OFFBOARD
+    return armed, offboard
+
+
+_text_ids = itertools.count(1)
+
+
+def send_statustext(conn, severity: int, text: str) -> None:
+    """STATUSTEXT, chunked (MAVLink 2 ``id``/``chunk_seq``) when longer than 50 characters."""
+    data = text.encode("utf-8", errors="replace")
+    if len(data) <= 50:
+        conn.mav.statustext_send(severity, data)
+        return
+    msg_id = next(_text_ids) % 65535 + 1
+    chunks = [data[i : i + 50] for i in range(0, len(data), 50)]
+    for k, c in enumerate(chunks):
+        conn.mav.statustext_send(severity, c, msg_id, k)
+    if len(chunks[-1]) == 50:  # a terminating empty chunk marks the end
+        conn.mav.statustext_send(severity, b"", msg_id, len(chunks))
+
+
+def statustext_join(msgs) -> str:
+    """Reassemble one chunked STATUSTEXT from its messages (for ground-station tools)."""
+    return b"".join(m.text.encode() if isinstance(m.text, str) else m.text for m in msgs).decode(errors="replace")

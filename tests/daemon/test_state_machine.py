@@ -1,0 +1,415 @@
+"""The state machine as a pure step function: every transition and abort."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from align_agent.config import load_config
+from align_agent.control.core import Indicators
+from align_agent.control.state import VehicleState
+from align_agent.daemon.state_machine import (
+    ACCEPTED,
+    DENIED,
+    TEMPORARILY_REJECTED,
+    UNSUPPORTED,
+    Inputs,
+    Machine,
+    Request,
+    S,
+)
+from align_agent.geometry import euler_to_rot
+
+DT = 0.002
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config("paper-hex")
+
+
+class Drive:
+    """Feeds the machine samples on the flight-controller clock (no real clock anywhere)."""
+
+    def __init__(self, cfg, **cfg_patch):
+        if cfg_patch:
+            cfg = dataclasses.replace(cfg, **cfg_patch)
+        self.cfg = cfg
+        self.m = Machine(cfg, np.array([0.0, 0.0, -1.0]))
+        self.t = 0.0
+        self.p = np.array([0.0, 0.0, -2.0])
+        self.R = np.eye(3)
+        self.ind = Indicators()
+        self.base = dict(armed=True, offboard=True, feet_ok=True, fc_ok=True)
+        self.outs = []
+
+    def step(self, request=None, **kw):
+        st = VehicleState(self.t, self.p.copy(), np.zeros(3), self.R, np.zeros(3))
+        self.ind.t = self.t
+        inp = Inputs(t=self.t, state=st, ind=self.ind, request=request, **{**self.base, **kw})
+        out = self.m.step(inp)
+        self.outs.append(out)
+        self.t += DT
+        return out
+
+    def run(self, seconds, **kw):
+        out = None
+        for _ in range(int(round(seconds / DT))):
+            out = self.step(**kw)
+        return out
+
+    def contact(self, n, **kw):
+        self.ind.n_contact = n
+        for k, v in kw.items():
+            setattr(self.ind, k, v)
+
+    @property
+    def state(self):
+        return self.m.state
+
+    def events(self):
+        return [e.text for o in self.outs for e in o.events]
+
+    def to_free_flight(self):
+        self.step(armed=False, offboard=False)
+        assert self.state == S.IDLE
+        self.step()
+        assert self.state == S.FREE_FLIGHT
+
+    def to_handover(self):
+        self.to_free_flight()
+        out = self.step(Request("enable"))
+        assert out.ack == (ACCEPTED, "") and self.state == S.HANDOVER and out.tare and out.bias == "start"
+        out = self.run(self.cfg.sequence.tare_time + self.cfg.sequence.handover_time + 0.05)
+        assert self.m.s_lin == pytest.approx(1.0)
+
+    def to_approach(self, force=0.0):
+        self.to_handover()
+        out = self.step(Request("push", force=force))
+        assert out.ack[0] == ACCEPTED, out.ack
+        assert self.state == S.APPROACH
+
+    def to_aligned(self):
+        self.to_approach()
+        self.run(0.3)
+        self.contact(1, v_axis=0.12)
+        self.step()
+        assert self.state == S.CONTACT
+        self.run(0.3)
+        self.contact(3)
+        self.step()
+        assert self.state == S.ALIGNED
+
+
+def test_boot_waits_for_feet_then_idle_then_free_flight(cfg):
+    d = Drive(cfg)
+    d.step(feet_ok=False, armed=False, offboard=False)
+    assert d.state == S.BOOT
+    out = d.step(armed=False, offboard=False)
+    assert d.state == S.IDLE and out.stream  # IDLE streams a hold so offboard can start
+    d.step(armed=True, offboard=False)
+    assert d.state == S.IDLE
+    d.step()
+    assert d.state == S.FREE_FLIGHT
+    d.step(offboard=False)
+    assert d.state == S.IDLE
+
+
+def test_idle_reference_follows_the_vehicle(cfg):
+    d = Drive(cfg)
+    d.step(armed=False, offboard=False)
+    d.p = np.array([1.0, 2.0, -3.0])
+    out = d.step(armed=False, offboard=False)
+    np.testing.assert_allclose(out.cmd.ref.p_W, d.p)
+
+
+@pytest.mark.parametrize("kind", ["push", "release", "enable", "setpoint", "disable"])
+def test_commands_in_idle_are_temporarily_rejected(cfg, kind):
+    d = Drive(cfg)
+    d.step(armed=False, offboard=False)
+    out = d.step(Request(kind, xyz=(0, 0, -2)), armed=False, offboard=False)
+    assert out.ack[0] == TEMPORARILY_REJECTED
+
+
+def test_push_before_enable_is_temporarily_rejected(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    assert d.step(Request("push", force=20)).ack[0] == TEMPORARILY_REJECTED
+
+
+def test_handover_is_bumpless_at_zero_force(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    d.step(Request("enable"))
+    s_lins = []
+    for _ in range(int((cfg.sequence.tare_time + cfg.sequence.handover_time) / DT) + 10):
+        out = d.step()
+        assert out.cmd.f_ref == 0.0 and out.cmd.s_ang == 0.0  # attitude held, no force
+        s_lins.append(out.cmd.s_lin)
+    assert s_lins[0] == 0.0 and s_lins[-1] == 1.0
+    assert max(np.diff(s_lins)) <= DT / cfg.sequence.handover_time + 1e-12  # a ramp, not a step
+    assert any(o.bias == "freeze" for o in d.outs)
+
+
+def test_enable_is_idempotent_and_disable_returns(cfg):
+    d = Drive(cfg)
+    d.to_handover()
+    assert d.step(Request("enable")).ack == (ACCEPTED, "")
+    assert d.state == S.HANDOVER
+    assert d.step(Request("disable")).ack == (ACCEPTED, "")
+    assert d.state == S.FREE_FLIGHT
+
+
+def test_enable_denied_when_parameters_differ(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    out = d.step(Request("enable"), params_ok=False, params_note="COM_OF_LOSS_T 2 != 0.5")
+    assert out.ack[0] == DENIED and "COM_OF_LOSS_T" in out.ack[1]
+    assert d.state == S.FREE_FLIGHT
+
+
+def test_implausible_tare_returns_to_free_flight(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    d.step(Request("enable"))
+    d.step(tare_failed="foot 2 spread 3 N")
+    assert d.state == S.FREE_FLIGHT
+    assert any("tare implausible" in e for e in d.events())
+
+
+def test_push_denied_with_condition2_numbers(cfg):
+    d = Drive(cfg)
+    d.to_handover()
+    out = d.step(Request("push", force=5.0))
+    assert out.ack[0] == DENIED
+    assert out.ack[1] == "PUSH denied: Condition 2 needs >= 19.4 N, asked 5.0 N"
+    assert d.state == S.HANDOVER
+
+
+def test_push_denied_for_friction_and_allowed_when_unsafe(cfg):
+    contact = dataclasses.replace(cfg.contact, mu_s=0.1)
+    d = Drive(cfg, contact=contact)
+    d.to_handover()
+    out = d.step(Request("push", force=20.0))
+    assert out.ack[0] == DENIED and "Condition 1 needs mu_S >= 0.53" in out.ack[1]
+    unsafe = dataclasses.replace(cfg.interlocks, allow_unsafe=True)
+    d = Drive(cfg, contact=contact, interlocks=unsafe)
+    d.to_handover()
+    assert d.step(Request("push", force=5.0)).ack[0] == ACCEPTED
+    assert d.state == S.APPROACH
+
+
+def test_push_over_max_force_denied_even_when_unsafe(cfg):
+    d = Drive(cfg, interlocks=dataclasses.replace(cfg.interlocks, allow_unsafe=True))
+    d.to_handover()
+    out = d.step(Request("push", force=cfg.limits.max_force + 1))
+    assert out.ack[0] == DENIED and "max_force" in out.ack[1]
+
+
+def test_approach_keeps_attitude_and_limits_speed(cfg):
+    d = Drive(cfg)
+    d.to_approach()
+    out = d.run(0.2)
+    assert out.cmd.s_ang == 0.0 and out.cmd.s_lin == 1.0
+    assert out.cmd.approach_speed == cfg.approach.speed
+    assert 0.0 < out.cmd.f_ref <= cfg.force.target
+
+
+def test_first_contact_releases_passive_axes_and_records_impact(cfg):
+    d = Drive(cfg)
+    d.to_approach()
+    d.run(0.5)
+    d.contact(1, v_axis=0.14)
+    out = d.step(f_cmd=1.5)
+    assert d.state == S.CONTACT
+    assert out.cmd.approach_speed is None
+    assert d.m.f_ref <= 1.5 + cfg.force.ramp * DT + 1e-9  # force ramps on from what was applied
+    out = d.run(cfg.sequence.release_axes_time + 0.01)
+    assert out.cmd.s_ang == pytest.approx(1.0)
+    assert d.m.push["impact_speed_m_s"] == pytest.approx(0.14)
+
+
+def test_bounce_goes_back_to_approach_with_attitude_held(cfg):
+    d = Drive(cfg)
+    d.to_approach()
+    d.contact(1)
+    d.step()
+    d.contact(0)
+    out = d.run(cfg.sequence.contact_lost_time + 0.01)
+    assert d.state == S.APPROACH and "bounced off" in d.events()[-1]
+    out = d.run(cfg.sequence.release_axes_time + 0.01)
+    assert out.cmd.s_ang == 0.0
+
+
+def test_aligned_then_release_back_to_free_flight(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    out = d.run(1.0)
+    assert out.cmd.f_ref == pytest.approx(cfg.force.target)
+    assert d.step(Request("release")).ack == (ACCEPTED, "")
+    assert d.state == S.RELEASING
+    assert d.step(Request("release")).ack == (ACCEPTED, "")  # a retry
+    out = d.run(cfg.force.target / cfg.force.ramp + 0.05)
+    assert out.cmd.f_ref == 0.0
+    d.contact(0)
+    out = d.run(2 * cfg.sequence.restore_time + 0.05)
+    assert d.state == S.FREE_FLIGHT
+    assert out.cmd.s_lin == 0.0 and out.cmd.s_ang == 0.0
+    rec = next(o.push_record for o in d.outs if o.push_record)
+    assert rec["end_reason"] == "release" and rec["time_to_aligned_s"] > 0
+
+
+def test_release_backs_off_along_the_axis_with_the_free_flight_attitude(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.R = euler_to_rot(0.05, 0.0, 0.0)  # the surface tilted the vehicle
+    out = d.step(Request("release"))
+    # a_B = -z_B: backing off means +z in NED (down), by sequence.backoff.
+    assert out.cmd.ref.p_W[2] - d.p[2] == pytest.approx(cfg.sequence.backoff, rel=0.01)
+    np.testing.assert_allclose(out.cmd.ref.R_W_B, np.eye(3), atol=1e-12)
+
+
+def test_hold_time_releases_by_itself(cfg):
+    d = Drive(cfg)
+    d.to_handover()
+    d.step(Request("push", force=20.0, hold=0.5))
+    d.contact(3)
+    d.run(0.1)
+    assert d.state == S.ALIGNED
+    d.run(0.5)
+    assert d.state == S.RELEASING
+
+
+@pytest.mark.parametrize(
+    ("state_setup", "indicators", "inputs", "reason"),
+    [
+        ("aligned", {"slipped": True}, {}, "slip"),
+        ("aligned", {"tilt": math.radians(20)}, {}, "tilt"),
+        ("aligned", {"f_est": 45.0}, {}, "over-force"),
+        ("aligned", {}, {"feet_ok": False}, "feet-stale"),
+        ("contact", {"slipped": True}, {}, "slip"),
+    ],
+)
+def test_abort_triggers(cfg, state_setup, indicators, inputs, reason):
+    d = Drive(cfg)
+    if state_setup == "aligned":
+        d.to_aligned()
+    else:
+        d.to_approach()
+        d.contact(1)
+        d.step()
+    d.contact(d.ind.n_contact, **indicators)
+    d.step(**inputs)
+    assert d.state == S.ABORTING and d.m.reason == reason
+    assert any(reason in e for e in d.events())
+
+
+def test_contact_lost_after_aligned_aborts(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.contact(0)
+    d.run(cfg.sequence.contact_lost_time + 0.01)
+    assert d.state == S.ABORTING and d.m.reason == "contact-lost"
+
+
+def test_sustained_saturation_aborts_but_a_short_one_does_not(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.run(cfg.limits.saturation_time / 2, saturated=True)
+    d.step()
+    assert d.state == S.ALIGNED
+    d.run(cfg.limits.saturation_time + 0.01, saturated=True)
+    assert d.state == S.ABORTING and d.m.reason == "saturation"
+
+
+def test_gcs_abort_and_abort_completes(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    assert d.step(Request("abort")).ack == (ACCEPTED, "")
+    assert d.state == S.ABORTING
+    out = d.run(0.5)
+    assert out.cmd.f_ref == 0.0
+    d.contact(0)
+    d.run(0.5)
+    assert d.state == S.FREE_FLIGHT
+
+
+def test_no_contact_within_the_approach_distance_aborts(cfg):
+    d = Drive(cfg)
+    d.to_approach()
+    d.p = d.p + np.array([0.0, 0.0, -(cfg.approach.max_distance + 0.01)])  # moved up, along a
+    d.step()
+    assert d.state == S.ABORTING and d.m.reason == "no-contact"
+
+
+def test_align_timeout(cfg):
+    d = Drive(cfg)
+    d.to_approach()
+    d.contact(2)
+    d.run(cfg.sequence.align_timeout + 0.01)
+    assert d.state == S.ABORTING and d.m.reason == "align-timeout"
+
+
+def test_fc_stale_faults_stops_streaming_and_recovers_when_fc_took_over(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    out = d.step(fc_ok=False)
+    assert d.state == S.FAULT and not out.stream
+    assert not d.step(offboard=True).stream  # state back but still in offboard: stay out
+    d.step(offboard=False)
+    assert d.state == S.IDLE
+
+
+def test_fc_leaving_offboard_ends_interaction(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(offboard=False)
+    assert d.state == S.IDLE
+    assert any(o.push_record and o.push_record["end_reason"] == "fc-mode" for o in d.outs)
+
+
+def test_sigterm_while_touching_releases_first_then_exits(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    out = d.step(sigterm=True)
+    assert d.state == S.RELEASING and not out.exit
+    d.contact(0)
+    out = d.run(3.0, sigterm=True)
+    assert d.state == S.FREE_FLIGHT and out.exit
+
+
+def test_sigterm_in_free_flight_exits_at_once(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    assert d.step(sigterm=True).exit
+
+
+def test_setpoint_only_in_free_flight_and_validated(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    out = d.step(Request("setpoint", xyz=(1.0, 0.5, -2.5), yaw=math.pi / 2))
+    assert out.ack == (ACCEPTED, "")
+    np.testing.assert_allclose(out.cmd.ref.p_W, [1.0, 0.5, -2.5])
+    assert out.cmd.ref.R_W_B[1, 0] == pytest.approx(1.0)
+    out = d.step(Request("setpoint", xyz=(2.0, 0.0, -2.0)))  # NaN yaw keeps the heading
+    assert out.cmd.ref.R_W_B[1, 0] == pytest.approx(1.0)
+    assert d.step(Request("setpoint", xyz=(math.nan, 0, -2))).ack[0] == DENIED
+    assert d.step(Request("setpoint", xyz=(50.0, 0, -2))).ack[0] == DENIED
+    d.step(Request("enable"))
+    assert d.step(Request("setpoint", xyz=(0, 0, -2))).ack[0] == TEMPORARILY_REJECTED
+
+
+def test_unknown_request_unsupported(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    assert d.step(Request("dance")).ack[0] == UNSUPPORTED
+
+
+def test_known_surface_normal_turns_the_reference(cfg):
+    n = (math.sin(math.radians(20)), 0.0, math.cos(math.radians(20)))
+    d = Drive(cfg, contact=dataclasses.replace(cfg.contact, surface_normal=n))
+    d.to_free_flight()
+    out = d.step(Request("enable"))
+    a_W = out.cmd.ref.R_W_B @ np.array([0.0, 0.0, -1.0])
+    np.testing.assert_allclose(a_W, -np.array(n), atol=1e-9)
