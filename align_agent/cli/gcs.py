@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 import time
 
 os.environ["MAVLINK20"] = "1"
@@ -54,7 +53,8 @@ def signing_key(arg: str) -> bytes:
     import hashlib
 
     if os.path.isfile(arg):
-        data = open(arg, "rb").read()
+        with open(arg, "rb") as f:
+            data = f.read()
         if len(data) == 32:
             return data
         text = data.decode(errors="replace").strip()
@@ -68,8 +68,9 @@ def signing_key(arg: str) -> bytes:
 
 
 def connect(args):
-    conn = mavutil.mavlink_connection(args.connect, source_system=args.source_system,
-                                      source_component=M.MAV_COMP_ID_MISSIONPLANNER, dialect="common")
+    conn = mavutil.mavlink_connection(
+        args.connect, source_system=args.source_system, source_component=M.MAV_COMP_ID_MISSIONPLANNER, dialect="common"
+    )
     if args.signing_key:
         conn.setup_signing(signing_key(args.signing_key), sign_outgoing=True)
     conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
@@ -90,8 +91,12 @@ def send_command(conn, system: int, component: int, command: int, params, timeou
                 continue
             if m.get_type() == "STATUSTEXT" and m.get_srcComponent() == component:
                 texts.append(m)
-            elif (m.get_type() == "COMMAND_ACK" and m.command == command and m.get_srcComponent() == component
-                  and m.result != M.MAV_RESULT_IN_PROGRESS):
+            elif (
+                m.get_type() == "COMMAND_ACK"
+                and m.command == command
+                and m.get_srcComponent() == component
+                and m.result != M.MAV_RESULT_IN_PROGRESS
+            ):
                 end = time.monotonic() + 0.3  # the reason follows its ACK
                 while time.monotonic() < end:
                     t = conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.05)

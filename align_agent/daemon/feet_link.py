@@ -82,8 +82,13 @@ class FootFrameParser:
         return out
 
     def counters(self) -> dict:
-        return {"frames": self.frames, "bad_crc": self.bad_crc, "bad_version": self.bad_version,
-                "skipped_bytes": self.skipped_bytes, "seq_gaps": self.seq_gaps}
+        return {
+            "frames": self.frames,
+            "bad_crc": self.bad_crc,
+            "bad_version": self.bad_version,
+            "skipped_bytes": self.skipped_bytes,
+            "seq_gaps": self.seq_gaps,
+        }
 
 
 class FootCalibration:

@@ -25,8 +25,7 @@ def push_denial(cfg: Config, force_n: float) -> str | None:
     c = cfg.contact
     beta = math.radians(c.beta_max_deg)
     if not cond.condition1(beta, c.mu_s, c.eta):
-        return (f"PUSH denied: Condition 1 needs mu_S >= {cond.min_mu_s(beta, c.eta):.2f}, "
-                f"configured {c.mu_s:.2f}")
+        return f"PUSH denied: Condition 1 needs mu_S >= {cond.min_mu_s(beta, c.eta):.2f}, configured {c.mu_s:.2f}"
     if not cond.condition2(force_n, beta, cfg.end_effector.d_r, c.tau_d_max):
         need = cond.min_force(beta, cfg.end_effector.d_r, c.tau_d_max)
         return f"PUSH denied: Condition 2 needs >= {need:.1f} N, asked {force_n:.1f} N"

@@ -208,8 +208,12 @@ class Daemon:
 
     # --------------------------------------------------------------- cycle
     def _feet_ok(self, now: float) -> bool:
-        return (self.feet is not None and self.calib.calibrated and self.feet_status == 0
-                and now - self.feet_last <= self.cfg.feet.stale_after)
+        return (
+            self.feet is not None
+            and self.calib.calibrated
+            and self.feet_status == 0
+            and now - self.feet_last <= self.cfg.feet.stale_after
+        )
 
     def _cycle(self, time_usec: int, st) -> None:
         now = time.monotonic()
@@ -220,9 +224,17 @@ class Daemon:
         ind = core.sense(st, feet_n)
         req = self.request
         inp = Inputs(
-            t=st.t, state=st, ind=ind, fc_ok=True, armed=self.armed, offboard=self.offboard,
-            feet_ok=self._feet_ok(now), saturated=bool(core.last is not None and core.last.saturated),
-            request=req[0] if req else None, sigterm=self.sigterm, tare_failed=self.tare_failed,
+            t=st.t,
+            state=st,
+            ind=ind,
+            fc_ok=True,
+            armed=self.armed,
+            offboard=self.offboard,
+            feet_ok=self._feet_ok(now),
+            saturated=bool(core.last is not None and core.last.saturated),
+            request=req[0] if req else None,
+            sigterm=self.sigterm,
+            tare_failed=self.tare_failed,
             f_cmd=core.law.last_f_axis,
         )
         self.tare_failed = ""
@@ -242,9 +254,17 @@ class Daemon:
     def _step_without_state(self) -> None:
         """No fresh state: let the machine see the stale link (FAULT, stop streaming)."""
         time_usec, st = self.last_state
-        inp = Inputs(t=st.t, state=st, ind=self.core.ind, fc_ok=False, armed=self.armed, offboard=self.offboard,
-                     feet_ok=self._feet_ok(time.monotonic()),
-                     request=self.request[0] if self.request else None, sigterm=self.sigterm)
+        inp = Inputs(
+            t=st.t,
+            state=st,
+            ind=self.core.ind,
+            fc_ok=False,
+            armed=self.armed,
+            offboard=self.offboard,
+            feet_ok=self._feet_ok(time.monotonic()),
+            request=self.request[0] if self.request else None,
+            sigterm=self.sigterm,
+        )
         self._after_step(self.sm.step(inp))
 
     def _after_step(self, out) -> None:
@@ -287,17 +307,28 @@ class Daemon:
         if now >= self.next_hb:
             self.next_hb = now + 1.0
             for c in self.links:
-                c.mav.heartbeat_send(M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID, 0,
-                                     int(self.sm.state), M.MAV_STATE_ACTIVE)
+                c.mav.heartbeat_send(
+                    M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID, 0, int(self.sm.state), M.MAV_STATE_ACTIVE
+                )
         if now >= self.next_tm and self.last_state is not None:
             self.next_tm = now + 1.0 / TELEMETRY_HZ
             self._telemetry()
         if now >= self.next_interval_req and now - self.state_last > 1.0:
             # Ask for the state stream until it flows (and again if it stops).
             self.next_interval_req = now + 2.0
-            self.fc.mav.command_long_send(self.sysid, FC_COMPONENT, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
-                                          M.MAVLINK_MSG_ID_ODOMETRY, 1e6 / self.cfg.control.state_rate_hz,
-                                          0, 0, 0, 0, 0)
+            self.fc.mav.command_long_send(
+                self.sysid,
+                FC_COMPONENT,
+                M.MAV_CMD_SET_MESSAGE_INTERVAL,
+                0,
+                M.MAVLINK_MSG_ID_ODOMETRY,
+                1e6 / self.cfg.control.state_rate_hz,
+                0,
+                0,
+                0,
+                0,
+                0,
+            )
         if self.feet is None and now >= self.feet_retry:
             self.feet_retry = now + 1.0
             self._open_feet()
@@ -322,8 +353,14 @@ class Daemon:
             send_statustext(c, severity, text)
 
     def status(self) -> dict:
-        return {"state": self.sm.state.name, "cycles": self.cycles, "missed": self.missed,
-                "feet": self.parser.counters(), "bad_state": self.decoder.bad, "bad_commands": self.bad_commands}
+        return {
+            "state": self.sm.state.name,
+            "cycles": self.cycles,
+            "missed": self.missed,
+            "feet": self.parser.counters(),
+            "bad_state": self.decoder.bad,
+            "bad_commands": self.bad_commands,
+        }
 
 
 def _finite(x: float) -> float:

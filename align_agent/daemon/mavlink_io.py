@@ -29,8 +29,9 @@ CMD_ENABLE, CMD_PUSH, CMD_RELEASE, CMD_ABORT, CMD_SETPOINT = 31010, 31011, 31012
 
 def open_link(url: str, sysid: int):
     """A pymavlink connection for ``url`` as the daemon's component."""
-    conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=COMPONENT, dialect="common",
-                                      autoreconnect=True)
+    conn = mavutil.mavlink_connection(
+        url, source_system=sysid, source_component=COMPONENT, dialect="common", autoreconnect=True
+    )
     conn.mav.robust_parsing = True
     return conn
 
@@ -70,8 +71,13 @@ class StateDecoder:
             else:
                 self.bad += 1
                 return None
-            st = VehicleState(msg.time_usec * 1e-6, np.array((msg.x, msg.y, msg.z)), v_B, R,
-                              np.array((msg.rollspeed, msg.pitchspeed, msg.yawspeed)))
+            st = VehicleState(
+                msg.time_usec * 1e-6,
+                np.array((msg.x, msg.y, msg.z)),
+                v_B,
+                R,
+                np.array((msg.rollspeed, msg.pitchspeed, msg.yawspeed)),
+            )
             return msg.time_usec, st
         if typ == "LOCAL_POSITION_NED":
             self._lpn = msg
@@ -91,8 +97,13 @@ class StateDecoder:
                 self.bad += 1
                 return None
             t_usec = msg.time_boot_ms * 1000
-            st = VehicleState.from_world_velocity(t_usec * 1e-6, (lpn.x, lpn.y, lpn.z), (lpn.vx, lpn.vy, lpn.vz), R,
-                                                  (msg.rollspeed, msg.pitchspeed, msg.yawspeed))
+            st = VehicleState.from_world_velocity(
+                t_usec * 1e-6,
+                (lpn.x, lpn.y, lpn.z),
+                (lpn.vx, lpn.vy, lpn.vz),
+                R,
+                (msg.rollspeed, msg.pitchspeed, msg.yawspeed),
+            )
             return t_usec, st
         return None
 
@@ -100,8 +111,9 @@ class StateDecoder:
 def fc_mode(hb) -> tuple[bool, bool]:
     """(armed, offboard) from a PX4 HEARTBEAT."""
     armed = bool(hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED)
-    offboard = bool(hb.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) and (
-        (hb.custom_mode >> 16) & 0xFF) == PX4_OFFBOARD
+    offboard = (
+        bool(hb.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) and ((hb.custom_mode >> 16) & 0xFF) == PX4_OFFBOARD
+    )
     return armed, offboard
 
 

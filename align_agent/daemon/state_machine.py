@@ -184,7 +184,6 @@ class Machine:
         if self.ref is None:
             self._hold_here(inp.state)
         out = Output(cmd=Command(self.ref))
-        q = self.cfg.sequence
 
         # Link health first: without state we cannot control at all.
         if not inp.fc_ok:
@@ -283,9 +282,17 @@ class Machine:
             if st == S.HANDOVER:
                 self.p_approach = np.array(inp.state.p_W)
                 self.t_first_contact = None
-                self.push = {"t_push": inp.t, "target_force_n": force, "ramp_n_s": self.ramp, "hold_s": self.hold,
-                             "time_to_contact_s": None, "time_to_aligned_s": None, "impact_speed_m_s": None,
-                             "delta": None, "slips": 0}
+                self.push = {
+                    "t_push": inp.t,
+                    "target_force_n": force,
+                    "ramp_n_s": self.ramp,
+                    "hold_s": self.hold,
+                    "time_to_contact_s": None,
+                    "time_to_aligned_s": None,
+                    "impact_speed_m_s": None,
+                    "delta": None,
+                    "slips": 0,
+                }
                 self._go(out, S.APPROACH, inp.t, f"push {force:.1f} N")
             out.ack = (ACCEPTED, "")
         elif k == "release":
@@ -390,11 +397,10 @@ class Machine:
                 self._finish_push(out, t, self.reason or "release")
                 self._hold_here(inp.state)
                 self._go(out, S.FREE_FLIGHT, t, "released")
-        elif st == S.ABORTING:
-            if self.f_ref <= 0.0 and self.s_lin <= 0.0 and self.s_ang <= 0.0:
-                self._finish_push(out, t, self.reason)
-                self._hold_here(inp.state)
-                self._go(out, S.FREE_FLIGHT, t, f"abort complete ({self.reason})", SEV_WARNING)
+        elif st == S.ABORTING and self.f_ref <= 0.0 and self.s_lin <= 0.0 and self.s_ang <= 0.0:
+            self._finish_push(out, t, self.reason)
+            self._hold_here(inp.state)
+            self._go(out, S.FREE_FLIGHT, t, f"abort complete ({self.reason})", SEV_WARNING)
 
     def _abort_triggers(self, out: Output, inp: Inputs) -> None:
         st, ind, lim = self.state, inp.ind, self.cfg.limits
@@ -473,6 +479,5 @@ class Machine:
             self.f_ref = _ramp(self.f_ref, 0.0, q.abort_force_rate, dt)
             self.s_ang = _ramp(self.s_ang, 0.0, restore, dt)
             self.s_lin = _ramp(self.s_lin, 0.0, restore, dt)
-        out.cmd = Command(self.ref, s_lin=self.s_lin, s_ang=self.s_ang, f_ref=self.f_ref,
-                          approach_speed=approach_speed)
+        out.cmd = Command(self.ref, s_lin=self.s_lin, s_ang=self.s_ang, f_ref=self.f_ref, approach_speed=approach_speed)
         out.stream = st != S.FAULT

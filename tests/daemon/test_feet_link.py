@@ -67,13 +67,18 @@ def test_random_bytes_never_raise_and_buffer_stays_bounded(data, chunk):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(st.integers(-(2**31), 2**31 - 1), st.integers(-(2**31), 2**31 - 1),
-                          st.integers(-(2**31), 2**31 - 1)), min_size=1, max_size=20),
-       st.binary(max_size=30))
+@given(
+    st.lists(
+        st.tuples(st.integers(-(2**31), 2**31 - 1), st.integers(-(2**31), 2**31 - 1), st.integers(-(2**31), 2**31 - 1)),
+        min_size=1,
+        max_size=20,
+    ),
+    st.binary(max_size=30),
+)
 def test_valid_frames_with_random_payloads_round_trip(raws, noise):
     data = noise + b"".join(encode_frame(k, k, list(r)) for k, r in enumerate(raws))
     out = FootFrameParser().feed(data)
-    assert [f.raw for f in out][-len(raws):] == [tuple(r) for r in raws]
+    assert [f.raw for f in out][-len(raws) :] == [tuple(r) for r in raws]
 
 
 def test_tare_and_forces():

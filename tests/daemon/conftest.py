@@ -1,0 +1,98 @@
+"""Fixtures: the harness (``align-hil serve``) and the daemon (``align-agent run``) as real processes."""
+
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+from tests.hil.conftest import serve  # noqa: F401  (re-exported fixture)
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+from align_agent.cli.gcs import join_statustext, send_command  # noqa: E402
+from align_agent.daemon.state_machine import S  # noqa: E402
+
+M = mavutil.mavlink
+
+
+class Daemon:
+    def __init__(self, proc, log_dir):
+        self.proc = proc
+        self.log_dir = log_dir
+
+    def stop(self, timeout=15):
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        return self.proc.returncode
+
+    def log(self) -> str:
+        return open(os.path.join(self.log_dir, "daemon.stderr")).read()
+
+
+@pytest.fixture
+def daemon(tmp_path):
+    started = []
+
+    def _start(config_path):
+        log_dir = tmp_path / f"daemon{len(started)}"
+        log_dir.mkdir()
+        err = open(log_dir / "daemon.stderr", "w")
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "align_agent.cli", "run", "--config", config_path, "--log-dir", str(log_dir)],
+            stdout=err,
+            stderr=subprocess.STDOUT,
+        )
+        d = Daemon(proc, str(log_dir))
+        started.append(d)
+        return d
+
+    yield _start
+    for d in started:
+        d.stop()
+
+
+class Gcs:
+    """A pymavlink ground station on the harness's ground-station link."""
+
+    def __init__(self, url):
+        self.conn = mavutil.mavlink_connection(url, source_system=255, source_component=190, dialect="common")
+        self.conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        self.texts: list[str] = []
+        self.states: list[int] = []
+
+    def command(self, component, cmd, *params, timeout=5.0):
+        p = [float(x) for x in params] + [0.0] * (7 - len(params))
+        ack, texts = send_command(self.conn, 1, component, cmd, p, timeout)
+        self.texts += texts
+        assert ack is not None, f"no ACK for {cmd}"
+        return ack.result, " ".join(texts)
+
+    def arm_offboard(self):
+        assert self.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)[0] == 0
+        assert self.command(1, M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 6)[0] == 0
+
+    def wait_state(self, state: S, timeout=30.0) -> float:
+        """Wait for the daemon's HEARTBEAT (or a STATUSTEXT) to show ``state``; returns the wall time taken."""
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout:
+            m = self.conn.recv_match(type=["HEARTBEAT", "STATUSTEXT"], blocking=True, timeout=0.2)
+            if m is None or m.get_srcComponent() != 191:
+                continue
+            if m.get_type() == "HEARTBEAT":
+                self.states.append(m.custom_mode)
+                if m.custom_mode == int(state):
+                    return time.monotonic() - t0
+            else:
+                text = join_statustext([m])[0]
+                self.texts.append(text)
+                if text.endswith(f"-> {state.name}") or f"-> {state.name}:" in text:
+                    return time.monotonic() - t0
+        raise AssertionError(f"daemon never reached {state.name}; texts: {self.texts[-8:]}")

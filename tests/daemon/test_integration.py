@@ -1,0 +1,86 @@
+"""The daemon as a process against the harness as a process (DESIGN §5), over UDP and a pty."""
+
+import json
+import os
+import signal
+import time
+
+import pytest
+
+from align_agent.daemon.mavlink_io import CMD_ENABLE, CMD_PUSH, CMD_RELEASE
+from align_agent.daemon.state_machine import ACCEPTED, DENIED, TEMPORARILY_REJECTED, S
+
+from .conftest import Gcs
+
+pytestmark = pytest.mark.sitl
+
+
+@pytest.mark.parametrize("transport", ["udp", "pty"])
+def test_push_cycle(serve, daemon, transport):
+    h = serve("paper-group2", "--transport", transport)
+    d = daemon(h["daemon_config"])
+    g = Gcs(h["gcs_url"])
+    g.wait_state(S.IDLE)
+    assert g.command(191, CMD_PUSH, 20)[0] == TEMPORARILY_REJECTED  # nothing engaged yet
+    g.arm_offboard()
+    g.wait_state(S.FREE_FLIGHT)
+    assert g.command(191, CMD_PUSH, 20)[0] == TEMPORARILY_REJECTED  # PUSH before ENABLE
+    assert g.command(191, CMD_ENABLE, 1)[0] == ACCEPTED
+    assert g.command(191, CMD_ENABLE, 1)[0] == ACCEPTED  # a retry is harmless
+    result, text = g.command(191, CMD_PUSH, 5)
+    assert result == DENIED and "Condition 2 needs >= 19.4 N, asked 5.0 N" in text
+    time.sleep(1.0)  # tare and handover
+    assert g.command(191, CMD_PUSH, 20)[0] == ACCEPTED
+    g.wait_state(S.CONTACT, timeout=40)
+    g.wait_state(S.ALIGNED, timeout=40)
+    time.sleep(1.0)
+    assert g.command(191, CMD_RELEASE)[0] == ACCEPTED
+    g.wait_state(S.FREE_FLIGHT, timeout=40)
+    assert d.stop() == 0
+    figures = h.stop()
+    assert not figures["crashed"]
+    assert figures["impact_speed_m_s"] is not None and figures["impact_speed_m_s"] <= 0.3
+    assert figures["lockstep_ticks"] > 1000 and figures["lockstep_misses"] <= 2  # time_usec echoed
+    pushes = [json.loads(line) for line in open(os.path.join(d.log_dir, "pushes.jsonl"))]
+    assert pushes and pushes[-1]["end_reason"] == "release" and pushes[-1]["time_to_aligned_s"] > 0
+    assert "Traceback" not in d.log()
+
+
+def test_fc_link_cut_faults_and_stops_streaming(serve, daemon):
+    h = serve("paper-group2", "--realtime")
+    d = daemon(h["daemon_config"])
+    g = Gcs(h["gcs_url"])
+    g.wait_state(S.IDLE)
+    g.arm_offboard()
+    g.wait_state(S.FREE_FLIGHT)
+    h.proc.send_signal(signal.SIGUSR1)  # cut the companion link
+    time.sleep(1.5)
+    h.proc.send_signal(signal.SIGUSR1)  # and restore it
+    time.sleep(1.5)
+    d.stop()
+    figures = h.stop()
+    log = d.log()
+    assert "-> FAULT: flight-controller state stale" in log
+    assert "FAULT -> IDLE" in log  # back once the flight controller had taken over
+    events = " ".join(figures["fc_events"])
+    assert "failsafe: offboard lost" in events  # the setpoints stopped: the FC's own failsafe flew it
+    assert not figures["crashed"]
+
+
+def test_feet_unplugged_while_touching_aborts(serve, daemon):
+    h = serve("paper-group2")
+    daemon(h["daemon_config"])
+    g = Gcs(h["gcs_url"])
+    g.wait_state(S.IDLE)
+    g.arm_offboard()
+    g.wait_state(S.FREE_FLIGHT)
+    assert g.command(191, CMD_ENABLE, 1)[0] == ACCEPTED
+    time.sleep(1.0)
+    assert g.command(191, CMD_PUSH, 20)[0] == ACCEPTED
+    g.wait_state(S.ALIGNED, timeout=40)
+    h.proc.send_signal(signal.SIGUSR2)  # unplug the foot MCU
+    g.wait_state(S.ABORTING, timeout=20)
+    assert any("feet-stale" in t for t in g.texts)
+    g.wait_state(S.FREE_FLIGHT, timeout=20)
+    figures = h.stop()
+    assert not figures["crashed"]
