@@ -54,6 +54,19 @@ def _serve(args) -> int:
     return 0
 
 
+def _run(args) -> int:
+    from .run import progress_to_terminal, run
+
+    scn_name = args.scenario
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="align-hil-run-"))
+    outcome = run(scn_name, args.seed, out, realtime=args.realtime, progress=progress_to_terminal())
+    if args.json:
+        print(json.dumps({k: v for k, v in outcome.items() if k not in ("state_changes", "mission_log", "fc_events")}))
+    else:
+        print(json.dumps(outcome, indent=1))
+    return 0
+
+
 def _list(args) -> int:
     for name in builtin_names():
         scn = load_scenario(name)
@@ -77,6 +90,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="arm and enter OFFBOARD by itself once the companion streams (0.5 s and 1 s later)",
     )
     s.set_defaults(func=_serve)
+    s = sub.add_parser("run", help="one SITL run: harness + the daemon + a scripted mission; prints the outcome")
+    s.add_argument("--scenario", required=True, help="built-in scenario name or scenario file")
+    s.add_argument("--seed", type=int, default=None)
+    s.add_argument("--out", help="directory for logs, ground truth and outcome.json")
+    s.add_argument("--json", action="store_true", help="one compact JSON line")
+    s.add_argument("--realtime", action="store_true", help="pace by the wall clock (default: lockstep)")
+    s.set_defaults(func=_run)
     s = sub.add_parser("list", help="built-in scenarios")
     s.set_defaults(func=_list)
     return p

@@ -35,6 +35,14 @@ from .scenario import Scenario, write_daemon_config
 from .sensors import PressureSensors, StateEstimate
 from .truth import TruthLog, outcome_figures
 
+# The daemon's state numbers (DESIGN §5.4), as its HEARTBEAT custom_mode carries them.
+DAEMON_STATES = {
+    name: n
+    for n, name in enumerate(
+        ("BOOT", "IDLE", "FREE_FLIGHT", "HANDOVER", "APPROACH", "CONTACT", "ALIGNED", "RELEASING", "ABORTING", "FAULT")
+    )
+}
+
 
 @dataclass
 class Endpoints:
@@ -109,6 +117,9 @@ class Harness:
         self.wait_wall = 0.0  # s spent waiting for the companion in lockstep
         self.spin_s = 0.002  # lockstep: busy-poll this long before blocking
         self.t_ready: float | None = None  # sim time of the companion's first setpoint
+        self.daemon_state = -1  # the companion's state number, from its HEARTBEAT
+        self.daemon_texts: list[tuple[float, str]] = []
+        self.daemon_acks: list[tuple[float, int, int]] = []
         self.autostart = autostart
         self.wall_start = None
         self.hold_cmd = np.zeros(len(cfg.vehicle.rotors))
@@ -131,8 +142,27 @@ class Harness:
                 self.feet.drain_input()
                 continue
             for msg in self.links[name].recv():
+                self._observe(name, msg)
                 self.fc.handle(name, msg, self.t)
         self._note_setpoints()
+
+    def _observe(self, link: str, msg) -> None:
+        """What the companion says about itself: its state (HEARTBEAT custom_mode) and texts."""
+        if link != "companion" or msg.get_srcComponent() != 191:
+            return
+        typ = msg.get_type()
+        if typ == "HEARTBEAT":
+            self.daemon_state = msg.custom_mode
+        elif typ == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+            self.daemon_texts.append((self.t, text))
+            # "OLD -> NEW[: why]": the state change at once (the HEARTBEAT comes at 1 Hz).
+            if " -> " in text:
+                new = text.split(" -> ", 1)[1].split(":", 1)[0].strip()
+                if new in DAEMON_STATES:
+                    self.daemon_state = DAEMON_STATES[new]
+        elif typ == "COMMAND_ACK":
+            self.daemon_acks.append((self.t, msg.command, msg.result))
 
     def _note_setpoints(self) -> None:
         if self.fc.sp_count != self._sp_count_seen:
@@ -241,6 +271,7 @@ class Harness:
                 float(armed),
                 float(self.fc.offboard),
                 float(pl.crashed),
+                float(self.daemon_state),
             ]
         )
 
@@ -270,6 +301,7 @@ class Harness:
                             self.service(0.0)
                             continue
                     for msg in msgs:
+                        self._observe("companion", msg)
                         self.fc.handle("companion", msg, self.t)
                     self._note_setpoints()
                 else:

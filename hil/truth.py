@@ -47,6 +47,7 @@ COLUMNS = (
     "armed",
     "offboard",
     "crashed",
+    "dstate",
 )
 IDX = {c: i for i, c in enumerate(COLUMNS)}
 

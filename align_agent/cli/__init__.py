@@ -3,17 +3,23 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from ..conditions import DomainError
 from ..config import ConfigError
-from . import allocate, check, design, gcs, run
+from . import allocate, check, demo, design, gcs, report, run
+from .cli_errors import UsageError
 
-SUBCOMMANDS = {"design": design, "check": check, "allocate": allocate, "run": run, "gcs": gcs}
-
-
-class UsageError(Exception):
-    """Bad command-line input that argparse itself cannot see (exit 2)."""
+SUBCOMMANDS = {
+    "design": design,
+    "check": check,
+    "allocate": allocate,
+    "run": run,
+    "gcs": gcs,
+    "report": report,
+    "demo": demo,
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -41,6 +47,15 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except Exception as e:  # an internal error: one clear line; the traceback on request
+        if os.environ.get("ALIGN_AGENT_TRACEBACK"):
+            raise
+        print(
+            f"align-agent {args.command}: internal error: {type(e).__name__}: {e} "
+            "(set ALIGN_AGENT_TRACEBACK=1 for the traceback)",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -35,10 +35,12 @@ from .mavlink_io import (
     StateDecoder,
     fc_mode,
     link_fd,
+    mavlink2,
     open_link,
     send_statustext,
 )
 from .state_machine import INTERACTION, UNSUPPORTED, Inputs, Machine, Request, S
+from .tlog import TlogWriter
 
 log = logging.getLogger("align_agent")
 
@@ -55,9 +57,15 @@ class Daemon:
         self.log_dir = Path(log_dir or cfg.logging.dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.pushes = open(self.log_dir / "pushes.jsonl", "a", buffering=1)
+        self.tlog = TlogWriter(self.log_dir / time.strftime("flight-%Y%m%d-%H%M%S.tlog"))
         self.fc = open_link(cfg.links.fc, self.sysid)
         self.gcs = open_link(cfg.links.gcs, self.sysid) if cfg.links.gcs else None
         self.links = [c for c in (self.fc, self.gcs) if c is not None]
+        for c in self.links:  # every message out goes to the tlog too
+            c.mav.set_send_callback(self._log_out)
+        # Log-only messages (DEBUG_FLOAT_ARRAY "align") get their own MAVLink object.
+        self.log_mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=COMPONENT)
+        self.debug = [0.0] * 58
         self.decoder = StateDecoder()
         self.parser = FootFrameParser()
         fc = cfg.feet
@@ -133,8 +141,13 @@ class Daemon:
             elif self.request is not None and self.last_state is None:
                 self._reject_pending("no flight-controller state yet")
         self.pushes.close()
+        self.tlog.close()
+        (self.log_dir / "daemon.json").write_text(json.dumps(self.status()))
         log.info("align-agent stopped after %d cycles (%d state samples skipped)", self.cycles, self.missed)
         return 0
+
+    def _log_out(self, msg, *args) -> None:
+        self.tlog.write(bytes(msg.get_msgbuf()))
 
     def _on_signal(self, signum, frame) -> None:
         self.sigterm = True
@@ -166,6 +179,7 @@ class Daemon:
             typ = msg.get_type()
             if typ == "BAD_DATA":
                 continue
+            self.tlog.write(bytes(msg.get_msgbuf()))
             if conn is self.fc and msg.get_srcComponent() == FC_COMPONENT:
                 if typ == "HEARTBEAT" and msg.autopilot != M.MAV_AUTOPILOT_INVALID:
                     self.armed, self.offboard = fc_mode(msg)
@@ -250,6 +264,67 @@ class Daemon:
                 self.fc.mav.set_actuator_control_target_send(time_usec, 1, self.sysid, FC_COMPONENT, servo)
         self.cycles += 1
         self._after_step(out)
+        self._debug_array(time_usec, out, feet_n)
+
+    DEBUG_LAYOUT = (
+        "state",
+        "f_ref",
+        "f_est",
+        "f_feet",
+        "n_contact",
+        "beta",
+        "dcc",
+        "tilt",
+        "v_axis",
+        "s_lin",
+        "s_ang",
+        "f_axis",
+        "saturated",
+        "feet1",
+        "feet2",
+        "feet3",
+        "wa_fx",
+        "wa_fy",
+        "wa_fz",
+        "wa_tx",
+        "wa_ty",
+        "wa_tz",
+        "thrust1",
+        "thrust2",
+        "thrust3",
+        "thrust4",
+        "thrust5",
+        "thrust6",
+        "thrust7",
+        "thrust8",
+    )
+
+    def _debug_array(self, time_usec: int, out, feet_n) -> None:
+        """Controller internals, one DEBUG_FLOAT_ARRAY "align" per cycle, in the tlog only
+        (at 500 Hz it would not fit the flight-controller link). Layout: DEBUG_LAYOUT."""
+        ind, core, d = self.core.ind, self.core, self.debug
+        d[0:13] = (
+            float(self.sm.state),
+            out.cmd.f_ref,
+            ind.f_est,
+            ind.f_feet,
+            float(ind.n_contact),
+            ind.beta,
+            ind.dcc,
+            ind.tilt,
+            ind.v_axis,
+            out.cmd.s_lin,
+            out.cmd.s_ang,
+            core.law.last_f_axis,
+            float(bool(core.last is not None and core.last.saturated)),
+        )
+        d[13:16] = feet_n.tolist()
+        if out.stream and core.last is not None:
+            d[16:22] = core.w_a.tolist()
+            th = core.last.thrust_n.tolist()[:8]
+            d[22 : 22 + len(th)] = th
+        msg = self.log_mav.debug_float_array_encode(time_usec, b"align", 0, d)
+        self.tlog.write(bytes(msg.pack(self.log_mav)))
 
     def _step_without_state(self) -> None:
         """No fresh state: let the machine see the stale link (FAULT, stop streaming)."""
@@ -275,6 +350,8 @@ class Daemon:
         for ev in out.events:
             log.info("%s", ev.text)
             self._statustext(ev.severity, ev.text)
+        if out.events:
+            self.tlog.sync()  # state changes reach the disk
         if out.tare:
             self.calib.start_tare()
         if out.bias == "start":
@@ -304,6 +381,7 @@ class Daemon:
 
     # --------------------------------------------------------------- timers
     def _timers(self, now: float) -> None:
+        self.tlog.maybe_flush(now)
         if now >= self.next_hb:
             self.next_hb = now + 1.0
             for c in self.links:
@@ -360,6 +438,9 @@ class Daemon:
             "feet": self.parser.counters(),
             "bad_state": self.decoder.bad,
             "bad_commands": self.bad_commands,
+            "tlog": str(self.tlog.path),
+            "tlog_messages": self.tlog.messages,
+            "tlog_errors": self.tlog.errors,
         }
 
 

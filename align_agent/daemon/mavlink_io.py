@@ -14,6 +14,7 @@ os.environ["MAVLINK20"] = "1"
 
 import numpy as np  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402,F401  (re-exported)
 
 from ..control.state import VehicleState  # noqa: E402
 from ..geometry import quat_to_rot  # noqa: E402

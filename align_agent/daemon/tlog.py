@@ -1,0 +1,74 @@
+"""Flight logs in pymavlink's ``.tlog`` format: for each message an 8-byte
+big-endian wall-clock timestamp (microseconds since the epoch) and the raw
+MAVLink frame, as ``mavlogdump.py``, MAVExplorer and QGroundControl read it.
+
+Writes are buffered in memory and flushed at least every 100 ms by the
+caller's :meth:`TlogWriter.maybe_flush`, and synced to disk on state changes
+(:meth:`sync`), so a crash loses at most the last 100 ms.  A write error is
+counted and reported, never raised into the control loop.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import time
+from pathlib import Path
+
+_TS = struct.Struct(">Q")
+
+
+class TlogWriter:
+    def __init__(self, path: str | Path, flush_period: float = 0.1):
+        self.path = Path(path)
+        self.flush_period = float(flush_period)
+        self.buf = bytearray()
+        self.errors = 0
+        self.last_error = ""
+        self.messages = 0
+        self._next_flush = 0.0
+        try:
+            self.f = open(self.path, "ab")
+        except OSError as e:
+            self.f = None
+            self._fail(e)
+
+    def _fail(self, e: Exception) -> None:
+        self.errors += 1
+        self.last_error = str(e)
+
+    def write(self, raw: bytes, t_wall: float | None = None) -> None:
+        if self.f is None:
+            return
+        self.buf += _TS.pack(int((time.time() if t_wall is None else t_wall) * 1e6))
+        self.buf += raw
+        self.messages += 1
+
+    def maybe_flush(self, now: float) -> None:
+        if now >= self._next_flush:
+            self._next_flush = now + self.flush_period
+            self.flush()
+
+    def flush(self) -> None:
+        if self.f is None or not self.buf:
+            return
+        try:
+            self.f.write(self.buf)
+            self.f.flush()
+        except OSError as e:  # a full disk must never stop control
+            self._fail(e)
+        self.buf.clear()
+
+    def sync(self) -> None:
+        self.flush()
+        if self.f is not None:
+            try:
+                os.fsync(self.f.fileno())
+            except OSError as e:
+                self._fail(e)
+
+    def close(self) -> None:
+        self.sync()
+        if self.f is not None:
+            self.f.close()
+            self.f = None

@@ -1,0 +1,255 @@
+"""Flight reports: a summary of each push and PNG plots from a log directory.
+
+Reads the daemon's ``*.tlog`` (its DEBUG_FLOAT_ARRAY "align" rows, layout
+``Daemon.DEBUG_LAYOUT``) and ``pushes.jsonl``; where a SITL run left them
+beside it, also the harness's ``truth.npz`` and ``outcome.json``.  Plotting
+uses matplotlib's Agg backend (no display needed).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("MAVLINK20", "1")
+
+STATES = ("BOOT", "IDLE", "FREE_FLIGHT", "HANDOVER", "APPROACH", "CONTACT", "ALIGNED", "RELEASING", "ABORTING", "FAULT")
+LAYOUT = (
+    "state",
+    "f_ref",
+    "f_est",
+    "f_feet",
+    "n_contact",
+    "beta",
+    "dcc",
+    "tilt",
+    "v_axis",
+    "s_lin",
+    "s_ang",
+    "f_axis",
+    "saturated",
+    "feet1",
+    "feet2",
+    "feet3",
+)
+
+
+def find_logs(log_dir: Path) -> dict:
+    """The files a report uses, searched in ``log_dir`` and one level below/above."""
+    log_dir = Path(log_dir)
+    cands = [log_dir, log_dir / "daemon", log_dir.parent]
+    found: dict = {}
+    for d in cands:
+        if not d.is_dir():
+            continue
+        for name, pattern in (
+            ("tlog", "*.tlog"),
+            ("pushes", "pushes.jsonl"),
+            ("truth", "truth.npz"),
+            ("outcome", "outcome.json"),
+        ):
+            if name not in found:
+                hits = sorted(d.glob(pattern))
+                if hits:
+                    found[name] = hits[-1]
+    return found
+
+
+def read_align_rows(tlog: Path) -> dict[str, np.ndarray]:
+    """The DEBUG_FLOAT_ARRAY "align" series of a tlog: {"t": s, name: values}."""
+    from pymavlink import mavutil
+
+    conn = mavutil.mavlink_connection(str(tlog), dialect="common")
+    t, rows = [], []
+    while True:
+        m = conn.recv_match(type="DEBUG_FLOAT_ARRAY")
+        if m is None:
+            break
+        if m.name.rstrip("\x00") != "align":
+            continue
+        t.append(m.time_usec * 1e-6)
+        rows.append(m.data[: len(LAYOUT)])
+    conn.close()
+    out = {"t": np.array(t)}
+    data = np.array(rows) if rows else np.zeros((0, len(LAYOUT)))
+    for i, k in enumerate(LAYOUT):
+        out[k] = data[:, i]
+    return out
+
+
+def _pushes(path: Path | None) -> list[dict]:
+    if path is None:
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def _shade_states(ax, t, state) -> None:
+    colors = {4: "#fff3c4", 5: "#ffd9b3", 6: "#c9f2c9", 7: "#d6e6ff", 8: "#ffc9c9"}
+    if not len(t):
+        return
+    k0 = 0
+    for k in range(1, len(t) + 1):
+        if k == len(t) or state[k] != state[k0]:
+            c = colors.get(int(state[k0]))
+            if c:
+                ax.axvspan(t[k0], t[min(k, len(t) - 1)], color=c, lw=0)
+            k0 = k
+
+
+def mu_lim_figure(path: Path, eta: float = 0.4, cases=(0.1, 0.6, 1.2)) -> Path:
+    """The paper's Fig. mu: mu_lim(|beta|) with ranges A, B and eta * mu_S of the friction cases."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .conditions import mu_lim
+
+    b = np.linspace(0, 30, 301)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(b, [mu_lim(math.radians(x)) for x in b], "k", label=r"$\mu_{lim}(|\beta|)$")
+    ax.axvspan(0, 6, color="#c9f2c9", alpha=0.6, label="range A [0, 6] deg")
+    ax.axvspan(7, 11, color="#ffd9b3", alpha=0.6, label="range B [7, 11] deg")
+    for mu in cases:
+        ax.axhline(eta * mu, ls="--", lw=1, label=rf"$\eta\mu_S$ = {eta:g} x {mu:g}")
+    ax.set_xlabel(r"$|\beta|$ [deg]")
+    ax.set_ylabel(r"$\mu$")
+    ax.set_ylim(0, 1.4)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def make_report(log_dir: Path, out_dir: Path) -> dict:
+    """Write plots and ``summary.json`` / ``summary.md`` to ``out_dir``; returns the summary."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = find_logs(Path(log_dir))
+    if "tlog" not in files and "pushes" not in files:
+        raise FileNotFoundError(f"no .tlog or pushes.jsonl in {log_dir}")
+    pushes = _pushes(files.get("pushes"))
+    outcome = json.loads(files["outcome"].read_text()) if "outcome" in files else None
+    plots = []
+    s = read_align_rows(files["tlog"]) if "tlog" in files else {"t": np.array([])}
+    t = s["t"]
+    if len(t):
+        t = t - t[0]
+        fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+        ax = axes[0]
+        _shade_states(ax, t, s["state"])
+        ax.plot(t, s["f_ref"], "k", label="f_ref")
+        ax.plot(t, s["f_est"], label="f_est (observer)", alpha=0.8)
+        ax.plot(t, s["f_feet"], label="sum of feet", alpha=0.8)
+        ax.set_ylabel("force along a [N]")
+        ax.legend(fontsize=8, loc="upper left")
+        ax.set_title("force tracking (shaded: approach, contact, aligned, releasing, aborting)")
+        ax = axes[1]
+        for j in (1, 2, 3):
+            ax.plot(t, s[f"feet{j}"], label=f"foot {j}")
+        ax.set_ylabel("foot force [N]")
+        ax.legend(fontsize=8, loc="upper left")
+        ax = axes[2]
+        ax.step(t, s["n_contact"], where="post", label="feet touching")
+        ax.step(t, s["state"], where="post", label="state number")
+        ax.set_yticks(range(10))
+        ax.set_ylabel("n_contact / state")
+        ax.set_xlabel("time [s]")
+        ax.legend(fontsize=8, loc="upper left")
+        for a in axes:
+            a.grid(alpha=0.3)
+        fig.tight_layout()
+        p = out_dir / "force_feet_state.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        plots.append(p.name)
+    plots.append(mu_lim_figure(out_dir / "mu_lim.png").name)
+    if "truth" in files:
+        z = np.load(files["truth"])
+        cols = [str(c) for c in z["columns"]]
+        d = z["data"]
+        n_W = z["surface_n_W"]
+        if len(d) and np.all(np.isfinite(n_W)):
+            ix = {c: i for i, c in enumerate(cols)}
+            fc = d[:, [ix["fcx"], ix["fcy"], ix["fcz"]]]
+            fn = fc @ n_W
+            ft = np.linalg.norm(fc - np.outer(fn, n_W), axis=1)
+            ok = fn > 1.0
+            tt = d[:, ix["t"]]
+            fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+            axes[0].plot(tt[ok], ft[ok] / fn[ok], ".", ms=2, label=r"$\mu$ = |f_t| / |f_n| (F/T ground truth)")
+            if pushes or outcome:
+                from .conditions import mu_lim
+
+                axes[0].axhline(mu_lim(math.radians(6.0)) / 0.4, color="r", ls="--", label=r"$\mu_{lim}(6°)/\eta$")
+            axes[0].set_ylabel(r"$\mu$")
+            axes[0].legend(fontsize=8)
+            dcc = d[:, ix["dcc"]]
+            axes[1].plot(tt, dcc * 1000, label="d_CC (ground truth)")
+            axes[1].set_ylabel("d_CC [mm]")
+            axes[1].set_xlabel("sim time [s]")
+            for a in axes:
+                a.grid(alpha=0.3)
+            fig.tight_layout()
+            p = out_dir / "mu_dcc.png"
+            fig.savefig(p, dpi=110)
+            plt.close(fig)
+            plots.append(p.name)
+    summary = {
+        "log_dir": str(log_dir),
+        "pushes": pushes,
+        "outcome": outcome,
+        "plots": plots,
+        "files": {k: str(v) for k, v in files.items()},
+    }
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=1))
+    lines = ["# Flight report", "", f"Logs: `{log_dir}`", ""]
+    if pushes:
+        lines += [
+            "| # | target N | to contact s | to aligned s | impact m/s | delta | slips | end |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for i, p in enumerate(pushes, 1):
+
+            def f(x, fmt="{:.3g}"):
+                return "-" if x is None else fmt.format(x)
+
+            lines.append(
+                f"| {i} | {f(p.get('target_force_n'))} | {f(p.get('time_to_contact_s'))} | "
+                f"{f(p.get('time_to_aligned_s'))} | {f(p.get('impact_speed_m_s'))} | {f(p.get('delta'))} | "
+                f"{p.get('slips', 0)} | {p.get('end_reason')} |"
+            )
+    if outcome:
+        lines += [
+            "",
+            "SITL outcome: "
+            + ", ".join(
+                f"{k} = {outcome[k]}"
+                for k in (
+                    "aligned",
+                    "time_to_aligned_s",
+                    "slipped",
+                    "mu_max",
+                    "delta",
+                    "dcc_final_m",
+                    "impact_speed_m_s",
+                    "crashed",
+                    "realtime_factor",
+                )
+                if k in outcome
+            ),
+        ]
+    lines += ["", *[f"![{p}]({p})" for p in plots]]
+    (out_dir / "summary.md").write_text("\n".join(lines) + "\n")
+    return summary
