@@ -253,3 +253,82 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
     lines += ["", *[f"![{p}]({p})" for p in plots]]
     (out_dir / "summary.md").write_text("\n".join(lines) + "\n")
     return summary
+
+
+def _truth(run_dir: Path):
+    z = np.load(Path(run_dir) / "truth.npz")
+    cols = [str(c) for c in z["columns"]]
+    return z["data"], z["surface_n_W"], {c: i for i, c in enumerate(cols)}
+
+
+def paper_figures(runs: dict[str, list[Path]], out_dir: Path) -> list[str]:
+    """The paper's figures from SITL runs (``{scenario: [run dirs]}``): mu_lim(|beta|);
+    measured mu over time against mu_lim/eta (groups 2 and 4); delta per f_ref;
+    d_CC over time per f_ref.  Returns the PNG names written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .conditions import mu_lim
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    names = [mu_lim_figure(out_dir / "mu_lim.png").name]
+    groups = [(n, b) for n, b in (("paper-group2", 6.0), ("paper-group4", 11.0)) if runs.get(n)]
+    if groups:
+        fig, ax = plt.subplots(figsize=(8, 4))
+        for name, beta in groups:
+            d, n, ix = _truth(runs[name][0])
+            fc = d[:, [ix["fcx"], ix["fcy"], ix["fcz"]]]
+            fn = fc @ n
+            ft = np.linalg.norm(fc - np.outer(fn, n), axis=1)
+            ok = fn > 1.0
+            line = ax.plot(d[ok, 0], ft[ok] / fn[ok], ".", ms=2, label=f"{name} (first run)")[0]
+            ax.axhline(
+                mu_lim(math.radians(beta)) / 0.4,
+                color=line.get_color(),
+                ls="--",
+                label=rf"$\mu_{{lim}}({beta:g}°)/\eta$",
+            )
+        ax.set_xlabel("sim time [s]")
+        ax.set_ylabel(r"$\mu$ = |f_t|/|f_n|")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out_dir / "mu_groups_2_4.png", dpi=110)
+        plt.close(fig)
+        names.append("mu_groups_2_4.png")
+    frefs = [n for n in ("paper-fref5", "paper-fref10", "paper-fref20") if runs.get(n)]
+    if frefs:
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+        for k, name in enumerate(frefs):
+            deltas = []
+            for r in runs[name]:
+                o = json.loads((Path(r) / "outcome.json").read_text())
+                if o.get("delta") is not None:
+                    deltas.append(o["delta"])
+            a1.bar(k, np.mean(deltas) if deltas else 0.0, yerr=np.std(deltas) if deltas else 0.0, capsize=4)
+            d, _, ix = _truth(runs[name][0])
+            a2.plot(d[:, 0], d[:, ix["dcc"]] * 1000, label=name.replace("paper-fref", "f_ref ") + " N")
+        a1.set_xticks(range(len(frefs)), [n.replace("paper-fref", "") + " N" for n in frefs])
+        a1.set_ylabel(r"$\delta$ (mean over runs)")
+        a2.set_xlabel("sim time [s]")
+        a2.set_ylabel("d_CC [mm] (first run)")
+        a2.legend(fontsize=8)
+        for a in (a1, a2):
+            a.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out_dir / "delta_dcc_fref.png", dpi=110)
+        plt.close(fig)
+        names.append("delta_dcc_fref.png")
+    return names
+
+
+def find_runs(root: Path) -> dict[str, list[Path]]:
+    """SITL run directories below ``root`` (each with outcome.json and truth.npz), by scenario."""
+    runs: dict[str, list[Path]] = {}
+    for o in sorted(Path(root).glob("*/outcome.json")):
+        if (o.parent / "truth.npz").exists():
+            runs.setdefault(json.loads(o.read_text())["scenario"], []).append(o.parent)
+    return runs

@@ -17,8 +17,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 from .run import run
 
 PAPER = {
@@ -94,61 +92,9 @@ def main(argv=None) -> int:
 
 
 def _figures(results: dict, figs: Path) -> None:
-    import matplotlib
+    from align_agent.report import paper_figures
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from align_agent.conditions import mu_lim
-    from align_agent.report import mu_lim_figure
-
-    mu_lim_figure(figs / "mu_lim.png")
-    # Measured mu over time against mu_lim/eta (groups 2 and 4), first seed.
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for name, beta in (("paper-group2", 6.0), ("paper-group4", 11.0)):
-        if name not in results:
-            continue
-        z = np.load(Path(results[name][0]["_dir"]) / "truth.npz")
-        cols = [str(c) for c in z["columns"]]
-        d, n = z["data"], z["surface_n_W"]
-        ix = {c: i for i, c in enumerate(cols)}
-        fc = d[:, [ix["fcx"], ix["fcy"], ix["fcz"]]]
-        fn = fc @ n
-        ft = np.linalg.norm(fc - np.outer(fn, n), axis=1)
-        ok = fn > 1.0
-        line = ax.plot(d[ok, 0], ft[ok] / fn[ok], ".", ms=2, label=f"{name} (seed 1)")[0]
-        ax.axhline(
-            mu_lim(math.radians(beta)) / 0.4, color=line.get_color(), ls="--", label=rf"$\mu_{{lim}}({beta:g}°)/\eta$"
-        )
-    ax.set_xlabel("sim time [s]")
-    ax.set_ylabel(r"$\mu$ = |f_t|/|f_n|")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(figs / "mu_groups_2_4.png", dpi=110)
-    plt.close(fig)
-    # delta per f_ref, and d_CC over time per f_ref.
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
-    for k, name in enumerate(("paper-fref5", "paper-fref10", "paper-fref20")):
-        if name not in results:
-            continue
-        deltas = [o["delta"] for o in results[name] if o["delta"] is not None]
-        a1.bar(k, np.mean(deltas) if deltas else 0.0, yerr=np.std(deltas) if deltas else 0.0, capsize=4)
-        z = np.load(Path(results[name][0]["_dir"]) / "truth.npz")
-        cols = [str(c) for c in z["columns"]]
-        d = z["data"]
-        ix = {c: i for i, c in enumerate(cols)}
-        a2.plot(d[:, 0], d[:, ix["dcc"]] * 1000, label=name.replace("paper-fref", "f_ref ") + " N")
-    a1.set_xticks([0, 1, 2], ["5 N", "10 N", "20 N"])
-    a1.set_ylabel(r"$\delta$ (mean over seeds)")
-    a2.set_xlabel("sim time [s]")
-    a2.set_ylabel("d_CC [mm] (seed 1)")
-    a2.legend(fontsize=8)
-    for a in (a1, a2):
-        a.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(figs / "delta_dcc_fref.png", dpi=110)
-    plt.close(fig)
+    paper_figures({n: [Path(o["_dir"]) for o in runs] for n, runs in results.items()}, figs)
 
 
 def _count(runs: list[dict], key: str) -> str:
