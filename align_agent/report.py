@@ -17,25 +17,10 @@ import numpy as np
 
 os.environ.setdefault("MAVLINK20", "1")
 
+from .daemon.tlog import ALIGN_LAYOUT  # noqa: E402
+
 STATES = ("BOOT", "IDLE", "FREE_FLIGHT", "HANDOVER", "APPROACH", "CONTACT", "ALIGNED", "RELEASING", "ABORTING", "FAULT")
-LAYOUT = (
-    "state",
-    "f_ref",
-    "f_est",
-    "f_feet",
-    "n_contact",
-    "beta",
-    "dcc",
-    "tilt",
-    "v_axis",
-    "s_lin",
-    "s_ang",
-    "f_axis",
-    "saturated",
-    "feet1",
-    "feet2",
-    "feet3",
-)
+LAYOUT = ALIGN_LAYOUT[:16]  # the series the plots use
 
 
 def find_logs(log_dir: Path) -> dict:

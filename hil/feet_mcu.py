@@ -8,10 +8,9 @@ bytes 2..21.  This encoder is written independently of the daemon's parser.
 from __future__ import annotations
 
 import os
-import pty
 import struct
-import termios
-import tty
+
+from .pty_port import close_fds, open_pty
 
 SYNC = b"\xa5\x5a"
 VERSION = 1
@@ -48,14 +47,7 @@ class FootMcu:
     """Owns a pty pair; the daemon opens :attr:`port` like a USB serial adapter."""
 
     def __init__(self):
-        self.master, slave = pty.openpty()
-        tty.setraw(slave)
-        attrs = termios.tcgetattr(slave)
-        attrs[3] &= ~termios.ECHO
-        termios.tcsetattr(slave, termios.TCSANOW, attrs)
-        self.port = os.ttyname(slave)
-        self._slave = slave  # kept open so the pty survives reader reconnects
-        os.set_blocking(self.master, False)
+        self.master, self._slave, self.port = open_pty()  # the slave stays open: the pty survives reconnects
         self.seq = 0
         self.unplugged = False
         self.bytes_dropped = 0
@@ -82,8 +74,4 @@ class FootMcu:
             pass
 
     def close(self) -> None:
-        for fd in (self.master, self._slave):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
+        close_fds(self.master, self._slave)

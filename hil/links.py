@@ -8,14 +8,13 @@ parser); nothing is shared between links or threads (DESIGN §9).
 from __future__ import annotations
 
 import os
-import pty
 import socket
-import termios
-import tty
 
 os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+from .pty_port import close_fds, open_pty  # noqa: E402
 
 
 class _Link:
@@ -110,13 +109,7 @@ class PtyLink(_Link):
 
     def __init__(self, name: str, sysid: int, compid: int, baud: int = 921600):
         super().__init__(name, sysid, compid)
-        self.master, self._slave = pty.openpty()
-        tty.setraw(self._slave)
-        attrs = termios.tcgetattr(self._slave)
-        attrs[3] &= ~termios.ECHO
-        termios.tcsetattr(self._slave, termios.TCSANOW, attrs)
-        os.set_blocking(self.master, False)
-        self.path = os.ttyname(self._slave)
+        self.master, self._slave, self.path = open_pty()
         self.url = f"{self.path},{baud}"
 
     def fileno(self) -> int:
@@ -146,8 +139,4 @@ class PtyLink(_Link):
             pass
 
     def close(self) -> None:
-        for fd in (self.master, self._slave):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
+        close_fds(self.master, self._slave)

@@ -40,7 +40,7 @@ from .mavlink_io import (
     send_statustext,
 )
 from .state_machine import INTERACTION, UNSUPPORTED, Inputs, Machine, Request, S
-from .tlog import TlogWriter
+from .tlog import ALIGN_LAYOUT, TlogWriter
 
 log = logging.getLogger("align_agent")
 
@@ -266,38 +266,7 @@ class Daemon:
         self._after_step(out)
         self._debug_array(time_usec, out, feet_n)
 
-    DEBUG_LAYOUT = (
-        "state",
-        "f_ref",
-        "f_est",
-        "f_feet",
-        "n_contact",
-        "beta",
-        "dcc",
-        "tilt",
-        "v_axis",
-        "s_lin",
-        "s_ang",
-        "f_axis",
-        "saturated",
-        "feet1",
-        "feet2",
-        "feet3",
-        "wa_fx",
-        "wa_fy",
-        "wa_fz",
-        "wa_tx",
-        "wa_ty",
-        "wa_tz",
-        "thrust1",
-        "thrust2",
-        "thrust3",
-        "thrust4",
-        "thrust5",
-        "thrust6",
-        "thrust7",
-        "thrust8",
-    )
+    DEBUG_LAYOUT = ALIGN_LAYOUT
 
     def _debug_array(self, time_usec: int, out, feet_n) -> None:
         """Controller internals, one DEBUG_FLOAT_ARRAY "align" per cycle, in the tlog only

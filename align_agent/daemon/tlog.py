@@ -17,6 +17,40 @@ from pathlib import Path
 
 _TS = struct.Struct(">Q")
 
+# DEBUG_FLOAT_ARRAY "align" (one per control cycle, tlog only): the meaning of data[i].
+ALIGN_LAYOUT = (
+    "state",
+    "f_ref",
+    "f_est",
+    "f_feet",
+    "n_contact",
+    "beta",
+    "dcc",
+    "tilt",
+    "v_axis",
+    "s_lin",
+    "s_ang",
+    "f_axis",
+    "saturated",
+    "feet1",
+    "feet2",
+    "feet3",
+    "wa_fx",
+    "wa_fy",
+    "wa_fz",
+    "wa_tx",
+    "wa_ty",
+    "wa_tz",
+    "thrust1",
+    "thrust2",
+    "thrust3",
+    "thrust4",
+    "thrust5",
+    "thrust6",
+    "thrust7",
+    "thrust8",
+)
+
 
 class TlogWriter:
     def __init__(self, path: str | Path, flush_period: float = 0.1):
