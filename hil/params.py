@@ -1,15 +1,20 @@
-"""QGroundControl ``.params`` files: ``vehicle comp name value type`` per line."""
+"""The fake flight controller's parameter store, loaded from a ``firmware_params/`` file."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
 
-INT32, REAL32 = 6, 9
+from align_agent.params import INT32, REAL32
+from align_agent.params import read_params as _read
+
+__all__ = ["INT32", "REAL32", "Param", "default_params_dir", "read_params"]
 
 
 @dataclass
 class Param:
+    """A live parameter: PARAM_SET changes ``value``."""
+
     name: str
     value: float
     type: int  # MAV_PARAM_TYPE
@@ -20,14 +25,4 @@ def default_params_dir() -> Path:
 
 
 def read_params(path: str | Path) -> dict[str, Param]:
-    out: dict[str, Param] = {}
-    for n, line in enumerate(Path(path).read_text().splitlines(), 1):
-        line = line.strip()
-        if not line or line.startswith("#"):
-            continue
-        parts = line.split()
-        if len(parts) != 5:
-            raise ValueError(f"{path}:{n}: expected 5 fields, got {len(parts)}")
-        _, _, name, value, ptype = parts
-        out[name] = Param(name, float(value), int(ptype))
-    return out
+    return {k: Param(p.name, p.value, p.type) for k, p in _read(path).items()}

@@ -134,9 +134,14 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario
     return Scenario(name=str(merged["name"]), raw=merged, config_raw=cfg_raw, config=cfg, source=str(p))
 
 
-def write_daemon_config(scn: Scenario, path: Path, links: dict, log_dir: str | None = None) -> Path:
-    """The daemon config for this scenario with its links pointed at the harness."""
+def write_daemon_config(
+    scn: Scenario, path: Path, links: dict, log_dir: str | None = None, params_file: str | None = None
+) -> Path:
+    """The daemon config for this scenario with its links pointed at the harness (and, when
+    given, the parameter file the daemon verifies the flight controller against)."""
     raw = deep_merge(scn.config_raw, {"links": links})
+    if params_file is not None:
+        raw = deep_merge(raw, {"firmware": {"params_file": params_file}})
     if log_dir is not None:
         raw = deep_merge(raw, {"logging": {"dir": log_dir}})
     path.write_text(yaml.safe_dump(raw, sort_keys=False))

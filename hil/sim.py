@@ -95,7 +95,8 @@ class Harness:
         self.links = {"companion": companion, "gcs": gcs}
         self.feet = FootMcu()
         fc_cfg = raw.get("fc", {}) or {}
-        params = read_params(default_params_dir() / fc_cfg.get("params_file", "px4-v1.13-fixed-tilt-hex.params"))
+        self.params_file = default_params_dir() / fc_cfg.get("params_file", "px4-v1.13-fixed-tilt-hex.params")
+        params = read_params(self.params_file)
         for name, value in (fc_cfg.get("param_overrides") or {}).items():
             params[name].value = float(value)
         vframe = mav.MAV_FRAME_LOCAL_NED if fc_cfg.get("velocity_frame") == "local" else mav.MAV_FRAME_BODY_FRD
@@ -131,7 +132,7 @@ class Harness:
     def write_daemon_config(self, path: Path, log_dir: str | None = None) -> Path:
         ep = self.endpoints()
         links = {"fc": ep.daemon_url, "feet_port": ep.feet_pty, "feet_baud": self.cfg.links.feet_baud}
-        return write_daemon_config(self.scn, Path(path), links, log_dir)
+        return write_daemon_config(self.scn, Path(path), links, log_dir, params_file=str(self.params_file))
 
     # ------------------------------------------------------------------ loop
     def service(self, timeout: float = 0.0) -> None:

@@ -21,6 +21,11 @@ from .design import evaluate
 def add_parser(sub) -> None:
     p = sub.add_parser("check", help="validate a config and report the design conditions")
     p.add_argument("--config", required=True, help="config file or built-in name")
+    p.add_argument(
+        "--params",
+        help="a flight controller's exported .params file to compare with "
+        "firmware.params_file (as the daemon does over MAVLink at start-up)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -57,9 +62,28 @@ def report(cfg) -> dict:
     }
 
 
+def _params(cfg, path: str) -> list[str]:
+    from ..params import differences, read_params
+    from .cli_errors import UsageError
+
+    if not cfg.firmware.params_file:
+        raise UsageError("--params needs firmware.params_file in the config (the expected values)")
+    try:
+        expected = read_params(cfg.firmware.params_file)
+        actual = {k: p.value for k, p in read_params(path).items()}
+    except (OSError, ValueError) as e:
+        raise UsageError(f"cannot read parameters: {e}") from None
+    return differences(expected, actual, cfg.firmware.tolerance)
+
+
 def run(args) -> int:
     cfg = load_config(args.config)
     out = report(cfg)
+    if args.params:
+        diffs = _params(cfg, args.params)
+        out["params_file"] = args.params
+        out["params_differences"] = diffs
+        out["ok"] = out["ok"] and not diffs
     if args.json:
         print_json(out)
     else:
@@ -73,6 +97,9 @@ def run(args) -> int:
             f"  Condition 2 (rotation): needs force > {fmt(out['min_force_n'], 'N')}, "
             f"default push {out['target_force_n']} N: {fmt(out['condition2_ok'])}"
         )
+        if args.params:
+            diffs = out["params_differences"]
+            print(f"  FC parameters ({args.params}): " + ("match" if not diffs else "DIFFER: " + "; ".join(diffs)))
         if not out["ok"]:
             extra = " (interlocks.allow_unsafe is set)" if out["allow_unsafe"] else ""
             print(f"  a design condition fails{extra}")

@@ -162,6 +162,13 @@ class LoggingConfig:
 
 
 @dataclass(frozen=True)
+class FirmwareConfig:
+    params_file: str | None  # expected flight-controller parameters (.params); None = not checked
+    tolerance: float  # relative tolerance for REAL32 values
+    timeout: float  # s to wait for the flight controller's answers
+
+
+@dataclass(frozen=True)
 class InterlocksConfig:
     allow_unsafe: bool
 
@@ -180,6 +187,7 @@ class Config:
     links: LinksConfig
     mavlink: MavlinkConfig
     logging: LoggingConfig
+    firmware: FirmwareConfig
     interlocks: InterlocksConfig
     source: str = field(default="", compare=False)
 
@@ -200,6 +208,7 @@ def parse(raw: object, source: str = "") -> Config:
         links=_links(top.section("links")),
         mavlink=_mavlink(top.section("mavlink")),
         logging=LoggingConfig(dir=_finish(top.section("logging"), lambda n: n.string("dir", "/var/log/align-agent"))),
+        firmware=_firmware(top.section("firmware")),
         interlocks=InterlocksConfig(
             allow_unsafe=_finish(top.section("interlocks"), lambda n: n.boolean("allow_unsafe", False))
         ),
@@ -436,6 +445,16 @@ def _links(n: Node) -> LinksConfig:
     )
     n.finish()
     return link
+
+
+def _firmware(n: Node) -> FirmwareConfig:
+    f = FirmwareConfig(
+        params_file=n.string("params_file", None, allow_none=True),
+        tolerance=n.number("tolerance", 1e-4, ge=0.0, le=0.5),
+        timeout=n.number("timeout", 5.0, gt=0.0),
+    )
+    n.finish()
+    return f
 
 
 def _mavlink(n: Node) -> MavlinkConfig:

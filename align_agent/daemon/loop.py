@@ -39,6 +39,8 @@ from .mavlink_io import (
     open_link,
     send_statustext,
 )
+from .notify import Notifier
+from .params_check import ParamCheck
 from .state_machine import INTERACTION, UNSUPPORTED, Inputs, Machine, Request, S
 from .tlog import ALIGN_LAYOUT, TlogWriter
 
@@ -96,6 +98,9 @@ class Daemon:
         self.next_interval_req = 0.0
         self.out = None
         self.controls = [0.0] * 8
+        self.params = ParamCheck(cfg)
+        self.notifier = Notifier()
+        self.params_reported = False
 
     # -------------------------------------------------------------- set-up
     def _open_feet(self) -> None:
@@ -140,6 +145,7 @@ class Daemon:
                 self._step_without_state()
             elif self.request is not None and self.last_state is None:
                 self._reject_pending("no flight-controller state yet")
+        self.notifier.stopping()
         self.pushes.close()
         self.tlog.close()
         (self.log_dir / "daemon.json").write_text(json.dumps(self.status()))
@@ -181,6 +187,9 @@ class Daemon:
                 continue
             self.tlog.write(bytes(msg.get_msgbuf()))
             if conn is self.fc and msg.get_srcComponent() == FC_COMPONENT:
+                if typ == "PARAM_VALUE":
+                    self.params.on_value(msg)
+                    continue
                 if typ == "HEARTBEAT" and msg.autopilot != M.MAV_AUTOPILOT_INVALID:
                     self.armed, self.offboard = fc_mode(msg)
                     continue
@@ -250,6 +259,9 @@ class Daemon:
             sigterm=self.sigterm,
             tare_failed=self.tare_failed,
             f_cmd=core.law.last_f_axis,
+            params_checked=self.params.done,
+            params_ok=self.params.ok,
+            params_note=self.params.note,
         )
         self.tare_failed = ""
         out = self.sm.step(inp)
@@ -351,6 +363,16 @@ class Daemon:
     # --------------------------------------------------------------- timers
     def _timers(self, now: float) -> None:
         self.tlog.maybe_flush(now)
+        # From the loop itself: a stalled loop stops the pings (and the HEARTBEAT below).
+        self.notifier.watchdog(now)
+        if not self.notifier.ready_sent and self.sm.state != S.BOOT:
+            self.notifier.ready(f"links up, {self.sm.state.name}")
+        for name in self.params.due(now):
+            self.fc.mav.param_request_read_send(self.sysid, FC_COMPONENT, name.encode(), -1)
+        if self.params.done and not self.params_reported:
+            self.params_reported = True
+            log.log(logging.INFO if self.params.ok else logging.WARNING, "%s", self.params.note)
+            self._statustext(6 if self.params.ok else 3, self.params.note)
         if now >= self.next_hb:
             self.next_hb = now + 1.0
             for c in self.links:

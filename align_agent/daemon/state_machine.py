@@ -65,6 +65,7 @@ class Inputs:
     armed: bool = False
     offboard: bool = False
     feet_ok: bool = True  # foot data fresh, no sensor fault
+    params_checked: bool = True  # the parameter check has finished (either way)
     params_ok: bool = True  # flight-controller parameters verified
     params_note: str = ""
     saturated: bool = False  # the last allocation was saturated
@@ -333,7 +334,7 @@ class Machine:
     def _transitions(self, out: Output, inp: Inputs, dt: float) -> None:
         st, t, ind, q = self.state, inp.t, inp.ind, self.cfg.sequence
         if st == S.BOOT:
-            if inp.feet_ok:
+            if inp.feet_ok and inp.params_checked:
                 self._hold_here(inp.state)
                 self._go(out, S.IDLE, t, "links up")
         elif st == S.IDLE:

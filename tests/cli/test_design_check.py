@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import yaml
@@ -111,3 +112,21 @@ def test_allocate_text_lists_every_rotor(capsys):
     assert main(["allocate", "--config", "paper-hex", "--wrench", "0", "0", "-41.2", "0", "0", "0.5"]) == 0
     text = capsys.readouterr().out
     assert "achieved wrench" in text and text.count("spin") == 6
+
+
+def test_check_params_offline(tmp_path, capsys):
+    from align_agent.params import read_params
+
+    expected = str(Path(__file__).resolve().parents[2] / "firmware_params" / "px4-v1.13-fixed-tilt-hex.params")
+    raw = yaml.safe_load(builtin_path("paper-hex").read_text())
+    raw["firmware"]["params_file"] = expected
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    assert main(["check", "--config", str(cfg), "--params", expected]) == 0
+    text = open(expected).read().replace("COM_OF_LOSS_T\t0.500000000000000000", "COM_OF_LOSS_T\t1.0")
+    exported = tmp_path / "fc.params"
+    exported.write_text(text)
+    assert read_params(exported)["COM_OF_LOSS_T"].value == 1.0
+    capsys.readouterr()
+    code, out = run_json(capsys, ["check", "--config", str(cfg), "--params", str(exported), "--json"])
+    assert code == 1 and out["params_differences"] == ["COM_OF_LOSS_T 1 != 0.5"]

@@ -7,8 +7,6 @@ import time
 
 import pytest
 
-from tests.hil.conftest import serve  # noqa: F401  (re-exported fixture)
-
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 

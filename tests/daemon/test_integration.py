@@ -84,3 +84,28 @@ def test_feet_unplugged_while_touching_aborts(serve, daemon):
     g.wait_state(S.FREE_FLIGHT, timeout=20)
     figures = h.stop()
     assert not figures["crashed"]
+
+
+def test_parameter_mismatch_blocks_enable(serve, daemon, tmp_path):
+    import yaml
+
+    from hil.scenario import builtin_dir
+
+    raw = yaml.safe_load((builtin_dir() / "paper-group2.yaml").read_text())
+    raw["name"] = "params-mismatch"
+    raw["config"] = "paper-hex"
+    raw["fc"] = {"param_overrides": {"COM_OF_LOSS_T": 2.0, "SER_TEL2_BAUD": 57600}}
+    scn = tmp_path / "mismatch.yaml"
+    scn.write_text(yaml.safe_dump(raw))
+    h = serve(str(scn))
+    d = daemon(h["daemon_config"])
+    g = Gcs(h["gcs_url"])
+    g.wait_state(S.IDLE)
+    g.arm_offboard()
+    g.wait_state(S.FREE_FLIGHT)
+    result, text = g.command(191, CMD_ENABLE, 1)
+    assert result == DENIED
+    assert "COM_OF_LOSS_T 2 != 0.5" in text and "SER_TEL2_BAUD 57600 != 921600" in text
+    d.stop()
+    assert "FC parameters differ" in d.log()
+    h.stop()

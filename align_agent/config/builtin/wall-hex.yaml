@@ -116,5 +116,10 @@ mavlink:
 logging:
   dir: "/var/log/align-agent"
 
+firmware:
+  params_file: null               # e.g. /opt/align-agent/firmware_params/px4-v1.13-fixed-tilt-hex.params
+  tolerance: 0.0001               # relative, for REAL32 parameters
+  timeout: 5.0                    # s for the flight controller to answer
+
 interlocks:
   allow_unsafe: false
