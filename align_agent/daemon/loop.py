@@ -100,6 +100,7 @@ class Daemon:
         self.controls = [0.0] * 8
         self.params = ParamCheck(cfg)
         self.notifier = Notifier()
+        self.tlog_errors_reported = 0
         self.params_reported = False
 
     # -------------------------------------------------------------- set-up
@@ -363,6 +364,10 @@ class Daemon:
     # --------------------------------------------------------------- timers
     def _timers(self, now: float) -> None:
         self.tlog.maybe_flush(now)
+        if self.tlog.errors != self.tlog_errors_reported:
+            self.tlog_errors_reported = self.tlog.errors
+            log.error("log write failed (%d so far): %s", self.tlog.errors, self.tlog.last_error)
+            self._statustext(3, f"log write failed: {self.tlog.last_error}"[:100])
         # From the loop itself: a stalled loop stops the pings (and the HEARTBEAT below).
         self.notifier.watchdog(now)
         if not self.notifier.ready_sent and self.sm.state != S.BOOT:

@@ -5,7 +5,10 @@ MAVLink frame, as ``mavlogdump.py``, MAVExplorer and QGroundControl read it.
 Writes are buffered in memory and flushed at least every 100 ms by the
 caller's :meth:`TlogWriter.maybe_flush`, and synced to disk on state changes
 (:meth:`sync`), so a crash loses at most the last 100 ms.  A write error is
-counted and reported, never raised into the control loop.
+counted and reported, never raised into the control loop.  Files rotate at
+``max_bytes`` (``flight-...-001.tlog`` and on).  As the signing spec asks,
+signatures are stripped (the incompatibility flag cleared, the 13 bytes
+dropped) and SETUP_SIGNING is never written.
 """
 
 from __future__ import annotations
@@ -15,7 +18,11 @@ import struct
 import time
 from pathlib import Path
 
+from pymavlink.dialects.v20 import common as _dialect  # noqa: E402
+from pymavlink.generator.mavcrc import x25crc  # noqa: E402
+
 _TS = struct.Struct(">Q")
+SETUP_SIGNING_ID = 256
 
 # DEBUG_FLOAT_ARRAY "align" (one per control cycle, tlog only): the meaning of data[i].
 ALIGN_LAYOUT = (
@@ -53,16 +60,25 @@ ALIGN_LAYOUT = (
 
 
 class TlogWriter:
-    def __init__(self, path: str | Path, flush_period: float = 0.1):
-        self.path = Path(path)
+    def __init__(self, path: str | Path, flush_period: float = 0.1, max_bytes: int = 256 << 20):
+        self.base = Path(path)
+        self.path = self.base
         self.flush_period = float(flush_period)
+        self.max_bytes = int(max_bytes)
         self.buf = bytearray()
         self.errors = 0
         self.last_error = ""
         self.messages = 0
+        self.part = 0
+        self._size = 0
         self._next_flush = 0.0
+        self.f = None
+        self._open()
+
+    def _open(self) -> None:
         try:
             self.f = open(self.path, "ab")
+            self._size = self.f.tell()
         except OSError as e:
             self.f = None
             self._fail(e)
@@ -74,6 +90,13 @@ class TlogWriter:
     def write(self, raw: bytes, t_wall: float | None = None) -> None:
         if self.f is None:
             return
+        if len(raw) > 10 and raw[0] == 0xFD:  # MAVLink 2
+            if raw[7] | (raw[8] << 8) | (raw[9] << 16) == SETUP_SIGNING_ID:
+                return  # the key must never reach a log
+            if raw[2] & 0x01:  # signed: strip the signature
+                raw = _unsigned(raw)
+                if raw is None:
+                    return
         self.buf += _TS.pack(int((time.time() if t_wall is None else t_wall) * 1e6))
         self.buf += raw
         self.messages += 1
@@ -89,9 +112,15 @@ class TlogWriter:
         try:
             self.f.write(self.buf)
             self.f.flush()
+            self._size += len(self.buf)
         except OSError as e:  # a full disk must never stop control
             self._fail(e)
         self.buf.clear()
+        if self._size >= self.max_bytes:
+            self.f.close()
+            self.part += 1
+            self.path = self.base.with_name(f"{self.base.stem}-{self.part:03d}{self.base.suffix}")
+            self._open()
 
     def sync(self) -> None:
         self.flush()
@@ -106,3 +135,16 @@ class TlogWriter:
         if self.f is not None:
             self.f.close()
             self.f = None
+
+
+def _unsigned(raw: bytes) -> bytes | None:
+    """The frame without its signature: flag cleared, CRC recomputed (it covers the flags)."""
+    plen = raw[1]
+    msgid = raw[7] | (raw[8] << 8) | (raw[9] << 16)
+    cls = _dialect.mavlink_map.get(msgid)
+    if cls is None:
+        return None  # unknown message: cannot re-checksum it, so it is not logged
+    head = bytes((raw[0], plen, raw[2] & 0xFE)) + bytes(raw[3 : 10 + plen])
+    crc = x25crc(head[1:])
+    crc.accumulate([cls.crc_extra])
+    return head + struct.pack("<H", crc.crc)

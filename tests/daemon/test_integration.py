@@ -109,3 +109,24 @@ def test_parameter_mismatch_blocks_enable(serve, daemon, tmp_path):
     d.stop()
     assert "FC parameters differ" in d.log()
     h.stop()
+
+
+def test_sigkill_leaves_a_readable_tlog(serve, daemon):
+    from pymavlink import mavutil
+
+    h = serve("paper-group2", "--realtime")
+    d = daemon(h["daemon_config"])
+    g = Gcs(h["gcs_url"])
+    g.wait_state(S.IDLE)
+    time.sleep(1.0)
+    d.proc.send_signal(signal.SIGKILL)
+    t_kill = time.time()
+    d.proc.wait(timeout=10)
+    tlog = next(p for p in os.listdir(d.log_dir) if p.endswith(".tlog"))
+    conn = mavutil.mavlink_connection(os.path.join(d.log_dir, tlog), dialect="common")
+    last = None
+    while (m := conn.recv_match()) is not None:
+        last = m
+    assert last is not None
+    assert t_kill - last._timestamp <= 0.2  # flushed every 100 ms (plus the kill's own latency)
+    h.stop()

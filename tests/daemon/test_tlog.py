@@ -1,0 +1,56 @@
+"""tlog writing: readable by pymavlink, signatures stripped, SETUP_SIGNING never written,
+rotation, and at most the last 100 ms lost when the daemon is killed."""
+
+import os
+
+from align_agent.daemon.tlog import TlogWriter
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+
+
+def _read(path):
+    conn = mavutil.mavlink_connection(str(path), dialect="common")
+    out = []
+    while (m := conn.recv_match()) is not None:
+        out.append(m)
+    return out
+
+
+def test_signed_frames_are_stripped_and_setup_signing_dropped(tmp_path):
+    mav = mavlink2.MAVLink(None, 1, 191)
+    mav.signing.secret_key = b"k" * 32
+    mav.signing.sign_outgoing = True
+    mav.signing.timestamp = 1
+    signed = mav.heartbeat_encode(18, 8, 0, 3, 4).pack(mav)
+    assert signed[2] & 1 and len(signed) == 12 + 9 + 13
+    w = TlogWriter(tmp_path / "a.tlog")
+    w.write(signed)
+    w.write(mav.setup_signing_encode(1, 1, b"s" * 32, 123).pack(mav))
+    w.close()
+    msgs = _read(tmp_path / "a.tlog")
+    assert [m.get_type() for m in msgs] == ["HEARTBEAT"]
+    assert msgs[0].custom_mode == 3
+    assert b"s" * 32 not in (tmp_path / "a.tlog").read_bytes()
+
+
+def test_rotation_by_size(tmp_path):
+    mav = mavlink2.MAVLink(None, 1, 191)
+    w = TlogWriter(tmp_path / "f.tlog", max_bytes=2000)
+    for k in range(300):
+        w.write(mav.named_value_float_encode(k, b"x", float(k)).pack(mav))
+        if k % 20 == 0:
+            w.flush()
+    w.close()
+    parts = [tmp_path / "f.tlog"] + sorted(tmp_path.glob("f-*.tlog"))
+    assert len(parts) > 3
+    values = [m.value for p in parts for m in _read(p)]
+    assert values == [float(k) for k in range(300)]
+
+
+def test_unwritable_directory_is_counted_not_raised(tmp_path):
+    w = TlogWriter(tmp_path / "missing" / "x.tlog")
+    w.write(b"\xfd" + bytes(20))
+    w.flush()
+    assert w.errors == 1 and w.f is None
