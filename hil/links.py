@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import socket
+import time
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -51,7 +52,10 @@ class _Link:
 
 
 class UdpServerLink(_Link):
-    """Bound to ``host:port`` (0 = any free port); replies to the last peer heard."""
+    """Bound to ``host:port`` (0 = any free port); sends to every peer heard in the last
+    ``PEER_TIMEOUT`` s (several ground stations at once, as PX4's UDP links do)."""
+
+    PEER_TIMEOUT = 30.0
 
     def __init__(self, name: str, sysid: int, compid: int, host: str = "127.0.0.1", port: int = 0):
         super().__init__(name, sysid, compid)
@@ -60,7 +64,8 @@ class UdpServerLink(_Link):
         self.sock.setblocking(False)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         self.host, self.port = self.sock.getsockname()
-        self.peer = None
+        self.peer = None  # the last peer heard
+        self.peers: dict = {}  # address -> monotonic time last heard
         self.url = f"udpout:{self.host}:{self.port}"  # what the other side opens
 
     def fileno(self) -> int:
@@ -77,7 +82,7 @@ class UdpServerLink(_Link):
                 return out
             if not self.enabled:
                 continue
-            self.peer = addr
+            self._heard(addr)
             out += self._parse(data)
 
     def recv_one(self) -> list:
@@ -88,17 +93,25 @@ class UdpServerLink(_Link):
             return []
         if not self.enabled:
             return []
-        self.peer = addr
+        self._heard(addr)
         return self._parse(data)  # [] for a datagram of garbage: the caller just waits on
+
+    def _heard(self, addr) -> None:
+        if addr != self.peer:
+            now = time.monotonic()
+            self.peers = {a: t for a, t in self.peers.items() if now - t < self.PEER_TIMEOUT}
+        self.peer = addr
+        self.peers[addr] = time.monotonic()
 
     def write(self, data: bytes) -> None:
         if self.peer is None or not self.enabled:
             return
-        try:
-            self.sock.sendto(data, self.peer)
-            self.tx_bytes += len(data)
-        except OSError:
-            pass
+        for addr in self.peers if len(self.peers) > 1 else (self.peer,):
+            try:
+                self.sock.sendto(data, addr)
+                self.tx_bytes += len(data)
+            except OSError:
+                pass
 
     def close(self) -> None:
         self.sock.close()

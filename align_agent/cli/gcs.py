@@ -18,6 +18,7 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 
 from ..daemon.mavlink_io import CMD_ABORT, CMD_ENABLE, CMD_PUSH, CMD_RELEASE, CMD_SETPOINT, COMPONENT  # noqa: E402
+from ..daemon.signing import keep_signing_clock  # noqa: E402
 from ..daemon.state_machine import S  # noqa: E402
 
 M = mavutil.mavlink
@@ -72,7 +73,9 @@ def connect(args):
         args.connect, source_system=args.source_system, source_component=M.MAV_COMP_ID_MISSIONPLANNER, dialect="common"
     )
     if args.signing_key:
-        conn.setup_signing(signing_key(args.signing_key), sign_outgoing=True)
+        # Sign what we send; accept the vehicle's unsigned telemetry and answers.
+        conn.setup_signing(signing_key(args.signing_key), sign_outgoing=True, allow_unsigned_callback=lambda *a: True)
+        keep_signing_clock(conn.mav)
     conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
     return conn
 

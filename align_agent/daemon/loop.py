@@ -41,6 +41,7 @@ from .mavlink_io import (
 )
 from .notify import Notifier
 from .params_check import ParamCheck
+from .signing import SignatureCheck, load_key, signing_time
 from .state_machine import INTERACTION, UNSUPPORTED, Inputs, Machine, Request, S
 from .tlog import ALIGN_LAYOUT, TlogWriter
 
@@ -57,8 +58,12 @@ class Daemon:
         self.sm = Machine(cfg, self.core.a_B)
         self.sysid = cfg.mavlink.system_id
         self.log_dir = Path(log_dir or cfg.logging.dir)
-        self.log_dir.mkdir(parents=True, exist_ok=True)
-        self.pushes = open(self.log_dir / "pushes.jsonl", "a", buffering=1)
+        try:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            self.pushes = open(self.log_dir / "pushes.jsonl", "a", buffering=1)
+        except OSError as e:  # no logs is reported (and counted by the tlog), never a reason not to fly
+            log.error("logging disabled: %s", e)
+            self.pushes = None
         self.tlog = TlogWriter(self.log_dir / time.strftime("flight-%Y%m%d-%H%M%S.tlog"))
         self.fc = open_link(cfg.links.fc, self.sysid)
         self.gcs = open_link(cfg.links.gcs, self.sysid) if cfg.links.gcs else None
@@ -99,6 +104,10 @@ class Daemon:
         self.out = None
         self.controls = [0.0] * 8
         self.params = ParamCheck(cfg)
+        self.signing: SignatureCheck | None = None
+        if cfg.mavlink.signing_key_file:
+            self.signing = SignatureCheck(load_key(cfg.mavlink.signing_key_file))
+            self.signing.restore(self.log_dir / "signing-streams.json")
         self.notifier = Notifier()
         self.tlog_errors_reported = 0
         self.params_reported = False
@@ -147,9 +156,15 @@ class Daemon:
             elif self.request is not None and self.last_state is None:
                 self._reject_pending("no flight-controller state yet")
         self.notifier.stopping()
-        self.pushes.close()
+        if self.signing is not None:
+            self.signing.save(self.log_dir / "signing-streams.json")
+        if self.pushes is not None:
+            self.pushes.close()
         self.tlog.close()
-        (self.log_dir / "daemon.json").write_text(json.dumps(self.status()))
+        try:
+            (self.log_dir / "daemon.json").write_text(json.dumps(self.status()))
+        except OSError:
+            pass
         log.info("align-agent stopped after %d cycles (%d state samples skipped)", self.cycles, self.missed)
         return 0
 
@@ -208,6 +223,12 @@ class Daemon:
         if msg.target_system != self.sysid or msg.target_component != COMPONENT:
             return
         src = msg.get_srcSystem()
+        if self.signing is not None:
+            why = self.signing.check(bytes(msg.get_msgbuf()), signing_time())
+            if why:
+                self.bad_commands += 1
+                log.warning("command %d from system %d ignored: %s", msg.command, src, why.replace("_", " "))
+                return
         if src not in self.cfg.mavlink.gcs_system_ids:
             self.bad_commands += 1
             log.warning("command %d from system %d ignored: not in mavlink.gcs_system_ids", msg.command, src)
@@ -346,7 +367,12 @@ class Daemon:
             self.core.delta.reset()
         if out.push_record is not None:
             rec = dict(out.push_record, delta=_num(self.core.delta.delta()))
-            self.pushes.write(json.dumps(rec) + "\n")
+            try:
+                if self.pushes is not None:
+                    self.pushes.write(json.dumps(rec) + "\n")
+            except OSError as e:
+                self.tlog.errors += 1
+                self.tlog.last_error = f"pushes.jsonl: {e}"
         if out.exit:
             self.running = False
 
@@ -437,6 +463,7 @@ class Daemon:
             "tlog": str(self.tlog.path),
             "tlog_messages": self.tlog.messages,
             "tlog_errors": self.tlog.errors,
+            "signing": self.signing.counts if self.signing is not None else None,
         }
 
 
