@@ -18,7 +18,7 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 
 from ..daemon.mavlink_io import CMD_ABORT, CMD_ENABLE, CMD_PUSH, CMD_RELEASE, CMD_SETPOINT, COMPONENT  # noqa: E402
-from ..daemon.signing import keep_signing_clock  # noqa: E402
+from ..daemon.signing import keep_signing_clock, key_from_bytes  # noqa: E402
 from ..daemon.state_machine import S  # noqa: E402
 
 M = mavutil.mavlink
@@ -50,21 +50,15 @@ def add_parser(sub) -> None:
 
 
 def signing_key(arg: str) -> bytes:
-    """A 32-byte key file, or MAVProxy's passphrase convention (sha256 of the text)."""
+    """A key file (32 bytes or 64 hex digits), else MAVProxy's passphrase convention
+    (SHA-256 of the text, or of the file's text)."""
     import hashlib
 
     if os.path.isfile(arg):
         with open(arg, "rb") as f:
             data = f.read()
-        if len(data) == 32:
-            return data
-        text = data.decode(errors="replace").strip()
-        if len(text) == 64:
-            try:
-                return bytes.fromhex(text)
-            except ValueError:
-                pass
-        return hashlib.sha256(text.encode()).digest()
+        key = key_from_bytes(data)
+        return key if key is not None else hashlib.sha256(data.decode(errors="replace").strip().encode()).digest()
     return hashlib.sha256(arg.encode()).digest()
 
 

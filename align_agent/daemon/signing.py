@@ -45,7 +45,14 @@ def load_key(path: str) -> bytes:
             "mavlink.signing_key_file",
             f"{path} is accessible by group or others (mode {stat.S_IMODE(st.st_mode):o}); chmod 600 it",
         )
-    data = Path(path).read_bytes()
+    key = key_from_bytes(Path(path).read_bytes())
+    if key is None:
+        raise ConfigError("mavlink.signing_key_file", f"{path} must hold 32 bytes (or 64 hex digits)")
+    return key
+
+
+def key_from_bytes(data: bytes) -> bytes | None:
+    """A key file's key: 32 raw bytes or 64 hex digits; None for anything else."""
     if len(data) == 32:
         return data
     text = data.decode(errors="replace").strip()
@@ -53,8 +60,8 @@ def load_key(path: str) -> bytes:
         try:
             return bytes.fromhex(text)
         except ValueError:
-            pass
-    raise ConfigError("mavlink.signing_key_file", f"{path} must hold 32 bytes (or 64 hex digits)")
+            return None
+    return None
 
 
 class SignatureCheck:
