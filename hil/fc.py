@@ -112,6 +112,7 @@ class FakeFlightController:
         self.next_heartbeat = 0.0
         self.commands_seen = 0
         self.pending_once: list[tuple[str, int]] = []  # REQUEST_MESSAGE answers due
+        self.on_setpoint = None  # callback(time_usec) for latency measurement
 
     # ------------------------------------------------------------------ state
     @property
@@ -172,6 +173,8 @@ class FakeFlightController:
             self.sp_time_usec = msg.time_usec
             self.sp_sim_t = t
             self.sp_count += 1
+            if self.on_setpoint is not None:
+                self.on_setpoint(msg.time_usec)
         elif msg.group_mlx == 1:
             self.servo_cmd = controls
 

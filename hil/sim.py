@@ -118,6 +118,9 @@ class Harness:
         self.wait_wall = 0.0  # s spent waiting for the companion in lockstep
         self.spin_s = 0.002  # lockstep: busy-poll this long before blocking
         self.t_ready: float | None = None  # sim time of the companion's first setpoint
+        self.latency: list[float] | None = None  # s, state sent -> setpoint echoing it (measure_latency)
+        self._sent: dict[int, float] = {}
+        self.unanswered = 0
         self.daemon_state = -1  # the companion's state number, from its HEARTBEAT
         self.daemon_texts: list[tuple[float, str]] = []
         self.daemon_acks: list[tuple[float, int, int]] = []
@@ -231,6 +234,8 @@ class Harness:
         fc.check_failsafe(self.t)
         # The companion's state first: the rest overlaps with its computation.
         fc.emit(self.t, self.est, ("companion",))
+        if self.latency is not None and self.links["companion"].peer is not None:
+            self._sent[int(round(self.t * 1e6))] = time.monotonic()
         fc.emit(self.t, self.est, ("gcs",))
         fc.heartbeat(self.t)
         self._record(armed)
@@ -335,6 +340,23 @@ class Harness:
                     if ahead <= 0:
                         break
                     self.service(ahead)
+
+    def measure_latency(self) -> None:
+        """Record, for every state sent to the companion, the wall time until the
+        setpoint that echoes its ``time_usec`` arrives (end-to-end latency)."""
+        self.latency = []
+
+        def on_setpoint(t_us: int) -> None:
+            sent = self._sent.pop(t_us, None)
+            if sent is not None:
+                self.latency.append(time.monotonic() - sent)
+            if len(self._sent) > 2000:  # states never answered
+                cutoff = sorted(self._sent)[:-1000]
+                self.unanswered += len(cutoff)
+                for k in cutoff:
+                    del self._sent[k]
+
+        self.fc.on_setpoint = on_setpoint
 
     # ---------------------------------------------------------------- faults
     def toggle_companion_link(self) -> None:

@@ -1,0 +1,104 @@
+"""End-to-end latency with the real daemon: the harness in real time sends
+ODOMETRY at 500 Hz and at 1 kHz over UDP loopback; latency is the wall time
+from a state going out to the SET_ACTUATOR_CONTROL_TARGET that echoes its
+``time_usec`` coming back.  DESIGN §7 targets: at 500 Hz p50 <= 0.5 ms,
+p99 <= 2 ms, no missed cycle in 60 s; at 1 kHz sustained, <= 0.1 % missed.
+Also the daemon's CPU and RSS.  Prints one JSON line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from hil.scenario import builtin_dir, load_scenario
+from hil.sim import Harness
+
+
+def _proc_stats(pid: int) -> tuple[float, float]:
+    """(CPU seconds, RSS MiB) of a process, from /proc."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    cpu = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    rss = 0.0
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                rss = int(line.split()[1]) / 1024
+    return cpu, rss
+
+
+def run_rate(rate_hz: float, seconds: float, work: Path) -> dict:
+    raw = yaml.safe_load((builtin_dir() / "paper-group2.yaml").read_text())
+    raw["name"] = f"e2e-{int(rate_hz)}"
+    raw["rates"] = {"physics_hz": max(1000.0, rate_hz), "state_hz": rate_hz, "feet_hz": 500.0}
+    raw["config_overrides"] = dict(raw.get("config_overrides", {}), control={"state_rate_hz": rate_hz})
+    raw["mission"] = []
+    scn_file = work / f"{raw['name']}.yaml"
+    scn_file.write_text(yaml.safe_dump(raw))
+    scn = load_scenario(str(scn_file))
+    h = Harness(scn, realtime=True, autostart=True, out_dir=work)
+    cfg = h.write_daemon_config(work / f"daemon-{int(rate_hz)}.yaml", log_dir=str(work / f"logs-{int(rate_hz)}"))
+    d = subprocess.Popen(
+        [sys.executable, "-m", "align_agent.cli", "run", "--config", str(cfg)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        h.run(duration=3.0)  # start-up, arm, offboard
+        h.measure_latency()
+        cpu0, _ = _proc_stats(d.pid)
+        t0 = time.monotonic()
+        h.run(duration=h.t + seconds)
+        t_end = time.monotonic()
+        wall = t_end - t0
+        cpu1, rss = _proc_stats(d.pid)
+    finally:
+        d.terminate()
+        d.wait(timeout=20)
+        h.close()
+    lat = np.array(h.latency) * 1000.0
+    pending = [k for k, t in h._sent.items() if t_end - t > 0.1]  # in flight when the run ended: not missed
+    sent = len(lat) + len(pending) + h.unanswered
+    missed = sent - len(lat)
+    return {
+        "rate_hz": rate_hz,
+        "seconds": round(wall, 2),
+        "states": int(sent),
+        "p50_ms": round(float(np.percentile(lat, 50)), 3) if len(lat) else None,
+        "p99_ms": round(float(np.percentile(lat, 99)), 3) if len(lat) else None,
+        "max_ms": round(float(lat.max()), 3) if len(lat) else None,
+        "missed": int(missed),
+        "missed_pct": round(100.0 * missed / max(sent, 1), 3),
+        "daemon_cpu_pct": round(100.0 * (cpu1 - cpu0) / wall, 1),
+        "daemon_rss_mb": round(rss, 1),
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--rates", type=float, nargs="*", default=[500.0, 1000.0])
+    ap.add_argument("--json", action="store_true", help="JSON only (the default output is JSON too)")
+    args = ap.parse_args(argv)
+    work = Path(tempfile.mkdtemp(prefix="bench-e2e-"))
+    out = {
+        "benchmark": "e2e",
+        "targets": {"500": "p50<=0.5ms p99<=2ms 0 missed", "1000": "<=0.1% missed"},
+        "runs": [run_rate(r, args.seconds, work) for r in args.rates],
+    }
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
