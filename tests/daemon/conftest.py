@@ -65,11 +65,14 @@ class Gcs:
         self.conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         self.texts: list[str] = []
         self.states: list[int] = []
+        self.seen: list[str] = []  # state names in the order the daemon reported them
+        self._pos = 0  # wait_state consumes self.seen from here
 
     def command(self, component, cmd, *params, timeout=5.0):
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
         ack, texts = send_command(self.conn, 1, component, cmd, p, timeout)
-        self.texts += texts
+        for t in texts:
+            self._text(t)
         assert ack is not None, f"no ACK for {cmd}"
         return ack.result, " ".join(texts)
 
@@ -77,9 +80,24 @@ class Gcs:
         assert self.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)[0] == 0
         assert self.command(1, M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 6)[0] == 0
 
+    def _text(self, text: str) -> None:
+        self.texts.append(text)
+        if " -> " in text:
+            self.seen.append(text.split(" -> ", 1)[1].split(":", 1)[0].strip())
+
+    def _consume(self, name: str) -> bool:
+        """True if ``name`` was reported since the last state waited for (texts seen while
+        waiting for an ACK count too)."""
+        if name in self.seen[self._pos :]:
+            self._pos += self.seen[self._pos :].index(name) + 1
+            return True
+        return False
+
     def wait_state(self, state: S, timeout=30.0) -> float:
         """Wait for the daemon's HEARTBEAT (or a STATUSTEXT) to show ``state``; returns the wall time taken."""
         t0 = time.monotonic()
+        if self._consume(state.name):
+            return 0.0
         while time.monotonic() - t0 < timeout:
             m = self.conn.recv_match(type=["HEARTBEAT", "STATUSTEXT"], blocking=True, timeout=0.2)
             if m is None or m.get_srcComponent() != 191:
@@ -87,10 +105,10 @@ class Gcs:
             if m.get_type() == "HEARTBEAT":
                 self.states.append(m.custom_mode)
                 if m.custom_mode == int(state):
+                    self._pos = len(self.seen)
                     return time.monotonic() - t0
             else:
-                text = join_statustext([m])[0]
-                self.texts.append(text)
-                if text.endswith(f"-> {state.name}") or f"-> {state.name}:" in text:
+                self._text(join_statustext([m])[0])
+                if self._consume(state.name):
                     return time.monotonic() - t0
         raise AssertionError(f"daemon never reached {state.name}; texts: {self.texts[-8:]}")
