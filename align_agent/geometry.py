@@ -100,13 +100,6 @@ def yaw_of(R: np.ndarray) -> float:
     return math.atan2(R[1, 0], R[0, 0])
 
 
-def angle_between(a, b) -> float:
-    """Angle (rad) between two non-zero 3-vectors, robust near 0 and pi."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    return math.atan2(float(np.linalg.norm(cross(a, b))), float(a @ b))
-
-
 def orthonormal_frame(z_axis, x_hint) -> np.ndarray:
     """Columns ``[x, y, z]`` of a right-handed frame with ``z = z_axis``.
 

@@ -1,7 +1,7 @@
 """Flight reports: a summary of each push and PNG plots from a log directory.
 
 Reads the daemon's ``*.tlog`` (its DEBUG_FLOAT_ARRAY "align" rows, layout
-``Daemon.DEBUG_LAYOUT``) and ``pushes.jsonl``; where a SITL run left them
+``daemon.tlog.ALIGN_LAYOUT``) and ``pushes.jsonl``; where a SITL run left them
 beside it, also the harness's ``truth.npz`` and ``outcome.json``.  Plotting
 uses matplotlib's Agg backend (no display needed).
 """
@@ -19,7 +19,6 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from .daemon.tlog import ALIGN_LAYOUT  # noqa: E402
 
-STATES = ("BOOT", "IDLE", "FREE_FLIGHT", "HANDOVER", "APPROACH", "CONTACT", "ALIGNED", "RELEASING", "ABORTING", "FAULT")
 LAYOUT = ALIGN_LAYOUT[:16]  # the series the plots use
 
 

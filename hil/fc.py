@@ -12,7 +12,8 @@
 - Parameter protocol over the values of a ``firmware_params/`` file; INT32
   values are byte-wise encoded in the float field, as PX4 does.
 - SET_ACTUATOR_CONTROL_TARGET group 0 is a pass-through mixer: controls[i] is
-  rotor i's normalised command, used while armed in OFFBOARD.
+  rotor i's normalised command, used while armed in OFFBOARD; group 1 (tilt
+  servos) is ignored, as the plant has fixed-tilt rotors only.
 - Offboard-loss failsafe: in OFFBOARD with no setpoint for COM_OF_LOSS_T s,
   switch to AUTO LOITER with the harness's own hold controller.
 - Forwarding between the ground-station and companion links, as PX4 does
@@ -88,12 +89,10 @@ class FakeFlightController:
         self.main_mode = PX4_MAIN["POSCTL"]
         self.sub_mode = 0
         self.motor_cmd = np.zeros(n_motors)
-        self.servo_cmd = np.zeros(n_motors)
         self.velocity_frame = velocity_frame
         self.sp_time_usec = -1  # time_usec of the last setpoint
         self.sp_sim_t = -math.inf  # sim time it arrived
         self.sp_count = 0
-        self.failsafe = False
         self.hold_engage_requested = False
         self.events: list[str] = []  # human-readable log of what happened
         self.streams = {
@@ -110,7 +109,6 @@ class FakeFlightController:
             },
         }
         self.next_heartbeat = 0.0
-        self.commands_seen = 0
         self.pending_once: list[tuple[str, int]] = []  # REQUEST_MESSAGE answers due
         self.on_setpoint = None  # callback(time_usec) for latency measurement
 
@@ -175,8 +173,6 @@ class FakeFlightController:
             self.sp_count += 1
             if self.on_setpoint is not None:
                 self.on_setpoint(msg.time_usec)
-        elif msg.group_mlx == 1:
-            self.servo_cmd = controls
 
     @staticmethod
     def _knows(cmd: int) -> bool:
@@ -193,7 +189,6 @@ class FakeFlightController:
         link.send(link.mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
 
     def _command(self, link_name: str, msg, t: float) -> None:
-        self.commands_seen += 1
         c = msg.command
         R = mav
         if c == R.MAV_CMD_COMPONENT_ARM_DISARM:
@@ -219,7 +214,6 @@ class FakeFlightController:
             if main != self.main_mode or sub != self.sub_mode:
                 leaving_offboard = self.offboard and main != PX4_MAIN["OFFBOARD"]
                 self.main_mode, self.sub_mode = main, sub
-                self.failsafe = False
                 self._event(t, f"mode main={main} sub={sub}")
                 if leaving_offboard or main != PX4_MAIN["OFFBOARD"]:
                     self.hold_engage_requested = True
@@ -300,7 +294,6 @@ class FakeFlightController:
     def check_failsafe(self, t: float) -> None:
         if self.armed and self.offboard and t - self.sp_sim_t > self.param("COM_OF_LOSS_T", 1.0):
             self.main_mode, self.sub_mode = PX4_MAIN["AUTO"], PX4_AUTO_LOITER
-            self.failsafe = True
             self.hold_engage_requested = True
             self._event(t, "failsafe: offboard lost, holding")
             self.statustext("Failsafe enabled: no offboard", mav.MAV_SEVERITY_CRITICAL)

@@ -31,10 +31,6 @@ class Rotor:
     tilt_axis: Vec3 | None = None  # unit, B; tiltable arms only
     tilt_range_deg: float = 180.0  # +- range of the tilt servo
 
-    @property
-    def reversible(self) -> bool:
-        return self.thrust_min < 0.0
-
 
 @dataclass(frozen=True)
 class VehicleConfig:

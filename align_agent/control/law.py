@@ -67,9 +67,6 @@ class MotionController:
         self.i_zone2 = float(gains.integral_zone) ** 2
         self.integral = np.zeros(3)  # N: Ki * \int e_p (linear, B)
 
-    def reset_integral(self) -> None:
-        self.integral[:] = 0.0
-
     def wrench(
         self, state: VehicleState, ref: MotionReference, dt: float, integrate_mask: np.ndarray | None = None
     ) -> np.ndarray:

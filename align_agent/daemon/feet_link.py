@@ -112,10 +112,6 @@ class FootCalibration:
     def calibrated(self) -> bool:
         return self.offset is not None
 
-    @property
-    def taring(self) -> bool:
-        return self._acc is not None
-
     def start_tare(self) -> None:
         self._acc = []
         self.failure = ""

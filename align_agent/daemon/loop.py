@@ -43,7 +43,7 @@ from .notify import Notifier
 from .params_check import ParamCheck
 from .signing import SignatureCheck, load_key, signing_time
 from .state_machine import INTERACTION, UNSUPPORTED, Inputs, Machine, Request, S
-from .tlog import ALIGN_LAYOUT, TlogWriter
+from .tlog import TlogWriter
 
 log = logging.getLogger("align_agent")
 
@@ -300,11 +300,9 @@ class Daemon:
         self._after_step(out)
         self._debug_array(time_usec, out, feet_n)
 
-    DEBUG_LAYOUT = ALIGN_LAYOUT
-
     def _debug_array(self, time_usec: int, out, feet_n) -> None:
         """Controller internals, one DEBUG_FLOAT_ARRAY "align" per cycle, in the tlog only
-        (at 500 Hz it would not fit the flight-controller link). Layout: DEBUG_LAYOUT."""
+        (at 500 Hz it would not fit the flight-controller link). Layout: tlog.ALIGN_LAYOUT."""
         ind, core, d = self.core.ind, self.core, self.debug
         d[0:13] = (
             float(self.sm.state),

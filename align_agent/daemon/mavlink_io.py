@@ -133,8 +133,3 @@ def send_statustext(conn, severity: int, text: str) -> None:
         conn.mav.statustext_send(severity, c, msg_id, k)
     if len(chunks[-1]) == 50:  # a terminating empty chunk marks the end
         conn.mav.statustext_send(severity, b"", msg_id, len(chunks))
-
-
-def statustext_join(msgs) -> str:
-    """Reassemble one chunked STATUSTEXT from its messages (for ground-station tools)."""
-    return b"".join(m.text.encode() if isinstance(m.text, str) else m.text for m in msgs).decode(errors="replace")
