@@ -51,8 +51,12 @@ class FootContactDetector:
 
 def beta_of(R_W_B: np.ndarray, a_B: np.ndarray, n_W: np.ndarray) -> float:
     """|beta| (rad): angle between the EE axis in W and ``-n_W``."""
-    c = -float(n_W @ (R_W_B @ a_B))
-    return math.acos(max(-1.0, min(1.0, c)))
+    return beta_from_axis(R_W_B @ a_B, n_W)
+
+
+def beta_from_axis(axis_W: np.ndarray, n_W: np.ndarray) -> float:
+    """|beta| (rad) from the EE axis already expressed in W."""
+    return math.acos(max(-1.0, min(1.0, -float(n_W @ axis_W))))
 
 
 def dcc_of(R_W_B: np.ndarray, r_cc_B: np.ndarray, r_feet_B: np.ndarray, n_W: np.ndarray, touching) -> float:

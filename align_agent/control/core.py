@@ -13,7 +13,7 @@ import numpy as np
 from ..allocation import AllocationResult, make_allocator
 from ..config.model import Config
 from ..vehicle import VehicleModel, build
-from .contact import DeltaWindow, FootContactDetector, SlipMonitor, SurfaceNormal, beta_of, dcc_of
+from .contact import DeltaWindow, FootContactDetector, SlipMonitor, SurfaceNormal, beta_from_axis, dcc_of
 from .dynamics import bias_wrench
 from .law import HybridController
 from .observer import MomentumObserver, ee_force_on_surface
@@ -97,7 +97,7 @@ class ControlCore:
         axis_W = R @ self.a_B
         ind.v_axis = float(self.a_B @ state.v_B)
         if n_W is not None:
-            ind.beta = beta_of(R, self.a_B, n_W)
+            ind.beta = beta_from_axis(axis_W, n_W)
             ind.tilt = ind.beta
             ind.dcc = dcc_of(R, self.r_cc_B, self.r_feet_B, n_W, touching) if n else math.nan
             proxy = n_W

@@ -19,6 +19,7 @@ import numpy as np
 from ..config.model import Config
 from ..control.core import Command, Indicators
 from ..control.state import MotionReference, VehicleState
+from ..geometry import axis_angle_to_rot, cross, euler_to_rot, yaw_of
 from .interlocks import push_denial
 
 
@@ -96,9 +97,7 @@ class Output:
 
 def _level(R: np.ndarray) -> np.ndarray:
     """Roll and pitch removed: the yaw-only attitude with the same heading."""
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
+    return euler_to_rot(0.0, 0.0, yaw_of(R))
 
 
 def _ramp(x: float, target: float, rate: float, dt: float) -> float:
@@ -155,8 +154,6 @@ class Machine:
 
     def _facing_surface(self, ref: MotionReference) -> MotionReference:
         """The reference turned by the smallest rotation that points a at a known surface."""
-        from ..geometry import axis_angle_to_rot, cross
-
         n_W = np.asarray(self.cfg.contact.surface_normal, dtype=float)
         a_W = ref.R_W_B @ self.a_B
         axis = cross(a_W, -n_W)
@@ -323,8 +320,7 @@ class Machine:
                 return
             R = self.ref.R_W_B
             if math.isfinite(r.yaw):
-                c, s_ = math.cos(r.yaw), math.sin(r.yaw)
-                R = np.array(((c, -s_, 0.0), (s_, c, 0.0), (0.0, 0.0, 1.0)))
+                R = euler_to_rot(0.0, 0.0, r.yaw)
             self.ref = MotionReference(p_W=p, R_W_B=R)
             out.ack = (ACCEPTED, "")
         else:
