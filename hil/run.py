@@ -23,12 +23,10 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from .links import mavlink2
 from .scenario import load_scenario
 from .sim import DAEMON_STATES, Harness
-from .truth import IDX
+from .truth import IDX, dcc_final, delta_over
 
 STATE_NAMES = {v: k for k, v in DAEMON_STATES.items()}
 CMD = {
@@ -122,28 +120,15 @@ def _pushes(path: Path) -> list[dict]:
 
 
 def _window_figures(h: Harness) -> dict:
-    """Ground truth over the daemon's interaction windows (CONTACT/ALIGNED)."""
+    """Ground truth over the daemon's interaction windows: delta over CONTACT and
+    ALIGNED, d_CC over the last second of ALIGNED."""
     d = h.truth.data
-    out = {"delta": None, "dcc_final_m": None}
     if not len(d):
-        return out
+        return {"delta": None, "dcc_final_m": None}
     st = d[:, IDX["dstate"]]
-    inter = (st == DAEMON_STATES["CONTACT"]) | (st == DAEMON_STATES["ALIGNED"])
     aligned = st == DAEMON_STATES["ALIGNED"]
-    fa = d[:, [IDX["fa1"], IDX["fa2"], IDX["fa3"]]]
-    f_axis = np.abs(d[:, IDX["fax"]])
-    ok = inter & (f_axis > 1.0)
-    if ok.any():
-        e = fa[ok] / (f_axis[ok, None] / 3.0) - 1.0
-        out["delta"] = float(np.mean(np.sqrt(np.mean(e * e, axis=0))))
-    if aligned.any():
-        t = d[:, IDX["t"]]
-        last = aligned & (t >= t[aligned].max() - 1.0)
-        vals = d[last, IDX["dcc"]]
-        vals = vals[np.isfinite(vals)]
-        if len(vals):
-            out["dcc_final_m"] = float(np.median(vals))
-    return out
+    inter = aligned | (st == DAEMON_STATES["CONTACT"])
+    return {"delta": delta_over(d, inter), "dcc_final_m": dcc_final(d, aligned)}
 
 
 def run(scenario: str, seed: int | None, out_dir: Path, realtime: bool = False, progress=None) -> dict:

@@ -114,16 +114,28 @@ def outcome_figures(
         v = d[max(0, k - 1), [IDX["vx"], IDX["vy"], IDX["vz"]]]
         out["impact_speed_m_s"] = float(abs(v @ n_W))
         out["max_tilt_deg"] = float(math.degrees(np.nanmax(d[touching, IDX["beta"]])))
-        last = touching.copy()
-        t_last = d[touching, IDX["t"]].max()
-        last &= d[:, IDX["t"]] >= t_last - 1.0
-        out["dcc_final_m"] = float(np.nanmedian(d[last, IDX["dcc"]]))
-    # delta: per-foot load cells against S_ref = |f_axis| / 3, f_axis from the F/T sensor.
+        out["dcc_final_m"] = dcc_final(d, touching)
+    out["delta_truth"] = delta_over(d, loaded, normal_min_n)
+    return out
+
+
+def delta_over(d: np.ndarray, mask: np.ndarray, min_axis_n: float = 1.0) -> float | None:
+    """The paper's delta over the rows in ``mask``: per-foot load cells against
+    ``S_ref = |f_axis| / 3``, ``f_axis`` from the F/T sensor (rows below ``min_axis_n`` skipped)."""
     fa = d[:, [IDX["fa1"], IDX["fa2"], IDX["fa3"]]]
     f_axis = np.abs(d[:, IDX["fax"]])
-    ok = loaded & (f_axis > normal_min_n)
-    if ok.any():
-        s_ref = f_axis[ok] / 3.0
-        e = fa[ok] / s_ref[:, None] - 1.0
-        out["delta_truth"] = float(np.mean(np.sqrt(np.mean(e * e, axis=0))))
-    return out
+    ok = mask & (f_axis > min_axis_n)
+    if not ok.any():
+        return None
+    e = fa[ok] / (f_axis[ok, None] / 3.0) - 1.0
+    return float(np.mean(np.sqrt(np.mean(e * e, axis=0))))
+
+
+def dcc_final(d: np.ndarray, mask: np.ndarray, window_s: float = 1.0) -> float | None:
+    """Median d_CC (m) over the last ``window_s`` of the rows in ``mask``."""
+    if not mask.any():
+        return None
+    t = d[:, IDX["t"]]
+    vals = d[mask & (t >= t[mask].max() - window_s), IDX["dcc"]]
+    vals = vals[np.isfinite(vals)]
+    return float(np.median(vals)) if len(vals) else None
