@@ -55,13 +55,27 @@ def _serve(args) -> int:
 
 
 def _run(args) -> int:
+    from .faults import KINDS, FaultSpecError, parse_fault
     from .run import progress_to_terminal, run
 
+    if args.fault == ["list"]:
+        for name, k in KINDS.items():
+            print(f"{name:16s} ARG: {k.arg or '-'}\n{'':16s} reason: {k.reason}; {k.expected}")
+        return 0
+    if not args.scenario:
+        print("align-hil run: --scenario is required", file=sys.stderr)
+        return 2
+    try:
+        faults = [parse_fault(f) for f in args.fault]
+    except FaultSpecError as e:
+        print(f"align-hil run: --fault: {e}", file=sys.stderr)
+        return 2
     scn_name = args.scenario
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="align-hil-run-"))
-    outcome = run(scn_name, args.seed, out, realtime=args.realtime, progress=progress_to_terminal())
+    outcome = run(scn_name, args.seed, out, realtime=args.realtime, progress=progress_to_terminal(), faults=faults)
     if args.json:
-        print(json.dumps({k: v for k, v in outcome.items() if k not in ("state_changes", "mission_log", "fc_events")}))
+        skip = ("state_changes", "mission_log", "fc_events", "daemon_texts_after_fault", "daemon_acks_after_fault")
+        print(json.dumps({k: v for k, v in outcome.items() if k not in skip}))
     else:
         print(json.dumps(outcome, indent=1))
     return 0
@@ -91,11 +105,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.set_defaults(func=_serve)
     s = sub.add_parser("run", help="one SITL run: harness + the daemon + a scripted mission; prints the outcome")
-    s.add_argument("--scenario", required=True, help="built-in scenario name or scenario file")
+    s.add_argument("--scenario", help="built-in scenario name or scenario file")
     s.add_argument("--seed", type=int, default=None)
     s.add_argument("--out", help="directory for logs, ground truth and outcome.json")
     s.add_argument("--json", action="store_true", help="one compact JSON line")
     s.add_argument("--realtime", action="store_true", help="pace by the wall clock (default: lockstep)")
+    s.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="NAME[@T[:ARG]]",
+        help="inject a fault T s after the daemon streams (repeatable; implies --realtime; 'list' lists them)",
+    )
     s.set_defaults(func=_run)
     s = sub.add_parser("list", help="built-in scenarios")
     s.set_defaults(func=_list)

@@ -363,6 +363,8 @@ class FakeFlightController:
             yaw = math.atan2(R[1, 0], R[0, 0])
             link.send(m.attitude_encode(t_ms, roll, pitch, yaw, w[0], w[1], w[2]))
         elif mid == mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
+            if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v))):
+                return  # integer fields: an invalid estimate is not sent (PX4 does not either)
             lat0, lon0 = 47.3977, 8.5456  # a fixed local origin
             lat = lat0 + math.degrees(p[0] / 6378137.0)
             lon = lon0 + math.degrees(p[1] / (6378137.0 * math.cos(math.radians(lat0))))

@@ -51,11 +51,13 @@ class FootMcu:
         self.seq = 0
         self.unplugged = False
         self.bytes_dropped = 0
+        self.mangle = None  # fault injection: frame bytes -> the bytes that go out
 
     def send(self, t_us: int, raw: list[int], status: int = 0) -> None:
         if self.unplugged:
             return
-        self.write(encode_frame(self.seq, t_us, raw, status))
+        frame = encode_frame(self.seq, t_us, raw, status)
+        self.write(frame if self.mangle is None else self.mangle(frame))
         self.seq = (self.seq + 1) & 0xFFFF
 
     def write(self, data: bytes) -> None:

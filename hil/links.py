@@ -27,6 +27,9 @@ class _Link:
         self.rx_messages = 0
         self.tx_bytes = 0
         self.enabled = True  # fault injection: a disabled link drops both ways
+        # Fault injection: bytes -> bytes or None (dropped), applied to every datagram or
+        # read in both directions.
+        self.mangle = None
 
     def _parse(self, data: bytes) -> list:
         out = []
@@ -83,6 +86,8 @@ class UdpServerLink(_Link):
             if not self.enabled:
                 continue
             self._heard(addr)
+            if self.mangle is not None and (data := self.mangle(data)) is None:
+                continue
             out += self._parse(data)
 
     def recv_one(self) -> list:
@@ -94,6 +99,8 @@ class UdpServerLink(_Link):
         if not self.enabled:
             return []
         self._heard(addr)
+        if self.mangle is not None and (data := self.mangle(data)) is None:
+            return []
         return self._parse(data)  # [] for a datagram of garbage: the caller just waits on
 
     def _heard(self, addr) -> None:
@@ -105,6 +112,8 @@ class UdpServerLink(_Link):
 
     def write(self, data: bytes) -> None:
         if self.peer is None or not self.enabled:
+            return
+        if self.mangle is not None and (data := self.mangle(data)) is None:
             return
         for addr in self.peers if len(self.peers) > 1 else (self.peer,):
             try:
@@ -139,11 +148,13 @@ class PtyLink(_Link):
                 return out
             if not data:
                 return out
-            if self.enabled:
+            if self.enabled and (self.mangle is None or (data := self.mangle(data)) is not None):
                 out += self._parse(data)
 
     def write(self, data: bytes) -> None:
         if not self.enabled:
+            return
+        if self.mangle is not None and (data := self.mangle(data)) is None:
             return
         try:
             os.write(self.master, data)

@@ -12,18 +12,25 @@ simulation clock, times relative to the moment the daemon starts streaming:
 The scripted ground station injects its COMMAND_LONGs into the fake flight
 controller's ground-station link, exactly as a ground station's frames
 arrive, so the flight controller handles or forwards them as it would.
+
+With faults (:mod:`hil.faults`) the run is paced in real time: the daemon's
+staleness checks run on its wall clock and the flight controller's failsafe
+on the simulation clock, and only in real time do the two agree.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from .links import mavlink2
+from .faults import Fault, Injector
+from .gcs import ScriptedGcs
 from .scenario import load_scenario
 from .sim import DAEMON_STATES, Harness
 from .truth import IDX, dcc_final, delta_over
@@ -41,15 +48,14 @@ CMD = {
 
 
 class Mission:
-    def __init__(self, steps: list[dict], harness: Harness):
+    def __init__(self, steps: list[dict], harness: Harness, key: bytes | None = None):
         self.steps = list(steps)
         self.h = harness
         self.i = 0
         self.t_step = None
         self.log: list[str] = []
         self.failures: list[str] = []
-        self.mav = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
-        self.parser = mavlink2.MAVLink(None)
+        self.gcs = ScriptedGcs(255, 190, key)
         self.t_done: float | None = None
 
     @property
@@ -102,9 +108,89 @@ class Mission:
             p[0] = 1.0
         elif kind == "push":
             p[0], p[1], p[2] = float(step.get("force", 0.0)), float(step.get("ramp", 0.0)), float(step.get("hold", 0.0))
-        msg = self.mav.command_long_encode(self.h.cfg.mavlink.system_id, comp, cmd, 0, *p)
-        for m in self.parser.parse_buffer(msg.pack(self.mav)) or []:
-            self.h.fc.handle("gcs", m, self.h.t)
+        self.gcs.command(self.h, comp, cmd, p)
+
+
+class DaemonProcess:
+    """The daemon as a child process, restarted after a SIGKILL as systemd's
+    ``Restart=on-failure`` would (after ``delay`` s of wall time)."""
+
+    def __init__(self, argv: list[str], stderr_path: Path):
+        self.argv = argv
+        self.err = open(stderr_path, "a")
+        self.proc: subprocess.Popen | None = None
+        self.exit_codes: list[int] = []
+        self.restarts = 0
+        self.restart_at: float | None = None
+        self.exited_at: float | None = None  # monotonic, once it exited for good
+
+    def start(self) -> None:
+        self.proc = subprocess.Popen(self.argv, stdout=self.err, stderr=subprocess.STDOUT)
+        self.exited_at = None
+
+    @property
+    def restarted(self) -> bool:
+        return self.restarts > 0 and self.restart_at is None
+
+    def signal(self, signum: int) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signum)
+
+    def kill_and_restart(self, delay: float) -> None:
+        self.signal(signal.SIGKILL)
+        self.proc.wait()
+        self.exit_codes.append(self.proc.returncode)
+        self.restart_at = time.monotonic() + delay
+
+    def poll(self) -> None:
+        if self.restart_at is not None:
+            if time.monotonic() >= self.restart_at:
+                self.restart_at = None
+                self.restarts += 1
+                self.start()
+            return
+        if self.exited_at is None and self.proc.poll() is not None:
+            self.exit_codes.append(self.proc.returncode)
+            self.exited_at = time.monotonic()
+
+    def gone_for(self) -> float:
+        """s since it exited for good (0 while it runs or a restart is pending)."""
+        return 0.0 if self.exited_at is None else time.monotonic() - self.exited_at
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+            self.exit_codes.append(self.proc.returncode)
+        self.err.close()
+
+
+def read_tlog(path: Path) -> dict:
+    """Whether a tlog reads back to its end: messages parsed and bytes left over."""
+    from pymavlink import mavutil
+
+    conn = mavutil.mavlink_connection(str(path), dialect="common", robust_parsing=True)
+    n = bad = 0
+    while (m := conn.recv_match()) is not None:
+        if m.get_type() == "BAD_DATA":
+            bad += 1
+        else:
+            n += 1
+    size = path.stat().st_size
+    left = size - conn.f.tell()
+    conn.close()
+    return {
+        "file": path.name,
+        "messages": n,
+        "bad": bad,
+        "bytes": size,
+        "unread_bytes": left,
+        "ok": bad == 0 and left == 0,
+    }
 
 
 def _pushes(path: Path) -> list[dict]:
@@ -131,24 +217,59 @@ def _window_figures(h: Harness) -> dict:
     return {"delta": delta_over(d, inter), "dcc_final_m": dcc_final(d, aligned)}
 
 
-def run(scenario: str, seed: int | None, out_dir: Path, realtime: bool = False, progress=None) -> dict:
-    """One run; returns the outcome (also written to ``out_dir/outcome.json``)."""
+def _signing_key(out_dir: Path) -> tuple[bytes, Path]:
+    key = os.urandom(32)
+    path = out_dir / "signing.key"
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "wb") as f:
+        f.write(key.hex().encode())
+    return key, path
+
+
+def run(
+    scenario: str,
+    seed: int | None,
+    out_dir: Path,
+    realtime: bool = False,
+    progress=None,
+    faults: list[Fault] | None = None,
+) -> dict:
+    """One run; returns the outcome (also written to ``out_dir/outcome.json``).
+
+    ``faults`` (see :mod:`hil.faults`) force real-time pacing.
+    """
+    faults = list(faults or [])
     scn = load_scenario(scenario, seed)
+    if any(f.name == "no-surface" for f in faults):
+        scn.raw["surface"]["present"] = False
+    realtime = realtime or bool(faults)
     out_dir.mkdir(parents=True, exist_ok=True)
     h = Harness(scn, realtime=realtime, out_dir=out_dir)
     log_dir = out_dir / "daemon"
     cfg_path = h.write_daemon_config(out_dir / "daemon.yaml", log_dir=str(log_dir))
-    err = open(out_dir / "daemon.stderr", "w")
-    proc = subprocess.Popen(
+    key = None
+    if any(f.name == "forged-command" for f in faults):
+        import yaml
+
+        key, key_path = _signing_key(out_dir)
+        raw = yaml.safe_load(cfg_path.read_text())
+        raw.setdefault("mavlink", {})["signing_key_file"] = str(key_path)
+        cfg_path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    (out_dir / "daemon.stderr").write_text("")
+    dproc = DaemonProcess(
         [sys.executable, "-m", "align_agent.cli", "run", "--config", str(cfg_path), "--log-dir", str(log_dir)],
-        stdout=err,
-        stderr=subprocess.STDOUT,
+        out_dir / "daemon.stderr",
     )
-    mission = Mission(scn.raw["mission"], h)
+    dproc.start()
+    mission = Mission(scn.raw["mission"], h, key)
+    injector = Injector(faults, dproc, int(scn.raw["seed"]), key, mission.gcs) if faults else None
     wall0 = time.monotonic()
     last_print = [0.0]
 
     def on_tick(hh):
+        dproc.poll()
+        if injector is not None:
+            injector.tick(hh)
         mission.tick(hh)
         if progress and time.monotonic() - last_print[0] > 0.5:
             last_print[0] = time.monotonic()
@@ -156,18 +277,13 @@ def run(scenario: str, seed: int | None, out_dir: Path, realtime: bool = False, 
             progress(f"\r{scn.name} seed {scn.raw['seed']}: t = {hh.t:6.2f} s, daemon {name:12s}")
 
     def stop():
-        return mission.done or proc.poll() is not None or time.monotonic() - wall0 > 600
+        # A daemon that exited for good: 3 s more to see what the flight controller does.
+        return mission.done or dproc.gone_for() > (3.0 if faults else 0.0) or time.monotonic() - wall0 > 600
 
     try:
         h.run(duration=float(scn.raw["duration"]), stop=stop, on_tick=on_tick)
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        err.close()
+        dproc.stop()
         h.save_truth(out_dir / "truth.npz")
     if progress:
         progress("\n")
@@ -212,11 +328,71 @@ def run(scenario: str, seed: int | None, out_dir: Path, realtime: bool = False, 
         "mission_log": mission.log,
         "fc_events": fig["fc_events"],
     }
+    if faults:
+        outcome.update(_fault_outcome(h, injector, dproc, pushes, log_dir, out_dir))
     for k, v in list(outcome.items()):
         if isinstance(v, float) and not math.isfinite(v):
             outcome[k] = None
     (out_dir / "outcome.json").write_text(json.dumps(outcome, indent=1))
     return outcome
+
+
+def _fault_outcome(h: Harness, inj: Injector, proc: DaemonProcess, pushes, log_dir: Path, out_dir: Path) -> dict:
+    """What the faults did: the reason the daemon named, its counters, restarts, tlogs, jumps."""
+    t0 = h.t_ready or 0.0
+    t_fault = min((t0 + x for x in inj.started.values()), default=None)
+    after = [p for p in pushes if t_fault is not None and p.get("t_end") is not None]
+    ended = [p.get("end_reason") for p in after if p.get("end_reason") not in (None, "release", "hold-complete")]
+    if ended:
+        reason = ended[0]
+    elif proc.restarts:
+        reason = "daemon-killed"
+    else:
+        reason = "tolerated"
+    texts = [text for t, text in h.daemon_texts if t_fault is not None and t >= t_fault]
+    restart = None
+    if inj.restart_t is not None:
+        after_states = [
+            text.split(" -> ", 1)[1].split(":", 1)[0]
+            for t, text in h.daemon_texts
+            if t > inj.restart_t and " -> " in text
+        ]
+        restart = {
+            "killed_at_s": round(inj.restart_t - t0, 3),
+            "state_after_restart": after_states[0] if after_states else None,
+            "states_after_restart": after_states,
+            "unclean_stop_reported": any(t > inj.restart_t and "did not stop cleanly" in x for t, x in h.daemon_texts),
+            # The FC switching to its own hold, then back to the restarted daemon's setpoints:
+            "failsafe_switch_step": h.max_cmd_step(inj.restart_t, inj.restart_t + 1.0),
+            "offboard_reentered_at_s": None if inj.recovery_t is None else round(inj.recovery_t - t0, 3),
+            "setpoint_jump_after_restart": None
+            if inj.recovery_t is None
+            else h.max_cmd_step(inj.recovery_t, inj.recovery_t + 2.0),
+        }
+    stderr = (out_dir / "daemon.stderr").read_text(errors="replace").splitlines()
+    status = json.loads((log_dir / "daemon.json").read_text()) if (log_dir / "daemon.json").exists() else {}
+    cycles = status.get("cycles") or 0
+    return {
+        "faults": inj.report(h),
+        "fault_log": inj.notes,
+        "fault_reason": reason,
+        "fault_ok": reason == inj.faults[0].kind.reason and not h.plant.crashed,
+        "daemon_texts_after_fault": texts[:40],
+        "daemon_log_warnings": [x for x in stderr if " WARNING " in x or " ERROR " in x or " CRITICAL " in x][:40],
+        "daemon_tracebacks": sum("Traceback" in x for x in stderr),
+        "daemon_exit_codes": proc.exit_codes,
+        "daemon_restarts": proc.restarts,
+        "daemon_status": status,
+        "missed_cycle_fraction": round(status.get("missed", 0) / cycles, 5) if cycles else None,
+        "restart": restart,
+        "setpoint_jump_before_fault": h.max_cmd_step(t0 + 2.0, t_fault) if t_fault is not None else None,
+        "daemon_acks_after_fault": [[round(t - t0, 3), c, r] for t, c, r in h.daemon_acks if t_fault and t >= t_fault][
+            :50
+        ],
+        "tlogs": [read_tlog(p) for p in sorted(log_dir.glob("*.tlog"))],
+        "fc_failsafe": any("failsafe" in e for e in h.fc.events),
+        "fc_bad_frames": h.links["companion"].bad_frames,
+    }
 
 
 def progress_to_terminal():

@@ -123,10 +123,17 @@ class Harness:
         self.unanswered = 0
         self.daemon_state = -1  # the companion's state number, from its HEARTBEAT
         self.daemon_texts: list[tuple[float, str]] = []
+        self._chunks: dict[int, list[str]] = {}
         self.daemon_acks: list[tuple[float, int, int]] = []
         self.autostart = autostart
         self.wall_start = None
         self.hold_cmd = np.zeros(len(cfg.vehicle.rotors))
+        # Fault injection: est -> what the companion is told (None: the estimate itself).
+        self.companion_state = None
+        # Largest per-tick change of any rotor command the plant applied, per tick
+        # (normalised units): a setpoint jump shows here.
+        self.applied_prev: np.ndarray | None = None
+        self.cmd_steps: list[tuple[float, float]] = []
 
     # ---------------------------------------------------------------- set-up
     def endpoints(self) -> Endpoints:
@@ -159,6 +166,9 @@ class Harness:
             self.daemon_state = msg.custom_mode
         elif typ == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+            text = self._join_chunks(msg, text)
+            if text is None:
+                return
             self.daemon_texts.append((self.t, text))
             # "OLD -> NEW[: why]": the state change at once (the HEARTBEAT comes at 1 Hz).
             if " -> " in text:
@@ -167,6 +177,18 @@ class Harness:
                     self.daemon_state = DAEMON_STATES[new]
         elif typ == "COMMAND_ACK":
             self.daemon_acks.append((self.t, msg.command, msg.result))
+
+    def _join_chunks(self, msg, text: str) -> str | None:
+        """A chunked STATUSTEXT (MAVLink 2 ``id``/``chunk_seq``) whole, or None until its last chunk."""
+        tid = getattr(msg, "id", 0)
+        if not tid:
+            return text
+        parts = self._chunks.setdefault(tid, [])
+        parts.append(text)
+        if len(text.encode()) >= 50:
+            return None
+        del self._chunks[tid]
+        return "".join(parts)
 
     def _note_setpoints(self) -> None:
         if self.fc.sp_count != self._sp_count_seen:
@@ -224,7 +246,13 @@ class Harness:
             plant.state.v_W[:] = 0.0
             plant.state.w_B[:] = 0.0
         else:
-            plant.step(dt, fc.motor_cmd if fc.offboard else self.hold_cmd, True, self.n_phys)
+            applied = fc.motor_cmd if fc.offboard else self.hold_cmd
+            plant.step(dt, applied, True, self.n_phys)
+            if self.applied_prev is not None:
+                self.cmd_steps.append((plant.t, float(np.max(np.abs(applied - self.applied_prev)))))
+            self.applied_prev = np.array(applied, dtype=float)
+        if not armed:
+            self.applied_prev = None
         self.t = plant.t
         while self.next_feet_t <= self.t + 1e-12:
             raw = self.pressure.raw(plant.foot_axis_forces())
@@ -233,7 +261,7 @@ class Harness:
         self.est = self.estimator.sample(self.t, *plant.reference_pose())
         fc.check_failsafe(self.t)
         # The companion's state first: the rest overlaps with its computation.
-        fc.emit(self.t, self.est, ("companion",))
+        fc.emit(self.t, self.est if self.companion_state is None else self.companion_state(self.est), ("companion",))
         if self.latency is not None and self.links["companion"].peer is not None:
             self._sent[int(round(self.t * 1e6))] = time.monotonic()
         fc.emit(self.t, self.est, ("gcs",))
@@ -367,6 +395,11 @@ class Harness:
     def toggle_feet(self) -> None:
         self.feet.unplugged = not self.feet.unplugged
         self.fc._event(self.t, "feet " + ("unplugged" if self.feet.unplugged else "plugged in"))
+
+    def max_cmd_step(self, t0: float = -math.inf, t1: float = math.inf) -> float | None:
+        """The largest per-tick change of an applied rotor command in [t0, t1] (sim s)."""
+        steps = [d for t, d in self.cmd_steps if t0 <= t <= t1]
+        return round(max(steps), 4) if steps else None
 
     # --------------------------------------------------------------- results
     def figures(self) -> dict:

@@ -23,12 +23,8 @@ import numpy as np
 from ..config.model import Config
 from ..control.core import ControlCore
 from .feet_link import FeetPort, FootCalibration, FootFrameParser
+from .health import RunMarker, SkipReport, Throttle
 from .mavlink_io import (
-    CMD_ABORT,
-    CMD_ENABLE,
-    CMD_PUSH,
-    CMD_RELEASE,
-    CMD_SETPOINT,
     COMPONENT,
     FC_COMPONENT,
     M,
@@ -37,18 +33,18 @@ from .mavlink_io import (
     link_fd,
     mavlink2,
     open_link,
+    request_from_command,
     send_statustext,
 )
 from .notify import Notifier
 from .params_check import ParamCheck
 from .signing import SignatureCheck, load_key, signing_time
-from .state_machine import INTERACTION, UNSUPPORTED, Inputs, Machine, Request, S
+from .state_machine import INTERACTION, UNSUPPORTED, Inputs, Machine, S
 from .tlog import TlogWriter
 
 log = logging.getLogger("align_agent")
 
 TELEMETRY_HZ = 20.0
-_CMD_KIND = {CMD_PUSH: "push", CMD_RELEASE: "release", CMD_ABORT: "abort", CMD_SETPOINT: "setpoint"}
 
 
 class Daemon:
@@ -111,6 +107,19 @@ class Daemon:
         self.notifier = Notifier()
         self.tlog_errors_reported = 0
         self.params_reported = False
+        self.bad_mavlink = {"fc": 0, "gcs": 0}  # BAD_DATA (CRC, framing) per link, skipped
+        self.state_rejected_last = -math.inf  # monotonic time of the last rejected state sample
+        self.state_lost = 0  # samples missing by their time_usec (lost on the link)
+        self._missed_prev = 0
+        self.state_period_us = 1e6 / cfg.control.state_rate_hz
+        # A flood of bad commands must not become a flood of log lines and STATUSTEXTs.
+        self.cmd_log = Throttle(rate=5.0, burst=10)
+        self.skips = SkipReport()
+        self.next_skip_report = 0.0
+        self.marker = RunMarker(self.log_dir / "daemon.run")
+        self.previous_unclean = self.marker.previous
+        self.unclean_reported = self.previous_unclean is None
+        self.marker.write("BOOT", time.time())
 
     # -------------------------------------------------------------- set-up
     def _open_feet(self) -> None:
@@ -137,6 +146,8 @@ class Daemon:
         signal.signal(signal.SIGTERM, self._on_signal)
         signal.signal(signal.SIGINT, self._on_signal)
         log.info("align-agent up: system %d component %d, fc %s", self.sysid, COMPONENT, self.cfg.links.fc)
+        if self.previous_unclean is not None:
+            log.warning("%s", self._unclean_text())
         while self.running:
             now = time.monotonic()
             self._timers(now)
@@ -165,8 +176,13 @@ class Daemon:
             (self.log_dir / "daemon.json").write_text(json.dumps(self.status()))
         except OSError:
             pass
+        self.marker.clear()
         log.info("align-agent stopped after %d cycles (%d state samples skipped)", self.cycles, self.missed)
         return 0
+
+    def _unclean_text(self) -> str:
+        prev = self.previous_unclean or {}
+        return f"restarted: previous run (pid {prev.get('pid', '?')}) did not stop cleanly, in {prev.get('state', '?')}"
 
     def _log_out(self, msg, *args) -> None:
         self.tlog.write(bytes(msg.get_msgbuf()))
@@ -189,6 +205,13 @@ class Daemon:
             self.feet_last = time.monotonic()
         if self.calib.failure:
             self.tare_failed, self.calib.failure = self.calib.failure, ""
+            if not self.calib.calibrated:
+                # Never calibrated (the start-up tare): without offsets nothing can fly an
+                # interaction, so try again rather than wait in BOOT for ever.
+                if self.cmd_log.allow(time.monotonic()):
+                    log.warning("start-up tare implausible (%s); taring again", self.tare_failed)
+                self.tare_failed = ""
+                self.calib.start_tare()
 
     def _read_mavlink(self, conn, latest):
         for _ in range(1000):  # bounded: a flood cannot starve the loop
@@ -200,6 +223,7 @@ class Daemon:
                 break
             typ = msg.get_type()
             if typ == "BAD_DATA":
+                self.bad_mavlink["fc" if conn is self.fc else "gcs"] += 1
                 continue
             self.tlog.write(bytes(msg.get_msgbuf()))
             if conn is self.fc and msg.get_srcComponent() == FC_COMPONENT:
@@ -209,7 +233,10 @@ class Daemon:
                 if typ == "HEARTBEAT" and msg.autopilot != M.MAV_AUTOPILOT_INVALID:
                     self.armed, self.offboard = fc_mode(msg)
                     continue
+                bad = self.decoder.bad
                 s = self.decoder.decode(msg)
+                if self.decoder.bad != bad:
+                    self.state_rejected_last = time.monotonic()
                 if s is not None:
                     if latest is not None:
                         self.missed += 1
@@ -227,22 +254,17 @@ class Daemon:
             why = self.signing.check(bytes(msg.get_msgbuf()), signing_time())
             if why:
                 self.bad_commands += 1
-                log.warning("command %d from system %d ignored: %s", msg.command, src, why.replace("_", " "))
+                if self.cmd_log.allow(time.monotonic()):
+                    log.warning("command %d from system %d ignored: %s", msg.command, src, why.replace("_", " "))
                 return
         if src not in self.cfg.mavlink.gcs_system_ids:
             self.bad_commands += 1
-            log.warning("command %d from system %d ignored: not in mavlink.gcs_system_ids", msg.command, src)
+            if self.cmd_log.allow(time.monotonic()):
+                log.warning("command %d from system %d ignored: not in mavlink.gcs_system_ids", msg.command, src)
             return
         c = msg.command
-        if c == CMD_ENABLE:
-            req = Request("enable" if msg.param1 >= 0.5 else "disable")
-        elif c == CMD_PUSH:
-            req = Request("push", force=_finite(msg.param1), ramp=_finite(msg.param2), hold=_finite(msg.param3))
-        elif c in (CMD_RELEASE, CMD_ABORT):
-            req = Request(_CMD_KIND[c])
-        elif c == CMD_SETPOINT:
-            req = Request("setpoint", xyz=(msg.param1, msg.param2, msg.param3), yaw=msg.param4)
-        else:
+        req = request_from_command(msg)
+        if req is None:
             conn.mav.command_ack_send(c, UNSUPPORTED, 0, 0, src, msg.get_srcComponent())
             return
         if self.request is not None and self.request[1] == c:
@@ -262,6 +284,11 @@ class Daemon:
 
     def _cycle(self, time_usec: int, st) -> None:
         now = time.monotonic()
+        skipped, self._missed_prev = self.missed - self._missed_prev, self.missed  # received, not controlled on
+        if self.last_state is not None:
+            gap = (time_usec - self.last_state[0]) / self.state_period_us
+            if 1.5 < gap < 1e4:  # a restart of the FC's clock is not a loss
+                self.state_lost += max(0, int(round(gap)) - 1 - skipped)
         self.state_last = now
         self.last_state = (time_usec, st)
         core = self.core
@@ -324,7 +351,7 @@ class Daemon:
             d[16:22] = core.w_a.tolist()
             th = core.last.thrust_n.tolist()[:8]
             d[22 : 22 + len(th)] = th
-        msg = self.log_mav.debug_float_array_encode(time_usec, b"align", 0, d)
+        msg = self.log_mav.debug_float_array_encode(time_usec, b"align", 0, [_f32(x) for x in d])
         self.tlog.write(bytes(msg.pack(self.log_mav)))
 
     def _step_without_state(self) -> None:
@@ -335,6 +362,7 @@ class Daemon:
             state=st,
             ind=self.core.ind,
             fc_ok=False,
+            fc_why="fc-state-invalid" if self.state_rejected_last > self.state_last else "fc-stale",
             armed=self.armed,
             offboard=self.offboard,
             feet_ok=self._feet_ok(time.monotonic()),
@@ -349,10 +377,11 @@ class Daemon:
             self._answer(self.request, *out.ack)
             self.request = None
         for ev in out.events:
-            log.info("%s", ev.text)
+            log.log(_LOG_LEVEL.get(ev.severity, logging.INFO), "%s", ev.text)
             self._statustext(ev.severity, ev.text)
         if out.events:
             self.tlog.sync()  # state changes reach the disk
+            self.marker.write(self.sm.state.name, time.time())
         if out.tare:
             self.calib.start_tare()
         if out.bias == "start":
@@ -377,7 +406,7 @@ class Daemon:
     def _answer(self, req, result: int, text: str) -> None:
         _, cmd, conn, src, comp = req
         conn.mav.command_ack_send(cmd, result, 0, 0, src, comp)
-        if text:
+        if text and (result == 0 or self.cmd_log.allow(time.monotonic())):
             log.info("command %d from %d: result %d: %s", cmd, src, result, text)
             send_statustext(conn, 4 if result else 6, text)
 
@@ -398,6 +427,12 @@ class Daemon:
             self.notifier.ready(f"links up, {self.sm.state.name}")
         for name in self.params.due(now):
             self.fc.mav.param_request_read_send(self.sysid, FC_COMPONENT, name.encode(), -1)
+        if not self.unclean_reported and self.last_state is not None:
+            self.unclean_reported = True
+            self._statustext(4, self._unclean_text())
+        if now >= self.next_skip_report:
+            self.next_skip_report = now + 1.0
+            self._report_skips()
         if self.params.done and not self.params_reported:
             self.params_reported = True
             log.log(logging.INFO if self.params.ok else logging.WARNING, "%s", self.params.note)
@@ -431,6 +466,26 @@ class Daemon:
             self.feet_retry = now + 1.0
             self._open_feet()
 
+    def _skip_counters(self) -> dict:
+        feet = self.parser
+        return {
+            "bad MAVLink frames (fc)": self.bad_mavlink["fc"],
+            "bad MAVLink frames (gcs)": self.bad_mavlink["gcs"],
+            "invalid state samples": self.decoder.bad,
+            "state samples lost": self.state_lost,
+            "ignored commands": self.bad_commands,
+            "bad foot frames": feet.bad_crc + feet.bad_version,
+            "foot bytes skipped": feet.skipped_bytes,
+            "messages not logged": self.cmd_log.suppressed,
+        }
+
+    def _report_skips(self) -> None:
+        """Once a second at most: what bad input was counted and skipped since the last report."""
+        text = self.skips.delta(self._skip_counters())
+        if text:
+            log.warning("skipped in the last second: %s", text)
+            self._statustext(4, f"skipped: {text}"[:150])
+
     def _telemetry(self) -> None:
         ind = self.core.ind
         t_ms = int(ind.t * 1000) & 0xFFFFFFFF
@@ -444,7 +499,7 @@ class Daemon:
         )
         for c in self.links:
             for name, v in vals:
-                c.mav.named_value_float_send(t_ms, name, float(v))
+                c.mav.named_value_float_send(t_ms, name, _f32(float(v)))
 
     def _statustext(self, severity: int, text: str) -> None:
         for c in self.links:
@@ -457,7 +512,11 @@ class Daemon:
             "missed": self.missed,
             "feet": self.parser.counters(),
             "bad_state": self.decoder.bad,
+            "state_lost": self.state_lost,
             "bad_commands": self.bad_commands,
+            "bad_mavlink": dict(self.bad_mavlink),
+            "messages_not_logged": self.cmd_log.suppressed,
+            "previous_unclean": self.previous_unclean,
             "tlog": str(self.tlog.path),
             "tlog_messages": self.tlog.messages,
             "tlog_errors": self.tlog.errors,
@@ -465,8 +524,18 @@ class Daemon:
         }
 
 
-def _finite(x: float) -> float:
-    return x if math.isfinite(x) else 0.0
+# MAV_SEVERITY to logging levels: aborts and faults show as warnings and worse in the journal.
+_LOG_LEVEL = {0: logging.CRITICAL, 1: logging.CRITICAL, 2: logging.CRITICAL, 3: logging.ERROR, 4: logging.WARNING}
+
+
+_F32_MAX = 3.4028234663852886e38
+
+
+def _f32(x: float) -> float:
+    """``x`` as float32 packing takes it: beyond its range, infinite (struct would raise)."""
+    if -_F32_MAX <= x <= _F32_MAX or x != x:  # in range, or NaN
+        return x
+    return math.copysign(math.inf, x)
 
 
 def _num(x: float):

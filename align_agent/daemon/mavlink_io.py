@@ -18,6 +18,7 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402,F401  (re-ex
 
 from ..control.state import VehicleState  # noqa: E402
 from ..geometry import quat_to_rot  # noqa: E402
+from .state_machine import Request  # noqa: E402
 
 M = mavutil.mavlink
 COMPONENT = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
@@ -44,9 +45,27 @@ def link_fd(conn) -> int:
     return conn.fd
 
 
+# Plausibility of a state sample: beyond these it is corrupt, not flight (and finite
+# float32 values near 3e38 would overflow everything computed from them).
+MAX_POSITION = 1e5  # m from the local origin
+MAX_SPEED = 1e3  # m/s per axis
+MAX_RATE = 1e3  # rad/s per axis
+QUAT_NORM_TOL = 0.1  # |‖q‖ - 1|
+
+
+def _plausible(p, v, w, q) -> bool:
+    if not all(math.isfinite(x) for x in (*p, *v, *w, *q)):
+        return False
+    if max(abs(x) for x in p) > MAX_POSITION or max(abs(x) for x in v) > MAX_SPEED:
+        return False
+    if max(abs(x) for x in w) > MAX_RATE:
+        return False
+    return abs(math.sqrt(sum(x * x for x in q)) - 1.0) <= QUAT_NORM_TOL
+
+
 class StateDecoder:
     """ODOMETRY (either velocity frame) or the ATTITUDE_QUATERNION + LOCAL_POSITION_NED pair
-    to ``(time_usec, VehicleState)``; rejects non-finite samples (counted)."""
+    to ``(time_usec, VehicleState)``; rejects non-finite or implausible samples (counted)."""
 
     def __init__(self):
         self.bad = 0
@@ -55,8 +74,9 @@ class StateDecoder:
     def decode(self, msg):
         typ = msg.get_type()
         if typ == "ODOMETRY":
-            vals = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, msg.rollspeed, msg.pitchspeed, msg.yawspeed, *msg.q)
-            if not all(math.isfinite(v) for v in vals):
+            if not _plausible(
+                (msg.x, msg.y, msg.z), (msg.vx, msg.vy, msg.vz), (msg.rollspeed, msg.pitchspeed, msg.yawspeed), msg.q
+            ):
                 self.bad += 1
                 return None
             try:
@@ -88,8 +108,9 @@ class StateDecoder:
             if lpn is None:
                 return None
             q = (msg.q1, msg.q2, msg.q3, msg.q4)
-            vals = (*q, msg.rollspeed, msg.pitchspeed, msg.yawspeed, lpn.x, lpn.y, lpn.z, lpn.vx, lpn.vy, lpn.vz)
-            if not all(math.isfinite(v) for v in vals):
+            if not _plausible(
+                (lpn.x, lpn.y, lpn.z), (lpn.vx, lpn.vy, lpn.vz), (msg.rollspeed, msg.pitchspeed, msg.yawspeed), q
+            ):
                 self.bad += 1
                 return None
             try:
@@ -107,6 +128,27 @@ class StateDecoder:
             )
             return t_usec, st
         return None
+
+
+def request_from_command(msg):
+    """An ALIGN_* COMMAND_LONG (DESIGN §5.2) as a state-machine Request; None for any other
+    command.  Non-finite force/ramp/hold mean "the default" (0); the machine validates the rest."""
+    c = msg.command
+    if c == CMD_ENABLE:
+        return Request("enable" if msg.param1 >= 0.5 else "disable")
+    if c == CMD_PUSH:
+        return Request("push", force=_finite(msg.param1), ramp=_finite(msg.param2), hold=_finite(msg.param3))
+    if c == CMD_RELEASE:
+        return Request("release")
+    if c == CMD_ABORT:
+        return Request("abort")
+    if c == CMD_SETPOINT:
+        return Request("setpoint", xyz=(msg.param1, msg.param2, msg.param3), yaw=msg.param4)
+    return None
+
+
+def _finite(x: float) -> float:
+    return x if math.isfinite(x) else 0.0
 
 
 def fc_mode(hb) -> tuple[bool, bool]:

@@ -63,6 +63,7 @@ class Inputs:
     state: VehicleState
     ind: Indicators
     fc_ok: bool = True  # state samples arriving
+    fc_why: str = ""  # when not fc_ok: "fc-stale" (nothing arrives) or "fc-state-invalid" (rejected samples)
     armed: bool = False
     offboard: bool = False
     feet_ok: bool = True  # foot data fresh, no sensor fault
@@ -186,10 +187,16 @@ class Machine:
         # Link health first: without state we cannot control at all.
         if not inp.fc_ok:
             if self.state not in (S.BOOT, S.FAULT):
-                self._finish_push(out, t, "fc-stale")
-                self._go(out, S.FAULT, t, "flight-controller state stale", SEV_CRITICAL)
+                why = inp.fc_why or "fc-stale"
+                self._finish_push(out, t, why)
+                text = (
+                    "flight-controller state invalid" if why == "fc-state-invalid" else "flight-controller state stale"
+                )
+                self._go(out, S.FAULT, t, text, SEV_CRITICAL)
             out.stream = False
             self._answer(out, inp)
+            # Nothing to release without state (the FC's failsafe flies): SIGTERM exits now.
+            out.exit = inp.sigterm
             return out
         if self.state == S.FAULT:
             # Recover only once the flight controller has taken over (not in offboard).

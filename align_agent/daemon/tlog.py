@@ -77,7 +77,8 @@ class TlogWriter:
 
     def _open(self) -> None:
         try:
-            self.f = open(self.path, "ab")
+            # Unbuffered: each flush is one write(2), so a SIGKILL leaves whole records only.
+            self.f = open(self.path, "ab", buffering=0)
             self._size = self.f.tell()
         except OSError as e:
             self.f = None
@@ -110,8 +111,9 @@ class TlogWriter:
         if self.f is None or not self.buf:
             return
         try:
-            self.f.write(self.buf)
-            self.f.flush()
+            n = self.f.write(self.buf)
+            if n is not None and n < len(self.buf):
+                self.f.write(bytes(self.buf[n:]))  # a short write (signal, nearly full disk)
             self._size += len(self.buf)
         except OSError as e:  # a full disk must never stop control
             self._fail(e)

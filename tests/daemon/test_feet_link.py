@@ -104,3 +104,20 @@ def test_implausible_tare_keeps_old_offsets():
     c.start_tare()
     c.add(FootFrame(0, 0, (0, 0, 0), 0b010))
     assert "fault" in c.failure
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.integers(1, 23), min_size=1, max_size=10), st.integers(1, 30))
+def test_truncated_frames_are_skipped_and_the_next_whole_one_is_read(cuts, chunk):
+    # Frames cut short (a cable pulled mid-frame), each followed by a whole one.
+    data = b"".join(
+        encode_frame(k, k, [k, -k, 7])[:c] + encode_frame(100 + k, 0, [1, 2, 3]) for k, c in enumerate(cuts)
+    )
+    p = FootFrameParser()
+    out = []
+    for i in range(0, len(data), chunk):
+        out += p.feed(data[i : i + chunk])
+    # The CRC rejects each cut frame; resynchronising finds every whole frame after it.
+    assert [f.seq for f in out] == [100 + k for k in range(len(cuts))]
+    assert all(f.raw == (1, 2, 3) for f in out)
+    assert len(p.buf) < 24

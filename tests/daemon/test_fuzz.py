@@ -7,6 +7,7 @@ import math
 import os
 
 import numpy as np
+import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -117,3 +118,67 @@ def test_config_loader_only_raises_config_errors(patches):
         load_mapping(raw)
     except ConfigError as e:
         assert e.path or e.reason
+
+
+# ------------------------------------------------------------------ the daemon itself
+# A real Daemon on UDP loopback and a pty (hil.fuzz.DaemonUnderFuzz): its own receive
+# path and control cycle run on every input.
+
+_DAEMON = {}
+
+
+def _daemon(tmp_path_factory):
+    if "d" not in _DAEMON:
+        import logging
+
+        from hil.feet_mcu import encode_frame
+        from hil.fuzz import DaemonUnderFuzz
+
+        logging.getLogger("align_agent").setLevel(logging.CRITICAL)
+        d = DaemonUnderFuzz(tmp_path_factory.mktemp("fuzz"))
+        for k in range(120):  # good foot frames: the start-up tare succeeds
+            d.feed_feet(encode_frame(k, k * 2000, [1000, 1000, 1000], 0))
+        _DAEMON["d"] = d
+    return _DAEMON["d"]
+
+
+@pytest.fixture(scope="module")
+def fuzz_daemon(tmp_path_factory):
+    d = _daemon(tmp_path_factory)
+    yield d
+    status = d.close()
+    _DAEMON.clear()
+    assert status["tlog_errors"] == 0
+
+
+from hil.fuzz import DAEMON_IDS, MSG_IDS, mavlink_frame, payload_size  # noqa: E402
+
+
+@st.composite
+def valid_frames(draw):
+    msgid = draw(st.one_of(st.sampled_from(DAEMON_IDS), st.sampled_from(MSG_IDS)))
+    payload = draw(st.binary(max_size=payload_size(msgid)))
+    sysid = draw(st.sampled_from([1, 255, 77, 0]))
+    compid = draw(st.sampled_from([1, 191, 190, 0]))
+    sig = draw(st.one_of(st.none(), st.binary(min_size=13, max_size=13)))
+    return mavlink_frame(msgid, payload, draw(st.integers(0, 255)), sysid, compid, sig)
+
+
+@settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(valid_frames(), min_size=1, max_size=4), st.integers(0, 3))
+def test_daemon_survives_valid_frames_with_random_payloads(fuzz_daemon, frames, cut):
+    data = b"".join(frames)
+    if cut:
+        data = data[: max(1, len(data) - cut * 7)]  # and truncated ones
+    cycles = fuzz_daemon.cycles
+    fuzz_daemon.feed(data)
+    assert fuzz_daemon.cycles >= cycles
+
+
+def test_fuzzed_daemon_counted_the_garbage(fuzz_daemon):
+    before = fuzz_daemon.daemon.status()["bad_mavlink"]["fc"]
+    good = mavlink_frame(0, bytes(9))
+    bad = good[:-1] + bytes((good[-1] ^ 0xFF,))  # CRC broken
+    for _ in range(5):
+        fuzz_daemon.feed(good + bad)  # the good frame first: whatever a fuzz input left half-parsed is flushed
+    assert fuzz_daemon.daemon.status()["bad_mavlink"]["fc"] >= before + 4

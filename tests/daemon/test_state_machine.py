@@ -361,6 +361,34 @@ def test_fc_stale_faults_stops_streaming_and_recovers_when_fc_took_over(cfg):
     assert d.state == S.IDLE
 
 
+@pytest.mark.parametrize(
+    ("why", "text"),
+    [
+        ("", "flight-controller state stale"),
+        ("fc-stale", "flight-controller state stale"),
+        ("fc-state-invalid", "flight-controller state invalid"),
+    ],
+)
+def test_fc_fault_names_its_reason(cfg, why, text):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(fc_ok=False, fc_why=why)
+    assert d.state == S.FAULT
+    assert f"ALIGNED -> FAULT: {text}" in d.events()
+    assert [o.push_record["end_reason"] for o in d.outs if o.push_record] == [why or "fc-stale"]
+
+
+def test_sigterm_without_state_exits_at_once(cfg):
+    # Nothing can be released without state; the FC's failsafe flies. Waiting would hang.
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(fc_ok=False)
+    assert d.step(fc_ok=False, sigterm=True).exit
+    d2 = Drive(cfg)
+    d2.to_aligned()
+    assert d2.step(fc_ok=False, sigterm=True).exit
+
+
 def test_fc_leaving_offboard_ends_interaction(cfg):
     d = Drive(cfg)
     d.to_aligned()
