@@ -93,6 +93,7 @@ class FakeFlightController:
         self.sp_time_usec = -1  # time_usec of the last setpoint
         self.sp_sim_t = -math.inf  # sim time it arrived
         self.sp_count = 0
+        self.sp_first_t = -math.inf  # sim time the first one arrived
         self.hold_engage_requested = False
         self.events: list[str] = []  # human-readable log of what happened
         self.streams = {
@@ -167,6 +168,8 @@ class FakeFlightController:
             self._event(t, "setpoint with non-finite controls ignored")
             return
         if msg.group_mlx == 0:
+            if self.sp_count == 0:
+                self.sp_first_t = t
             self.motor_cmd = controls
             self.sp_time_usec = msg.time_usec
             self.sp_sim_t = t

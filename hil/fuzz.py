@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 from pymavlink.generator.mavcrc import x25crc
 
-from .feet_mcu import encode_frame
+from .feet_mcu import _BODY as _FOOT_BODY
+from .feet_mcu import crc16_ccitt_false, encode_frame
 from .links import mavlink2
 
 MSG_IDS = sorted(mavlink2.mavlink_map)
@@ -128,10 +129,9 @@ def random_foot_input(rng: np.random.Generator, seq: int = 0) -> bytes:
         b = bytearray(frame)
         b[int(rng.integers(len(b)))] ^= 1 << int(rng.integers(8))
         return bytes(b)
-    if r < 0.6:
-        b = bytearray(frame)
-        b[2] = int(rng.integers(256))  # another version
-        return bytes(b)
+    if r < 0.6:  # another protocol version, with a valid CRC
+        body = _FOOT_BODY.pack(int(rng.integers(2, 256)), seq & 0xFFFF, 0, *raw, 0)
+        return frame[:2] + body + struct.pack("<H", crc16_ccitt_false(body))
     return frame
 
 

@@ -18,6 +18,7 @@ import math
 import select
 import selectors
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -133,7 +134,7 @@ class Harness:
         # Largest per-tick change of any rotor command the plant applied, per tick
         # (normalised units): a setpoint jump shows here.
         self.applied_prev: np.ndarray | None = None
-        self.cmd_steps: list[tuple[float, float]] = []
+        self.cmd_steps: deque[tuple[float, float]] = deque(maxlen=200_000)  # the last 400 s at 500 Hz
 
     # ---------------------------------------------------------------- set-up
     def endpoints(self) -> Endpoints:
@@ -419,6 +420,7 @@ class Harness:
             attitude_bias_deg=self.estimator.bias_deg,
             fc_events=list(self.fc.events),
             setpoints_received=self.fc.sp_count,
+            setpoint_span_s=round(self.fc.sp_sim_t - self.fc.sp_first_t, 4) if self.fc.sp_count else 0.0,
             bad_frames={k: link.bad_frames for k, link in self.links.items()},
         )
         return out

@@ -55,13 +55,21 @@ IDX = {c: i for i, c in enumerate(COLUMNS)}
 class TruthLog:
     """Rows of :data:`COLUMNS`, in SI units (``beta`` in rad)."""
 
-    def __init__(self, capacity: int = 1 << 16):
+    def __init__(self, capacity: int = 1 << 16, max_rows: int | None = None):
         self.rows = np.zeros((capacity, len(COLUMNS)))
         self.n = 0
+        self.max_rows = max_rows  # keep only the newest rows beyond this (long runs)
+        self.dropped = 0
 
     def add(self, row) -> None:
         if self.n == self.rows.shape[0]:
-            self.rows = np.vstack((self.rows, np.zeros_like(self.rows)))
+            if self.max_rows is not None and self.n >= self.max_rows:
+                half = self.n // 2
+                self.rows[:half] = self.rows[self.n - half : self.n]
+                self.dropped += self.n - half
+                self.n = half
+            else:
+                self.rows = np.vstack((self.rows, np.zeros_like(self.rows)))
         self.rows[self.n] = row
         self.n += 1
 

@@ -155,6 +155,7 @@ class MavlinkConfig:
 @dataclass(frozen=True)
 class LoggingConfig:
     dir: str
+    max_total_mb: float  # tlogs kept in dir, newest first; older ones are deleted at start and rotation
 
 
 @dataclass(frozen=True)
@@ -203,7 +204,12 @@ def parse(raw: object, source: str = "") -> Config:
         sequence=_sequence(top.section("sequence")),
         links=_links(top.section("links")),
         mavlink=_mavlink(top.section("mavlink")),
-        logging=LoggingConfig(dir=_finish(top.section("logging"), lambda n: n.string("dir", "/var/log/align-agent"))),
+        logging=_finish(
+            top.section("logging"),
+            lambda n: LoggingConfig(
+                dir=n.string("dir", "/var/log/align-agent"), max_total_mb=n.number("max_total_mb", 2048.0, gt=0.0)
+            ),
+        ),
         firmware=_firmware(top.section("firmware")),
         interlocks=InterlocksConfig(
             allow_unsafe=_finish(top.section("interlocks"), lambda n: n.boolean("allow_unsafe", False))

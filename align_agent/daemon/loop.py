@@ -60,7 +60,12 @@ class Daemon:
         except OSError as e:  # no logs is reported (and counted by the tlog), never a reason not to fly
             log.error("logging disabled: %s", e)
             self.pushes = None
-        self.tlog = TlogWriter(self.log_dir / time.strftime("flight-%Y%m%d-%H%M%S.tlog"))
+        self.tlog = TlogWriter(
+            self.log_dir / time.strftime("flight-%Y%m%d-%H%M%S.tlog"),
+            keep_bytes=int(cfg.logging.max_total_mb * 2**20),
+        )
+        if self.tlog.pruned:
+            log.info("old tlogs deleted (logging.max_total_mb): %s", ", ".join(self.tlog.pruned))
         self.fc = open_link(cfg.links.fc, self.sysid)
         self.gcs = open_link(cfg.links.gcs, self.sysid) if cfg.links.gcs else None
         self.links = [c for c in (self.fc, self.gcs) if c is not None]

@@ -60,8 +60,12 @@ ALIGN_LAYOUT = (
 
 
 class TlogWriter:
-    def __init__(self, path: str | Path, flush_period: float = 0.1, max_bytes: int = 256 << 20):
+    def __init__(
+        self, path: str | Path, flush_period: float = 0.1, max_bytes: int = 256 << 20, keep_bytes: int | None = None
+    ):
         self.base = Path(path)
+        self.keep_bytes = keep_bytes  # all tlogs in the directory, oldest deleted first
+        self.pruned: list[str] = []
         self.path = self.base
         self.flush_period = float(flush_period)
         self.max_bytes = int(max_bytes)
@@ -75,11 +79,28 @@ class TlogWriter:
         self.f = None
         self._open()
 
+    def _prune(self) -> None:
+        """Delete the oldest ``*.tlog`` beside this one until all fit in ``keep_bytes``."""
+        if self.keep_bytes is None:
+            return
+        try:
+            logs = sorted(self.path.parent.glob("*.tlog"), key=lambda p: p.stat().st_mtime)
+            total = sum(p.stat().st_size for p in logs)
+            for p in logs:
+                if total <= self.keep_bytes or p == self.path:
+                    break
+                total -= p.stat().st_size
+                p.unlink()
+                self.pruned.append(p.name)
+        except OSError as e:
+            self._fail(e)
+
     def _open(self) -> None:
         try:
             # Unbuffered: each flush is one write(2), so a SIGKILL leaves whole records only.
             self.f = open(self.path, "ab", buffering=0)
             self._size = self.f.tell()
+            self._prune()
         except OSError as e:
             self.f = None
             self._fail(e)

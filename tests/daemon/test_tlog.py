@@ -54,3 +54,24 @@ def test_unwritable_directory_is_counted_not_raised(tmp_path):
     w.write(b"\xfd" + bytes(20))
     w.flush()
     assert w.errors == 1 and w.f is None
+
+
+def test_retention_deletes_the_oldest_logs_first(tmp_path):
+    old = tmp_path / "flight-20260101-000000.tlog"
+    old.write_bytes(b"\x00" * 5000)
+    os.utime(old, (1e9, 1e9))  # long ago
+    mav = mavlink2.MAVLink(None, 1, 191)
+    w = TlogWriter(tmp_path / "f.tlog", max_bytes=2000, keep_bytes=4000)
+    assert not old.exists() and w.pruned == [old.name]  # 5000 B of old log do not fit in 4000
+    for k in range(600):
+        w.write(mav.named_value_float_encode(k, b"x", float(k)).pack(mav))
+        if k % 20 == 0:
+            w.flush()
+    w.close()
+    logs = sorted(tmp_path.glob("*.tlog"))
+    total = sum(p.stat().st_size for p in logs)
+    assert len(w.pruned) > 3  # rotation pruned as it went
+    assert total <= 4000 + 2000 + 700  # the limit, plus the part being written and one flush
+    # What is left is the newest data, contiguous up to the last value written.
+    values = sorted(m.value for p in logs for m in _read(p))
+    assert values[-1] == 599.0 and values == [float(k) for k in range(int(values[0]), 600)]

@@ -1,0 +1,164 @@
+"""Soak (not in CI): repeated push cycles in real time for ``--minutes`` (30 by default)
+with the real daemon; every ``--every`` s a sample of the daemon's RSS and CPU, the
+missed-cycle rate and latency over the interval, and the size of its log directory.
+
+A cycle: enable, push (20 N), wait ALIGNED, hold 3 s, release, wait FREE_FLIGHT.
+Prints one JSON object: the samples, and RSS growth, missed rate and log growth
+over the run.
+
+    python benchmarks/soak.py [--minutes 30] [--every 30] [--scenario fault-push] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from hil.run import Mission  # noqa: E402
+from hil.scenario import load_scenario  # noqa: E402
+from hil.sim import Harness  # noqa: E402
+from hil.truth import TruthLog  # noqa: E402
+
+
+def _proc(pid: int) -> tuple[float, float]:
+    """(CPU s, RSS MiB) from /proc."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    cpu = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    rss = 0.0
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                rss = int(line.split()[1]) / 1024
+    return cpu, rss
+
+
+def _dir_bytes(path: Path) -> int:
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+
+
+def _mission(cycles: int) -> list[dict]:
+    steps = [{"at": 0.5, "do": "arm"}, {"at": 1.0, "do": "offboard"}, {"do": "hold", "duration": 1.0}]
+    for _ in range(cycles):
+        steps += [
+            {"do": "enable"},
+            {"do": "hold", "duration": 1.5},  # tare and handover
+            {"do": "push"},
+            {"do": "wait_state", "state": "ALIGNED", "timeout": 15.0},
+            {"do": "hold", "duration": 3.0},
+            {"do": "release"},
+            {"do": "wait_state", "state": "FREE_FLIGHT", "timeout": 15.0},
+        ]
+    return steps
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minutes", type=float, default=30.0)
+    ap.add_argument("--every", type=float, default=30.0, help="s between samples")
+    ap.add_argument("--scenario", default="fault-push")
+    ap.add_argument("--json", action="store_true", help="(default) print JSON")
+    args = ap.parse_args(argv)
+    seconds = args.minutes * 60.0
+    work = Path(tempfile.mkdtemp(prefix="soak-"))
+    scn = load_scenario(args.scenario)
+    scn.raw["duration"] = seconds + 10.0
+    h = Harness(scn, realtime=True, out_dir=work)
+    h.truth = TruthLog(1 << 16, max_rows=1 << 17)  # the newest ~4 min only: a soak must not grow itself
+    log_dir = work / "daemon"
+    cfg = h.write_daemon_config(work / "daemon.yaml", log_dir=str(log_dir))
+    d = subprocess.Popen(
+        [sys.executable, "-m", "align_agent.cli", "run", "--config", str(cfg), "--log-dir", str(log_dir)],
+        stdout=open(work / "daemon.stderr", "w"),
+        stderr=subprocess.STDOUT,
+    )
+    mission = Mission(_mission(int(seconds / 8) + 10), h)
+    h.measure_latency()
+    samples = []
+    mark = {"wall": time.monotonic(), "ticks": 0, "sp": 0, "cpu": 0.0, "aligned": 0}
+    t_start = time.monotonic()
+
+    def sample(hh) -> None:
+        now = time.monotonic()
+        cpu, rss = _proc(d.pid)
+        lat = np.array(hh.latency) * 1e3
+        hh.latency.clear()
+        states = hh.ticks - mark["ticks"]
+        answered = hh.fc.sp_count - mark["sp"]
+        aligned = sum(1 for line in mission.log if line.endswith("reached ALIGNED"))
+        samples.append(
+            {
+                "t_min": round((now - t_start) / 60.0, 2),
+                "rss_mb": round(rss, 1),
+                "cpu_pct": round(100.0 * (cpu - mark["cpu"]) / (now - mark["wall"]), 1),
+                "states": states,
+                "missed_pct": round(100.0 * max(0, states - answered) / max(states, 1), 3),
+                "p50_ms": round(float(np.percentile(lat, 50)), 3) if len(lat) else None,
+                "p99_ms": round(float(np.percentile(lat, 99)), 3) if len(lat) else None,
+                "log_mb": round(_dir_bytes(log_dir) / 2**20, 1),
+                "pushes_aligned": aligned - mark["aligned"],
+            }
+        )
+        mark.update(wall=now, ticks=hh.ticks, sp=hh.fc.sp_count, cpu=cpu, aligned=aligned)
+
+    next_sample = [time.monotonic() + args.every]
+
+    def on_tick(hh) -> None:
+        mission.tick(hh)
+        if time.monotonic() >= next_sample[0]:
+            next_sample[0] += args.every
+            sample(hh)
+
+    try:
+        h.run(
+            duration=seconds, stop=lambda: d.poll() is not None or time.monotonic() - t_start > seconds, on_tick=on_tick
+        )
+    finally:
+        d.terminate()
+        d.wait(timeout=30)
+        h.close()
+    status = json.loads((log_dir / "daemon.json").read_text()) if (log_dir / "daemon.json").exists() else {}
+    # Growth after the first sample (start-up allocations excluded).
+    rss = [s["rss_mb"] for s in samples]
+    steady = samples[1:] if len(samples) > 2 else samples
+    out = {
+        "benchmark": "soak",
+        "minutes": round((time.monotonic() - t_start) / 60.0, 2),
+        "pushes_aligned": sum(s["pushes_aligned"] for s in samples),
+        "mission_failures": mission.failures[:20],
+        "rss_first_mb": rss[0] if rss else None,
+        "rss_last_mb": rss[-1] if rss else None,
+        "rss_max_mb": max(rss) if rss else None,
+        "rss_growth_mb_per_h": round(
+            (steady[-1]["rss_mb"] - steady[0]["rss_mb"]) / max(1e-9, (steady[-1]["t_min"] - steady[0]["t_min"]) / 60.0),
+            2,
+        )
+        if len(steady) > 1
+        else None,
+        "missed_pct_overall": round(
+            100.0
+            * sum(s["states"] * s["missed_pct"] / 100.0 for s in samples)
+            / max(1, sum(s["states"] for s in samples)),
+            4,
+        ),
+        "log_mb_final": samples[-1]["log_mb"] if samples else None,
+        "log_mb_per_h": round(samples[-1]["log_mb"] / (samples[-1]["t_min"] / 60.0), 1) if samples else None,
+        "daemon_status": status,
+        "samples": samples,
+    }
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
