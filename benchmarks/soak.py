@@ -24,23 +24,12 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
+from bench_e2e import _proc_stats as _proc  # noqa: E402  (this directory is on sys.path)
+
 from hil.run import Mission  # noqa: E402
 from hil.scenario import load_scenario  # noqa: E402
 from hil.sim import Harness  # noqa: E402
 from hil.truth import TruthLog  # noqa: E402
-
-
-def _proc(pid: int) -> tuple[float, float]:
-    """(CPU s, RSS MiB) from /proc."""
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    cpu = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-    rss = 0.0
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                rss = int(line.split()[1]) / 1024
-    return cpu, rss
 
 
 def _dir_bytes(path: Path) -> int:

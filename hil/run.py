@@ -170,9 +170,24 @@ class DaemonProcess:
 
 
 def read_tlog(path: Path) -> dict:
-    """Whether a tlog reads back to its end: messages parsed and bytes left over."""
+    """Whether a tlog reads back to its end: records walked by their headers (a torn last
+    record shows as ``unread_bytes``), and messages pymavlink parses from it."""
     from pymavlink import mavutil
 
+    data = path.read_bytes()
+    off = records = 0
+    while off + 8 < len(data):
+        magic = data[off + 8]
+        if magic == 0xFD and off + 10 <= len(data):
+            n = 8 + 12 + data[off + 9] + (13 if data[off + 10] & 0x01 else 0)
+        elif magic == 0xFE and off + 10 <= len(data):
+            n = 8 + 8 + data[off + 9]
+        else:
+            break
+        if off + n > len(data):
+            break
+        off += n
+        records += 1
     conn = mavutil.mavlink_connection(str(path), dialect="common", robust_parsing=True)
     n = bad = 0
     while (m := conn.recv_match()) is not None:
@@ -180,16 +195,16 @@ def read_tlog(path: Path) -> dict:
             bad += 1
         else:
             n += 1
-    size = path.stat().st_size
-    left = size - conn.f.tell()
     conn.close()
+    left = len(data) - off
     return {
         "file": path.name,
+        "records": records,
         "messages": n,
         "bad": bad,
-        "bytes": size,
+        "bytes": len(data),
         "unread_bytes": left,
-        "ok": bad == 0 and left == 0,
+        "ok": bad == 0 and left == 0 and n == records,
     }
 
 

@@ -204,3 +204,41 @@ def test_no_surface(tmp_path):
     o, log = _run(tmp_path, "no-surface")
     assert o["abort_reason"] == "no-contact" and "APPROACH -> ABORTING: no-contact" in log
     assert o["final_state"] == "FREE_FLIGHT"
+
+
+def test_link_mangles_hit_their_fraction():
+    from hil.faults import Injector
+
+    inj = Injector([], daemon=None, seed=3)
+    frame = bytes(range(60))
+    corrupt = inj._corrupt(0.25)
+    changed = sum(corrupt(frame) != frame for _ in range(4000))
+    assert 0.22 < changed / 4000 < 0.28
+    flipped = next(x for x in (corrupt(frame) for _ in range(100)) if x != frame)
+    assert len(flipped) == len(frame) and sum(a != b for a, b in zip(flipped, frame)) == 1  # one byte
+    garbage = inj._garbage(0.5)
+    outs = [garbage(frame) for _ in range(2000)]
+    assert 0.45 < sum(o != frame for o in outs) / 2000 < 0.55
+    assert any(len(o) > len(frame) for o in outs)  # line noise before some frames
+
+
+def test_tlog_reader_sees_a_torn_tail(tmp_path):
+    import os
+
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink.dialects.v20 import common as mavlink2
+
+    from align_agent.daemon.tlog import TlogWriter
+    from hil.run import read_tlog
+
+    mav = mavlink2.MAVLink(None, 1, 191)
+    w = TlogWriter(tmp_path / "a.tlog")
+    for k in range(50):
+        w.write(mav.named_value_float_encode(k, b"x", float(k)).pack(mav))
+    w.close()
+    whole = read_tlog(tmp_path / "a.tlog")
+    assert whole["ok"] and whole["messages"] == 50
+    data = (tmp_path / "a.tlog").read_bytes()
+    (tmp_path / "b.tlog").write_bytes(data[:-7])  # a write cut short
+    torn = read_tlog(tmp_path / "b.tlog")
+    assert not torn["ok"] and torn["messages"] == 49
