@@ -3,6 +3,8 @@ with the real daemon; every ``--every`` s a sample of the daemon's RSS and CPU, 
 missed-cycle rate and latency over the interval, and the size of its log directory.
 
 A cycle: enable, push (20 N), wait ALIGNED, hold 3 s, release, wait FREE_FLIGHT.
+After a failsafe (the FC holding, the daemon IDLE for 2 s) it re-enters OFFBOARD,
+as an operator would, and counts it.
 Prints one JSON object: the samples, and RSS growth, missed rate and log growth
 over the run.
 
@@ -28,7 +30,7 @@ from bench_e2e import _proc_stats as _proc  # noqa: E402  (this directory is on 
 
 from hil.run import Mission  # noqa: E402
 from hil.scenario import load_scenario  # noqa: E402
-from hil.sim import Harness  # noqa: E402
+from hil.sim import DAEMON_STATES, Harness  # noqa: E402
 from hil.truth import TruthLog  # noqa: E402
 
 
@@ -102,7 +104,22 @@ def main(argv=None) -> int:
 
     next_sample = [time.monotonic() + args.every]
 
+    recoveries = []
+    idle_since = [None]
+
+    def supervise(hh) -> None:
+        """As an operator would: after a failsafe (FC holding, daemon IDLE) re-enter OFFBOARD."""
+        if hh.daemon_state == DAEMON_STATES["IDLE"] and hh.fc.armed and not hh.fc.offboard:
+            idle_since[0] = idle_since[0] if idle_since[0] is not None else hh.t
+            if hh.t - idle_since[0] > 2.0:
+                mission.gcs.command(hh, 1, 176, (1.0, 6.0))
+                recoveries.append(round((time.monotonic() - t_start) / 60.0, 2))
+                idle_since[0] = None
+        else:
+            idle_since[0] = None
+
     def on_tick(hh) -> None:
+        supervise(hh)
         mission.tick(hh)
         if time.monotonic() >= next_sample[0]:
             next_sample[0] += args.every
@@ -124,7 +141,10 @@ def main(argv=None) -> int:
         "benchmark": "soak",
         "minutes": round((time.monotonic() - t_start) / 60.0, 2),
         "pushes_aligned": sum(s["pushes_aligned"] for s in samples),
-        "mission_failures": mission.failures[:20],
+        "mission_failures": len(mission.failures),
+        "faults": [text for _, text in h.daemon_texts if "-> FAULT" in text or "-> ABORTING" in text][:20],
+        "fc_failsafes": sum("failsafe" in e for e in h.fc.events),
+        "offboard_reentered_at_min": recoveries[:20],
         "rss_first_mb": rss[0] if rss else None,
         "rss_last_mb": rss[-1] if rss else None,
         "rss_max_mb": max(rss) if rss else None,

@@ -29,7 +29,7 @@ ONBOARD = 191
 class Kind:
     arg: str  # what ARG means ("" = none)
     default_arg: float | None
-    lasts: float  # s the fault stays on (0: instant, inf: until the end)
+    lasts: float | None  # s the fault stays on (0: instant); None: ARG is the duration (none: to the end)
     reason: str  # what the run must report: a daemon reason, or "tolerated"
     expected: str  # the behaviour, for docs and ``--fault list``
 
@@ -38,7 +38,7 @@ KINDS: dict[str, Kind] = {
     "fc-link-drop": Kind(
         "DUR, s the companion link is cut both ways",
         1.0,
-        math.nan,
+        None,
         "fc-stale",
         "FAULT 'flight-controller state stale' after links.fc_stale_after; setpoints stop; "
         "the FC's offboard-loss failsafe holds after COM_OF_LOSS_T; IDLE once state returns",
@@ -54,7 +54,7 @@ KINDS: dict[str, Kind] = {
     "feet-unplug": Kind(
         "DUR, s unplugged (default: to the end)",
         None,
-        math.inf,
+        None,
         "feet-stale",
         "abort 'feet-stale' within feet.stale_after: back off to free flight, FREE_FLIGHT",
     ),
@@ -83,7 +83,7 @@ KINDS: dict[str, Kind] = {
     "state-nan": Kind(
         "DUR, s the FC reports NaN position and attitude",
         0.5,
-        math.nan,
+        None,
         "fc-state-invalid",
         "non-finite samples rejected and counted, never controlled on; FAULT "
         "'flight-controller state invalid' after links.fc_stale_after; FC failsafe; IDLE",
@@ -146,12 +146,11 @@ class Fault:
 
     @property
     def end(self) -> float:
-        k = self.kind
-        if self.name in ("fc-link-drop", "state-nan"):
-            return self.at + float(self.arg)
-        if self.name == "feet-unplug":
+        """s (mission clock) the fault is taken away; inf: never."""
+        lasts = self.kind.lasts
+        if lasts is None:
             return math.inf if self.arg is None else self.at + float(self.arg)
-        return self.at + k.lasts
+        return self.at + lasts
 
 
 def parse_fault(text: str) -> Fault:

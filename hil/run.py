@@ -356,7 +356,8 @@ def _fault_outcome(h: Harness, inj: Injector, proc: DaemonProcess, pushes, log_d
     """What the faults did: the reason the daemon named, its counters, restarts, tlogs, jumps."""
     t0 = h.t_ready or 0.0
     t_fault = min((t0 + x for x in inj.started.values()), default=None)
-    after = [p for p in pushes if t_fault is not None and p.get("t_end") is not None]
+    # Pushes that ended at or after the first injection (t_end is on the FC's clock: sim time).
+    after = [p for p in pushes if t_fault is not None and (p.get("t_end") or -1.0) >= t_fault - 0.01]
     ended = [p.get("end_reason") for p in after if p.get("end_reason") not in (None, "release", "hold-complete")]
     if ended:
         reason = ended[0]

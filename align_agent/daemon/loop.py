@@ -356,7 +356,9 @@ class Daemon:
             d[16:22] = core.w_a.tolist()
             th = core.last.thrust_n.tolist()[:8]
             d[22 : 22 + len(th)] = th
-        msg = self.log_mav.debug_float_array_encode(time_usec, b"align", 0, [_f32(x) for x in d])
+        if not all(-_F32_MAX <= x <= _F32_MAX for x in (max(d), min(d))):  # rare: saturate (NaN is fine)
+            d = [_f32(x) for x in d]
+        msg = self.log_mav.debug_float_array_encode(time_usec, b"align", 0, d)
         self.tlog.write(bytes(msg.pack(self.log_mav)))
 
     def _step_without_state(self) -> None:

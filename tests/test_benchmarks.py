@@ -1,0 +1,40 @@
+"""Smoke runs of the benchmark scripts (they print JSON; nothing here judges speed)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _run(script, *args, timeout=300):
+    r = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout)
+
+
+def test_fuzz_long_smoke():
+    out = _run("fuzz_long.py", "--n", "3000", "--config-n", "200")
+    assert out["failures"] == 0 and out["total_inputs"] == 6200
+    assert out["foot_parser"]["counters"]["bad_crc"] > 0 and out["foot_parser"]["counters"]["bad_version"] > 0
+    assert out["daemon"]["status"]["bad_mavlink"]["fc"] > 0 and out["daemon"]["control_cycles"] > 0
+
+
+@pytest.mark.sitl
+def test_bench_vs_mavsdk_smoke():
+    out = _run("bench_vs_mavsdk.py", "--seconds", "2", "--rates", "50")
+    (row,) = out["runs"]
+    # MAVSDK's offboard plugin re-arms its 20 Hz timer on every call: at 50 Hz nothing goes out
+    # but the setpoint given before start().
+    assert row["mavsdk"]["calls"] > 50 and row["mavsdk"]["setpoints"] <= 3
+    assert row["align_agent"]["setpoints"] > 50
+
+
+@pytest.mark.sitl
+def test_soak_smoke():
+    out = _run("soak.py", "--minutes", "0.4", "--every", "8")
+    assert len(out["samples"]) >= 2 and out["rss_max_mb"] > 10
+    assert out["daemon_status"]["cycles"] > 1000
