@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     scn = load_scenario(args.scenario)
     scn.raw["duration"] = seconds + 10.0
     h = Harness(scn, realtime=True, out_dir=work)
-    h.truth = TruthLog(1 << 16, max_rows=1 << 17)  # the newest ~4 min only: a soak must not grow itself
+    h.truth = TruthLog(max_rows=1 << 17)  # the newest ~4 min only: a soak must not grow itself
     log_dir = work / "daemon"
     cfg = h.write_daemon_config(work / "daemon.yaml", log_dir=str(log_dir))
     d = subprocess.Popen(
@@ -73,7 +73,7 @@ def main(argv=None) -> int:
         stdout=open(work / "daemon.stderr", "w"),
         stderr=subprocess.STDOUT,
     )
-    mission = Mission(_mission(int(seconds / 8) + 10), h)
+    mission = Mission(_mission(int(seconds / 4) + 10), h)  # more cycles than fit (one takes about 7.7 s)
     h.measure_latency()
     samples = []
     mark = {"wall": time.monotonic(), "ticks": 0, "sp": 0, "cpu": 0.0, "aligned": 0}

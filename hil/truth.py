@@ -53,29 +53,42 @@ IDX = {c: i for i, c in enumerate(COLUMNS)}
 
 
 class TruthLog:
-    """Rows of :data:`COLUMNS`, in SI units (``beta`` in rad)."""
+    """Rows of :data:`COLUMNS`, in SI units (``beta`` in rad).
 
-    def __init__(self, capacity: int = 1 << 16, max_rows: int | None = None):
-        self.rows = np.zeros((capacity, len(COLUMNS)))
-        self.n = 0
-        self.max_rows = max_rows  # keep only the newest rows beyond this (long runs)
+    Stored in fixed chunks, never copied while running: growing by copying
+    stalled a real-time harness for over 100 ms at 65,536 rows (the daemon
+    rightly called that stale state).  ``max_rows`` keeps only the newest
+    chunks (long runs).
+    """
+
+    def __init__(self, chunk: int = 1 << 15, max_rows: int | None = None):
+        self.chunk = int(chunk)
+        self.chunks: list[np.ndarray] = [np.zeros((self.chunk, len(COLUMNS)))]
+        self.fill = 0  # rows used in the last chunk
+        self.max_rows = max_rows
         self.dropped = 0
+        self._data: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        return (len(self.chunks) - 1) * self.chunk + self.fill
 
     def add(self, row) -> None:
-        if self.n == self.rows.shape[0]:
-            if self.max_rows is not None and self.n >= self.max_rows:
-                half = self.n // 2
-                self.rows[:half] = self.rows[self.n - half : self.n]
-                self.dropped += self.n - half
-                self.n = half
-            else:
-                self.rows = np.vstack((self.rows, np.zeros_like(self.rows)))
-        self.rows[self.n] = row
-        self.n += 1
+        if self.fill == self.chunk:
+            self.chunks.append(np.zeros((self.chunk, len(COLUMNS))))  # calloc: no copy, no touch
+            self.fill = 0
+            if self.max_rows is not None and self.n > self.max_rows:
+                self.chunks.pop(0)
+                self.dropped += self.chunk
+        self.chunks[-1][self.fill] = row
+        self.fill += 1
+        self._data = None
 
     @property
     def data(self) -> np.ndarray:
-        return self.rows[: self.n]
+        if self._data is None:
+            self._data = np.concatenate(self.chunks[:-1] + [self.chunks[-1][: self.fill]])
+        return self._data
 
     def col(self, name: str) -> np.ndarray:
         return self.data[:, IDX[name]]
