@@ -4,7 +4,10 @@ MAVLink frame, as ``mavlogdump.py``, MAVExplorer and QGroundControl read it.
 
 Writes are buffered in memory and flushed at least every 100 ms by the
 caller's :meth:`TlogWriter.maybe_flush`, and synced to disk on state changes
-(:meth:`sync`), so a crash loses at most the last 100 ms.  A write error is
+(:meth:`sync`), so a crash loses at most the last 100 ms.  The fsync itself
+runs in a helper thread (I/O-bound, it releases the GIL): on an SD card or
+eMMC it can take tens of milliseconds, and state changes are the moments the
+control loop must not stall.  A write error is
 counted and reported, never raised into the control loop.  Files rotate at
 ``max_bytes`` (``flight-...-001.tlog`` and on).  As the signing spec asks,
 signatures are stripped (the incompatibility flag cleared, the 13 bytes
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import os
 import struct
+import threading
 import time
 from pathlib import Path
 
@@ -59,6 +63,57 @@ ALIGN_LAYOUT = (
 )
 
 
+class _Syncer:
+    """fsync in a helper thread: :meth:`request` hands it a duplicate of the file's
+    descriptor (so a rotation or close cannot pull the file away) and returns at once."""
+
+    def __init__(self):
+        self._cv = threading.Condition()
+        self._fds: list[int] = []
+        self._stop = False
+        self.errors = 0
+        self.last_error = ""
+        self.synced = 0
+        self._thread = threading.Thread(target=self._run, name="tlog-fsync", daemon=True)
+        self._thread.start()
+
+    def request(self, fd: int) -> None:
+        try:
+            dup = os.dup(fd)
+        except OSError as e:
+            self.errors += 1
+            self.last_error = str(e)
+            return
+        with self._cv:
+            self._fds.append(dup)
+            self._cv.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while not self._fds and not self._stop:
+                    self._cv.wait()
+                if not self._fds and self._stop:
+                    return
+                fds, self._fds = self._fds, []
+            for k, fd in enumerate(fds):
+                try:
+                    if k == len(fds) - 1 or os.fstat(fd).st_ino != os.fstat(fds[-1]).st_ino:
+                        os.fsync(fd)  # one fsync per file covers every request queued for it
+                        self.synced += 1
+                except OSError as e:
+                    self.errors += 1
+                    self.last_error = str(e)
+                finally:
+                    os.close(fd)
+
+    def close(self, timeout: float = 5.0) -> None:
+        with self._cv:
+            self._stop = True
+            self._cv.notify()
+        self._thread.join(timeout)
+
+
 class TlogWriter:
     def __init__(
         self, path: str | Path, flush_period: float = 0.1, max_bytes: int = 256 << 20, keep_bytes: int | None = None
@@ -77,6 +132,8 @@ class TlogWriter:
         self._size = 0
         self._next_flush = 0.0
         self.f = None
+        self._syncer = _Syncer()
+        self._sync_seen = 0
         self._open()
 
     def _prune(self) -> None:
@@ -123,7 +180,16 @@ class TlogWriter:
         self.buf += raw
         self.messages += 1
 
+    def _fold_sync_errors(self) -> None:
+        """The helper thread's failures into :attr:`errors` (read here, on the caller's thread)."""
+        n = self._syncer.errors
+        if n != self._sync_seen:
+            self.errors += n - self._sync_seen
+            self._sync_seen = n
+            self.last_error = f"fsync: {self._syncer.last_error}"
+
     def maybe_flush(self, now: float) -> None:
+        self._fold_sync_errors()
         if now >= self._next_flush:
             self._next_flush = now + self.flush_period
             self.flush()
@@ -146,15 +212,20 @@ class TlogWriter:
             self._open()
 
     def sync(self) -> None:
+        """Flush now; fsync in the helper thread (returns at once)."""
         self.flush()
         if self.f is not None:
-            try:
-                os.fsync(self.f.fileno())
-            except OSError as e:
-                self._fail(e)
+            self._syncer.request(self.f.fileno())
+
+    @property
+    def synced(self) -> int:
+        """fsyncs completed by the helper thread."""
+        return self._syncer.synced
 
     def close(self) -> None:
         self.sync()
+        self._syncer.close()  # waits for the last fsync
+        self._fold_sync_errors()
         if self.f is not None:
             self.f.close()
             self.f = None

@@ -75,3 +75,23 @@ def test_retention_deletes_the_oldest_logs_first(tmp_path):
     # What is left is the newest data, contiguous up to the last value written.
     values = sorted(m.value for p in logs for m in _read(p))
     assert values[-1] == 599.0 and values == [float(k) for k in range(int(values[0]), 600)]
+
+
+def test_sync_does_not_wait_for_the_disk_and_close_does(tmp_path):
+    mav = mavlink2.MAVLink(None, 1, 191)
+    w = TlogWriter(tmp_path / "s.tlog")
+    for k in range(20):
+        w.write(mav.named_value_float_encode(k, b"x", float(k)).pack(mav))
+        w.sync()  # flushed now, fsync handed to the helper thread
+    assert len(_read(tmp_path / "s.tlog")) == 20  # the data is in the file at once
+    w.close()
+    assert w.synced >= 1 and w.errors == 0
+
+
+def test_fsync_failure_is_counted_on_the_callers_thread(tmp_path):
+    w = TlogWriter(tmp_path / "e.tlog")
+    fd = os.open(os.devnull, os.O_RDONLY)
+    w._syncer.request(fd)  # fsync of /dev/null fails (EINVAL)
+    os.close(fd)
+    w.close()
+    assert w.errors >= 1 and "fsync" in w.last_error
