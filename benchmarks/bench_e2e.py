@@ -37,15 +37,20 @@ def _proc_stats(pid: int) -> tuple[float, float]:
     return cpu, rss
 
 
-def run_rate(rate_hz: float, seconds: float, work: Path) -> dict:
+def rate_scenario(work: Path, rate_hz: float, name: str) -> Path:
+    """``paper-group2`` with ODOMETRY (and the daemon's control rate) at ``rate_hz``, no mission."""
     raw = yaml.safe_load((builtin_dir() / "paper-group2.yaml").read_text())
-    raw["name"] = f"e2e-{int(rate_hz)}"
+    raw["name"] = f"{name}-{int(rate_hz)}"
     raw["rates"] = {"physics_hz": max(1000.0, rate_hz), "state_hz": rate_hz, "feet_hz": 500.0}
     raw["config_overrides"] = dict(raw.get("config_overrides", {}), control={"state_rate_hz": rate_hz})
     raw["mission"] = []
-    scn_file = work / f"{raw['name']}.yaml"
-    scn_file.write_text(yaml.safe_dump(raw))
-    scn = load_scenario(str(scn_file))
+    path = work / f"{raw['name']}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def run_rate(rate_hz: float, seconds: float, work: Path) -> dict:
+    scn = load_scenario(str(rate_scenario(work, rate_hz, "e2e")))
     h = Harness(scn, realtime=True, autostart=True, out_dir=work)
     cfg = h.write_daemon_config(work / f"daemon-{int(rate_hz)}.yaml", log_dir=str(work / f"logs-{int(rate_hz)}"))
     d = subprocess.Popen(

@@ -34,11 +34,9 @@ import tempfile
 import time
 from pathlib import Path
 
-import yaml
-
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hil.scenario import builtin_dir  # noqa: E402
+from bench_e2e import rate_scenario  # noqa: E402  (this directory is on sys.path)
 
 MIN_STATE_HZ = 50.0  # control.state_rate_hz's lower bound
 
@@ -52,14 +50,7 @@ def _free_port() -> int:
 
 
 def _scenario(work: Path, rate_hz: float) -> Path:
-    raw = yaml.safe_load((builtin_dir() / "paper-group2.yaml").read_text())
-    raw["name"] = f"vs-mavsdk-{int(rate_hz)}"
-    raw["rates"] = {"physics_hz": max(1000.0, rate_hz), "state_hz": rate_hz, "feet_hz": 500.0}
-    raw["config_overrides"] = dict(raw.get("config_overrides", {}), control={"state_rate_hz": rate_hz})
-    raw["mission"] = []
-    path = work / f"{raw['name']}.yaml"
-    path.write_text(yaml.safe_dump(raw))
-    return path
+    return rate_scenario(work, rate_hz, "vs-mavsdk")
 
 
 class Serve:
