@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 import socket
 import struct
-import time
 from pathlib import Path
 
 import numpy as np
@@ -157,28 +156,27 @@ class DaemonUnderFuzz:
         self.tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.tx.setblocking(False)
         self.addr = ("127.0.0.1", port)
-        self.cycles = 0
         self.states_seen: set[str] = set()
 
+    @property
+    def cycles(self) -> int:
+        return self.daemon.cycles
+
+    def _poll(self) -> None:
+        """One wake-up of the daemon's own loop (:meth:`Daemon.poll`), without waiting."""
+        self.daemon.poll(0.0)
+        self.states_seen.add(self.daemon.sm.state.name)
+
     def feed(self, data: bytes) -> None:
-        """Send ``data`` and run the daemon's receive path (and a cycle, for a valid state)."""
-        d = self.daemon
-        d._timers(time.monotonic())
+        """Send ``data`` as one datagram and run one wake-up of the daemon's loop on it."""
         self.tx.sendto(data, self.addr)
-        latest = d._read_mavlink(d.fc, None)
-        if latest is not None:
-            d._cycle(*latest)
-            self.cycles += 1
-            self.states_seen.add(d.sm.state.name)
-        if d.request is not None and d.last_state is None:
-            d._reject_pending("no flight-controller state yet")
+        self._poll()
         self._drain()
 
     def feed_feet(self, data: bytes) -> None:
-        """Write ``data`` on the foot sensors' serial line and run the daemon's reader on it."""
+        """Write ``data`` on the foot sensors' serial line and run one wake-up on it."""
         self.feet.write(data)
-        if self.daemon.feet is not None:
-            self.daemon._read_feet()
+        self._poll()
 
     def _drain(self) -> None:
         try:

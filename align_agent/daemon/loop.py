@@ -154,23 +154,7 @@ class Daemon:
         if self.previous_unclean is not None:
             log.warning("%s", self._unclean_text())
         while self.running:
-            now = time.monotonic()
-            self._timers(now)
-            events = self.sel.select(0.01)
-            latest = None
-            # Feet first: a state sample in the same wake-up must see this foot data.
-            for key, _ in events:
-                if key.data == "feet":
-                    self._read_feet()
-            for key, _ in events:
-                if key.data != "feet":
-                    latest = self._read_mavlink(key.data, latest)
-            if latest is not None:
-                self._cycle(*latest)
-            elif self.last_state is not None and time.monotonic() - self.state_last > self.cfg.links.fc_stale_after:
-                self._step_without_state()
-            elif self.request is not None and self.last_state is None:
-                self._reject_pending("no flight-controller state yet")
+            self.poll(0.01)
         self.notifier.stopping()
         if self.signing is not None:
             self.signing.save(self.log_dir / "signing-streams.json")
@@ -184,6 +168,25 @@ class Daemon:
         self.marker.clear()
         log.info("align-agent stopped after %d cycles (%d state samples skipped)", self.cycles, self.missed)
         return 0
+
+    def poll(self, timeout: float) -> None:
+        """One wake-up of the loop: timers, then whatever arrived within ``timeout`` s."""
+        self._timers(time.monotonic())
+        events = self.sel.select(timeout)
+        latest = None
+        # Feet first: a state sample in the same wake-up must see this foot data.
+        for key, _ in events:
+            if key.data == "feet":
+                self._read_feet()
+        for key, _ in events:
+            if key.data != "feet":
+                latest = self._read_mavlink(key.data, latest)
+        if latest is not None:
+            self._cycle(*latest)
+        elif self.last_state is not None and time.monotonic() - self.state_last > self.cfg.links.fc_stale_after:
+            self._step_without_state()
+        elif self.request is not None and self.last_state is None:
+            self._reject_pending("no flight-controller state yet")
 
     def _unclean_text(self) -> str:
         prev = self.previous_unclean or {}
