@@ -176,9 +176,12 @@ def test_daemon_survives_valid_frames_with_random_payloads(fuzz_daemon, frames, 
 
 
 def test_fuzzed_daemon_counted_the_garbage(fuzz_daemon):
+    # A fuzz input may have left the parser inside a frame that announced up to 280 bytes:
+    # 300 zero bytes complete it, so what follows is parsed from a frame boundary.
+    fuzz_daemon.feed(bytes(300))
     before = fuzz_daemon.daemon.status()["bad_mavlink"]["fc"]
     good = mavlink_frame(0, bytes(9))
     bad = good[:-1] + bytes((good[-1] ^ 0xFF,))  # CRC broken
     for _ in range(5):
-        fuzz_daemon.feed(good + bad)  # the good frame first: whatever a fuzz input left half-parsed is flushed
+        fuzz_daemon.feed(good + bad)
     assert fuzz_daemon.daemon.status()["bad_mavlink"]["fc"] >= before + 4
