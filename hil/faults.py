@@ -32,6 +32,7 @@ class Kind:
     lasts: float | None  # s the fault stays on (0: instant); None: ARG is the duration (none: to the end)
     reason: str  # what the run must report: a daemon reason, or "tolerated"
     expected: str  # the behaviour, for docs and ``--fault list``
+    max_arg: float = math.inf  # ARG's upper bound (1 for fractions)
 
 
 KINDS: dict[str, Kind] = {
@@ -65,6 +66,7 @@ KINDS: dict[str, Kind] = {
         "tolerated",
         "bad frames counted and skipped, resynchronised; the push goes on while good frames "
         "arrive within feet.stale_after",
+        max_arg=1.0,
     ),
     "mavlink-corrupt": Kind(
         "FRACTION of companion-link datagrams with one byte flipped, both ways (for 3 s)",
@@ -72,6 +74,7 @@ KINDS: dict[str, Kind] = {
         3.0,
         "tolerated",
         "BAD_DATA counted and skipped; a lost state skips one cycle, a lost setpoint is held by the FC",
+        max_arg=1.0,
     ),
     "mavlink-loss": Kind(
         "FRACTION of companion-link datagrams dropped, both ways (for 3 s)",
@@ -79,6 +82,7 @@ KINDS: dict[str, Kind] = {
         3.0,
         "tolerated",
         "the push goes on; FAULT only if a gap exceeds links.fc_stale_after",
+        max_arg=1.0,
     ),
     "state-nan": Kind(
         "DUR, s the FC reports NaN position and attitude",
@@ -172,7 +176,7 @@ def parse_fault(text: str) -> Fault:
     if arg is not None:
         if not math.isfinite(arg) or arg <= 0:
             raise FaultSpecError(f"{text!r}: ARG ({kind.arg}) must be > 0")
-        if "FRACTION" in kind.arg and arg > 1:
+        if arg > kind.max_arg:
             raise FaultSpecError(f"{text!r}: ARG ({kind.arg}) must be in (0, 1]")
     return Fault(name, at, arg)
 
