@@ -65,10 +65,17 @@ def read_align_rows(tlog: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def _pushes(path: Path | None) -> list[dict]:
-    if path is None:
+def read_pushes(path: Path | None) -> list[dict]:
+    """``pushes.jsonl``'s records; a line torn by a killed daemon is skipped, not raised."""
+    if path is None or not path.exists():
         return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return out
 
 
 def _shade_states(ax, t, state) -> None:
@@ -123,7 +130,7 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
     files = find_logs(Path(log_dir))
     if "tlog" not in files and "pushes" not in files:
         raise FileNotFoundError(f"no .tlog or pushes.jsonl in {log_dir}")
-    pushes = _pushes(files.get("pushes"))
+    pushes = read_pushes(files.get("pushes"))
     outcome = json.loads(files["outcome"].read_text()) if "outcome" in files else None
     plots = []
     s = read_align_rows(files["tlog"]) if "tlog" in files else {"t": np.array([])}

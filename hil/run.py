@@ -29,6 +29,8 @@ import sys
 import time
 from pathlib import Path
 
+from align_agent.report import read_pushes
+
 from .faults import Fault, Injector
 from .gcs import ScriptedGcs
 from .scenario import load_scenario
@@ -208,18 +210,6 @@ def read_tlog(path: Path) -> dict:
     }
 
 
-def _pushes(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    out = []
-    for line in path.read_text().splitlines():
-        try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
-    return out
-
-
 def _window_figures(h: Harness) -> dict:
     """Ground truth over the daemon's interaction windows: delta over CONTACT and
     ALIGNED, d_CC over the last second of ALIGNED."""
@@ -304,7 +294,7 @@ def run(
         progress("\n")
     fig = h.figures()
     h.close()
-    pushes = _pushes(log_dir / "pushes.jsonl")
+    pushes = read_pushes(log_dir / "pushes.jsonl")
     daemon = json.loads((log_dir / "daemon.json").read_text()) if (log_dir / "daemon.json").exists() else {}
     push = pushes[-1] if pushes else {}
     end = push.get("end_reason")
