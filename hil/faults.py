@@ -19,10 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gcs import ScriptedGcs
+from align_agent.wire import COMPONENT as ONBOARD
+from align_agent.wire import Cmd
 
-CMD_ENABLE, CMD_ABORT = 31010, 31013
-ONBOARD = 191
+from .gcs import ScriptedGcs
 
 
 @dataclass(frozen=True)
@@ -270,9 +270,9 @@ class Injector:
                 if k == 0:
                     ok.command(h, ONBOARD, 31099)  # unknown command: ACK UNSUPPORTED
                 elif k == 1:
-                    ok.command(h, ONBOARD, CMD_ENABLE, (1.0,))  # a retried ENABLE
+                    ok.command(h, ONBOARD, Cmd.ENABLE, (1.0,))  # a retried ENABLE
                 else:
-                    stranger.command(h, ONBOARD, CMD_ABORT)  # not a ground station of ours
+                    stranger.command(h, ONBOARD, Cmd.ABORT)  # not a ground station of ours
 
     def _stop(self, h, f: Fault) -> None:
         n = f.name
@@ -330,17 +330,17 @@ class Injector:
         from align_agent.daemon.signing import signing_time
 
         wrong = bytes(range(32))
-        ScriptedGcs(255, 190).command(h, ONBOARD, CMD_ABORT)  # unsigned
-        ScriptedGcs(255, 190, wrong).command(h, ONBOARD, CMD_ABORT)  # wrong key
+        ScriptedGcs(255, 190).command(h, ONBOARD, Cmd.ABORT)  # unsigned
+        ScriptedGcs(255, 190, wrong).command(h, ONBOARD, Cmd.ABORT)  # wrong key
         far = signing_time() + 100_000 * 86400 * 365  # a year ahead
-        ScriptedGcs(255, 190, wrong, timestamp=far).command(h, ONBOARD, CMD_ABORT)
-        ScriptedGcs(77, 190, self.key).command(h, ONBOARD, CMD_ABORT)  # right key, not our system
+        ScriptedGcs(255, 190, wrong, timestamp=far).command(h, ONBOARD, Cmd.ABORT)
+        ScriptedGcs(77, 190, self.key).command(h, ONBOARD, Cmd.ABORT)  # right key, not our system
         mine = [frame for comp, frame in self.genuine.sent if comp == ONBOARD] if self.genuine else []
         if mine:
             self.genuine.send_frame(h, mine[0])  # a replay of a genuine command to the daemon
         # A genuine command right after, on the genuine stream: it must still be answered.
         if self.genuine is not None:
-            self.genuine.command(h, ONBOARD, CMD_ENABLE, (1.0,))
+            self.genuine.command(h, ONBOARD, Cmd.ENABLE, (1.0,))
         self._note(
             h, "forged ABORTs sent: unsigned, wrong key, far-future, unknown system, replay; then a genuine ENABLE"
         )

@@ -30,22 +30,25 @@ import time
 from pathlib import Path
 
 from align_agent.report import read_pushes
+from align_agent.wire import COMPONENT, FC_COMPONENT, PX4_OFFBOARD, Cmd
 
 from .faults import Fault, Injector
 from .gcs import ScriptedGcs
+from .links import mavlink2 as mav
 from .scenario import load_scenario
 from .sim import DAEMON_STATES, Harness
-from .truth import IDX, dcc_final, delta_over
+from .truth import IDX, dcc_final, delta_over, exits_to_free_flight
 
 STATE_NAMES = {v: k for k, v in DAEMON_STATES.items()}
+# The scripted ground station's commands: (target component, command id).
 CMD = {
-    "arm": (1, 400),
-    "offboard": (1, 176),
-    "enable": (191, 31010),
-    "disable": (191, 31010),
-    "push": (191, 31011),
-    "release": (191, 31012),
-    "abort": (191, 31013),
+    "arm": (FC_COMPONENT, mav.MAV_CMD_COMPONENT_ARM_DISARM),
+    "offboard": (FC_COMPONENT, mav.MAV_CMD_DO_SET_MODE),
+    "enable": (COMPONENT, Cmd.ENABLE),
+    "disable": (COMPONENT, Cmd.ENABLE),
+    "push": (COMPONENT, Cmd.PUSH),
+    "release": (COMPONENT, Cmd.RELEASE),
+    "abort": (COMPONENT, Cmd.ABORT),
 }
 
 
@@ -105,7 +108,7 @@ class Mission:
         if kind == "arm":
             p[0] = 1.0
         elif kind == "offboard":
-            p[0], p[1] = 1.0, 6.0  # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PX4 OFFBOARD
+            p[0], p[1] = float(mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(PX4_OFFBOARD)
         elif kind == "enable":
             p[0] = 1.0
         elif kind == "push":
@@ -301,6 +304,12 @@ def run(
     normal_end = end in (None, "release", "hold-complete")
     states = [s for _, s in ((t, x) for t, x in h.daemon_texts) if " -> " in s]
     win = _window_figures(h)
+    d = h.truth.data
+    exits = exits_to_free_flight(
+        d, DAEMON_STATES["FREE_FLIGHT"], (DAEMON_STATES["RELEASING"], DAEMON_STATES["ABORTING"])
+    )
+    gaps = [e["gap_m"] for e in exits if e["gap_m"] is not None]
+    final_gap = float(d[-1, IDX["gap"]]) if len(d) else None
     outcome = {
         "scenario": scn.name,
         "seed": int(scn.raw["seed"]),
@@ -328,6 +337,11 @@ def run(
         "control_cycles": daemon.get("cycles"),
         "missed_cycles": (daemon.get("missed") or 0) + fig["lockstep_misses"],
         "target_force_n": push.get("target_force_n"),
+        "final_gap_m": final_gap,
+        "gap_at_free_flight_m": min(gaps) if gaps else None,
+        "feet_touching_at_free_flight": max((e["feet_touching"] for e in exits), default=None),
+        "exits": exits,
+        "backoff_m": scn.config.sequence.backoff,
         "mission_failures": mission.failures,
         "state_changes": states,
         "mission_log": mission.log,

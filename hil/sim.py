@@ -276,10 +276,11 @@ class Harness:
         R = quat_to_rot(s.q)
         tr = pl.last
         axis_W = R @ pl.a_B
-        beta = dcc = math.nan
+        beta = dcc = gap = math.nan
         if pl.surface is not None:
             n = pl.surface.n_W
             beta = math.acos(max(-1.0, min(1.0, -float(axis_W @ n))))
+            gap = float((s.p_W + R @ pl.cc_B - pl.surface.P_W) @ n)  # tip-circle centre above the surface
             touching = tr.feet_fn > 0
             if touching.any():
                 n_B = R.T @ n
@@ -303,6 +304,7 @@ class Harness:
                 *tr.feet_slip_m,
                 beta,
                 dcc,
+                gap,
                 float(armed),
                 float(self.fc.offboard),
                 float(pl.crashed),

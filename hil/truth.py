@@ -44,6 +44,7 @@ COLUMNS = (
     "slip3",
     "beta",
     "dcc",
+    "gap",
     "armed",
     "offboard",
     "crashed",
@@ -137,6 +138,25 @@ def outcome_figures(
         out["max_tilt_deg"] = float(math.degrees(np.nanmax(d[touching, IDX["beta"]])))
         out["dcc_final_m"] = dcc_final(d, touching)
     out["delta_truth"] = delta_over(d, loaded, normal_min_n)
+    return out
+
+
+def exits_to_free_flight(d: np.ndarray, free_flight: int, exit_states: tuple[int, ...]) -> list[dict]:
+    """Each time the daemon reports FREE_FLIGHT right after an exit state: sim time, the
+    tip-circle centre's gap to the surface (m, along its normal) and the feet touching
+    (ground truth, the row where FREE_FLIGHT is first seen)."""
+    st = d[:, IDX["dstate"]]
+    out = []
+    for k in np.flatnonzero((st[1:] == free_flight) & np.isin(st[:-1], exit_states)) + 1:
+        fn = d[k, [IDX["fn1"], IDX["fn2"], IDX["fn3"]]]
+        gap = d[k, IDX["gap"]]
+        out.append(
+            {
+                "t": float(d[k, IDX["t"]]),
+                "gap_m": float(gap) if np.isfinite(gap) else None,
+                "feet_touching": int((fn > 0).sum()),
+            }
+        )
     return out
 
 

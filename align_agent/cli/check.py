@@ -7,12 +7,14 @@ fails, 2 when the config is invalid.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
 from .. import vehicle as vehicle_mod
 from ..allocation import make_allocator
 from ..config import load_config
+from ..daemon.interlocks import tilt_limit
 from ..geometry import GRAVITY_M_S2
 from ._output import fmt, print_json
 from .design import evaluate
@@ -44,6 +46,7 @@ def report(cfg) -> dict:
     alloc = make_allocator(model)
     hover = alloc.allocate(np.array([0.0, 0.0, -model.mass * GRAVITY_M_S2, 0.0, 0.0, 0.0]))
     ok = bool(guide["condition1_ok"] and guide["condition2_ok"])
+    tilt, tilt_source = tilt_limit(cfg)
     return {
         "ok": ok,
         "config": cfg.source,
@@ -55,6 +58,8 @@ def report(cfg) -> dict:
         "min_force_n": guide["min_force_n"],
         "target_force_n": cfg.force.target,
         "allow_unsafe": cfg.interlocks.allow_unsafe,
+        "tilt_limit_deg": math.degrees(tilt),
+        "tilt_limit_source": tilt_source,
         "allocator": cfg.vehicle.allocator,
         "hover_thrust_n": hover.thrust_n,
         "hover_command": hover.command,
@@ -97,6 +102,7 @@ def run(args) -> int:
             f"  Condition 2 (rotation): needs force > {fmt(out['min_force_n'], 'N')}, "
             f"default push {out['target_force_n']} N: {fmt(out['condition2_ok'])}"
         )
+        print(f"  tilt abort at {out['tilt_limit_deg']:.2f} deg, set by {out['tilt_limit_source']}")
         if args.params:
             diffs = out["params_differences"]
             print(f"  FC parameters ({args.params}): " + ("match" if not diffs else "DIFFER: " + "; ".join(diffs)))

@@ -17,12 +17,10 @@ os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil  # noqa: E402
 
-from ..daemon.mavlink_io import CMD_ABORT, CMD_ENABLE, CMD_PUSH, CMD_RELEASE, CMD_SETPOINT, COMPONENT  # noqa: E402
 from ..daemon.signing import keep_signing_clock, key_from_bytes  # noqa: E402
-from ..daemon.state_machine import S  # noqa: E402
+from ..wire import COMPONENT, RESULT_NAMES, Cmd, S  # noqa: E402
 
 M = mavutil.mavlink
-RESULTS = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED", 5: "IN_PROGRESS"}
 
 
 def add_parser(sub) -> None:
@@ -132,15 +130,15 @@ def run(args) -> int:
         "arm": (fc, M.MAV_CMD_COMPONENT_ARM_DISARM, [1]),
         "disarm": (fc, M.MAV_CMD_COMPONENT_ARM_DISARM, [0]),
         "offboard": (fc, M.MAV_CMD_DO_SET_MODE, [M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 6, 0]),
-        "enable": (d, CMD_ENABLE, [1]),
-        "disable": (d, CMD_ENABLE, [0]),
-        "release": (d, CMD_RELEASE, []),
-        "abort": (d, CMD_ABORT, []),
+        "enable": (d, Cmd.ENABLE, [1]),
+        "disable": (d, Cmd.ENABLE, [0]),
+        "release": (d, Cmd.RELEASE, []),
+        "abort": (d, Cmd.ABORT, []),
     }
     if name == "push":
-        comp, cmd, params = d, CMD_PUSH, [args.force, args.ramp, args.hold]
+        comp, cmd, params = d, Cmd.PUSH, [args.force, args.ramp, args.hold]
     elif name == "setpoint":
-        comp, cmd, params = d, CMD_SETPOINT, [args.x, args.y, args.z, args.yaw]
+        comp, cmd, params = d, Cmd.SETPOINT, [args.x, args.y, args.z, args.yaw]
     else:
         comp, cmd, params = table[name]
     params = [float(p) for p in params] + [0.0] * (7 - len(params))
@@ -148,7 +146,7 @@ def run(args) -> int:
     if ack is None:
         print(f"{name}: no answer from system {args.system} component {comp} within {args.timeout:g} s")
         return 3
-    result = RESULTS.get(ack.result, str(ack.result))
+    result = RESULT_NAMES.get(ack.result, str(ack.result))
     reason = "; ".join(t for t in texts if t)
     print(f"{name}: {result}" + (f" ({reason})" if reason and ack.result != 0 else ""))
     return 0 if ack.result == M.MAV_RESULT_ACCEPTED else 1

@@ -69,6 +69,7 @@ class ForceConfig:
     kp: float  # force PI proportional gain (N/N)
     ki: float  # force PI integral gain (1/s)
     integral_limit: float  # N, clamp on ki * integral
+    max_ramp: float  # N/s, the largest ramp a PUSH may ask for
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,7 @@ class LimitsConfig:
     max_tilt_deg: float  # from the surface normal
     slip_distance: float  # m of tangential travel of a touching foot
     saturation_time: float  # s of continuous allocation saturation
+    max_release_rate_deg_s: float  # deg/s about the released (passive) axes: beyond it, abort
 
 
 @dataclass(frozen=True)
@@ -133,7 +135,10 @@ class SequenceConfig:
     align_timeout: float  # CONTACT longer than this without full contact: abort
     backoff: float  # m, retreat along -a after a release or an abort
     abort_force_rate: float  # N/s, force ramp-down when aborting
-    contact_lost_time: float  # no foot touching this long after ALIGNED: abort
+    contact_lost_time: float  # no foot touching this long after ALIGNED: abort; and "clear" at an exit
+    release_timeout: float  # s: RELEASING (then ABORTING) must have cleared the surface within this
+    realign_timeout: float  # s in CONTACT after losing full contact (ALIGNED -> CONTACT): abort
+    max_hold: float  # s, the longest hold a PUSH may ask for
 
 
 @dataclass(frozen=True)
@@ -343,7 +348,10 @@ def _force(n: Node) -> ForceConfig:
         kp=n.number("kp", 0.3, ge=0.0, le=10.0),
         ki=n.number("ki", 2.0, ge=0.0),
         integral_limit=n.number("integral_limit", 10.0, ge=0.0),
+        max_ramp=n.number("max_ramp", 200.0, gt=0.0),
     )
+    if f.ramp > f.max_ramp:
+        raise ConfigError(n.key_path("ramp"), f"must not exceed force.max_ramp ({f.max_ramp})")
     n.finish()
     return f
 
@@ -417,6 +425,7 @@ def _limits(n: Node) -> LimitsConfig:
         max_tilt_deg=n.number("max_tilt_deg", 15.0, gt=0.0, lt=90.0),
         slip_distance=n.number("slip_distance", 0.005, gt=0.0),
         saturation_time=n.number("saturation_time", 0.25, gt=0.0),
+        max_release_rate_deg_s=n.number("max_release_rate_deg_s", 60.0, gt=0.0),
     )
     n.finish()
     return lim
@@ -432,6 +441,9 @@ def _sequence(n: Node) -> SequenceConfig:
         backoff=n.number("backoff", 0.15, ge=0.0, le=2.0),
         abort_force_rate=n.number("abort_force_rate", 100.0, gt=0.0),
         contact_lost_time=n.number("contact_lost_time", 0.1, gt=0.0),
+        release_timeout=n.number("release_timeout", 5.0, gt=0.0, le=60.0),
+        realign_timeout=n.number("realign_timeout", 2.0, gt=0.0),
+        max_hold=n.number("max_hold", 600.0, gt=0.0),
     )
     n.finish()
     return q

@@ -83,6 +83,14 @@ class SurfaceNormal:
         self._sum = np.zeros(3)
         self._k = 0
 
+    def forget(self) -> None:
+        """Drop a learned normal (a configured one stays): the next full contact learns anew."""
+        if self.learned:
+            self.n_W = None
+            self.learned = False
+        self._sum[:] = 0.0
+        self._k = 0
+
     @property
     def known(self) -> bool:
         return self.n_W is not None

@@ -20,6 +20,13 @@ from .observer import MomentumObserver, ee_force_on_surface
 from .state import MotionReference, VehicleState
 
 
+def level_axis(R_W_B: np.ndarray, a_B: np.ndarray) -> np.ndarray:
+    """``a_B`` in W at the attitude with roll and pitch removed (same heading)."""
+    yaw = math.atan2(R_W_B[1, 0], R_W_B[0, 0])
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array((c * a_B[0] - s * a_B[1], s * a_B[0] + c * a_B[1], a_B[2]))
+
+
 @dataclass
 class Command:
     """What the control law should do this cycle (chosen by the state machine).
@@ -47,7 +54,7 @@ class Indicators:
     f_feet: float = 0.0  # N, sum of the feet
     beta: float = math.nan  # rad, EE axis vs the surface normal (NaN: normal unknown)
     dcc: float = math.nan  # m
-    tilt: float = 0.0  # rad, EE axis vs the normal (or vs "up" while unknown)
+    tilt: float = 0.0  # rad, EE axis vs the normal (while unknown: vs the EE axis the approach keeps)
     slipped: bool = False
     observer_valid: bool = False
     v_axis: float = 0.0  # m/s, CoM velocity along a (towards the surface)
@@ -75,6 +82,15 @@ class ControlCore:
         self._t_prev: float | None = None
         self.ind = Indicators()
         self.h = np.zeros(6)
+        # EE axis in W that tilt is measured from while the surface normal is unknown
+        # (set at ENABLE to the axis the approach keeps; None: the axis at level attitude).
+        self.tilt_axis_W: np.ndarray | None = None
+
+    def new_push(self) -> None:
+        """A push starts: the surface may be another one (normal, slip, delta forgotten)."""
+        self.normal.forget()
+        self.slip.reset()
+        self.delta.reset()
 
     def sense(self, state: VehicleState, feet_n: np.ndarray) -> Indicators:
         """Observer and contact indicators for a new state sample and foot forces (N)."""
@@ -103,7 +119,8 @@ class ControlCore:
             proxy = n_W
         else:
             ind.beta = ind.dcc = math.nan
-            ind.tilt = math.acos(max(-1.0, min(1.0, -float(axis_W[2]))))  # from "up" (-z_W)
+            ref = self.tilt_axis_W if self.tilt_axis_W is not None else level_axis(R, self.a_B)
+            ind.tilt = math.acos(max(-1.0, min(1.0, float(axis_W @ ref))))
             proxy = -axis_W
         if n:
             ind.slipped = self.slip.update(state.p_W, R, self.r_feet_B, touching, proxy)
@@ -130,6 +147,7 @@ class ControlCore:
             approach_gain=self.cfg.approach.speed_gain,
             h=self.h if self.ind.t == state.t else None,
             f_ff=0.0 if self.observer.learning_bias else -float(self.a_B @ self.observer.bias[:3]),
+            f_valid=self.ind.observer_valid,
         )
         up_B = -state.R_W_B[2, :]
         res = self.allocator.allocate(w_a, up_B)

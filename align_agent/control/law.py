@@ -111,7 +111,15 @@ class ForceController:
     def reset(self) -> None:
         self.integral = 0.0
 
-    def update(self, f_ref: float, f_est: float, dt: float, integrate: bool) -> float:
+    def update(self, f_ref: float, f_est: float, dt: float, integrate: bool, valid: bool = True) -> float:
+        """Force along a (N) for reference ``f_ref`` and estimate ``f_est`` (N).
+
+        ``valid``: the estimate can be used.  While it cannot (the observer has
+        just re-anchored), the output is the reference less the frozen integral:
+        no feedback on, and no integration of, a meaningless error.
+        """
+        if not valid:
+            return min(self.max_force, max(0.0, f_ref - self.integral))
         e_f = f_est - f_ref
         f = f_ref - self.kp * e_f - self.integral
         if integrate and dt > 0.0:
@@ -196,6 +204,7 @@ class HybridController:
         approach_gain: float = 4.0,
         h: np.ndarray | None = None,
         f_ff: float = 0.0,
+        f_valid: bool = True,
     ) -> np.ndarray:
         """Actuation wrench ``w_a`` (6,) for one sample.
 
@@ -206,7 +215,9 @@ class HybridController:
         at ``state`` if the caller already has it.  ``f_ff`` (N along a):
         model-error compensation on the released axis (the observer's
         free-flight bias); without it, z_E has nothing to cancel a thrust or
-        mass mismatch once its position control is released.
+        mass mismatch once its position control is released.  ``f_valid``:
+        ``f_est`` may be used (the observer is valid).  The total push
+        (PI + feed-forward) stays in ``[0, max_force]``: the EE never pulls.
         """
         L = self.selection(s_lin, s_ang)
         # No position integral along released axes, nor at all while the
@@ -214,12 +225,14 @@ class HybridController:
         lin_mask = (_ZERO33 if s_ang > 0.0 else L[:3, :3]) if s_lin > 0.0 else None
         w_mot = self.motion.wrench(state, ref, dt, lin_mask)
         if s_lin > 0.0:
-            f = self.force.update(f_ref, f_est, dt, integrate=in_contact)
+            f = self.force.update(f_ref, f_est, dt, integrate=in_contact and f_valid, valid=f_valid)
             if approach_speed is not None:
                 v_axis = float(self.a_B @ state.v_B)
                 f = approach_force(f, v_axis, approach_speed, approach_gain, self.mass)
             self.last_f_axis = f
-            f = s_lin * (f + f_ff)  # bumpless: the force path fades in with the selection
+            # Clamp the total: a feed-forward added after the PI's clamp could pull or exceed the limit.
+            f = min(self.force.max_force, max(0.0, f + f_ff))
+            f *= s_lin  # bumpless: the force path fades in with the selection
         else:
             self.force.reset()
             f = self.last_f_axis = 0.0

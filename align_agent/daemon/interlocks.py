@@ -30,3 +30,36 @@ def push_denial(cfg: Config, force_n: float) -> str | None:
         need = cond.min_force(beta, cfg.end_effector.d_r, c.tau_d_max)
         return f"PUSH denied: Condition 2 needs >= {need:.1f} N, asked {force_n:.1f} N"
     return None
+
+
+def tilt_limit(cfg: Config) -> tuple[float, str]:
+    """The tilt (rad) beyond which an interaction aborts, and what sets it.
+
+    Condition 1 is checked at PUSH for ``contact.beta_max_deg``; a larger tilt
+    is allowed only while Condition 1 still holds with the configured μ_S and
+    η, and never beyond ``limits.max_tilt_deg``.  With
+    ``interlocks.allow_unsafe`` the operator has accepted that Condition 1 may
+    fail, so only ``limits.max_tilt_deg`` applies.
+    """
+    by_config = math.radians(cfg.limits.max_tilt_deg)
+    if cfg.interlocks.allow_unsafe:
+        return by_config, "limits.max_tilt_deg (interlocks.allow_unsafe)"
+    by_friction = cond.max_beta_for_friction(cfg.contact.mu_s, cfg.contact.eta)
+    if by_friction < by_config:
+        return by_friction, "Condition 1 (contact.mu_s, contact.eta)"
+    return by_config, "limits.max_tilt_deg"
+
+
+def push_parameter(value: float, default: float, name: str, unit: str, upper: float, upper_key: str):
+    """One PUSH parameter: ``(value, None)`` or ``(None, why)``.
+
+    MAVLink's convention for an unset parameter: 0 and NaN mean ``default``.
+    Anything else must be finite, positive and at most ``upper``.
+    """
+    if value == 0.0 or math.isnan(value):
+        return default, None
+    if not math.isfinite(value) or value <= 0.0:
+        return None, f"PUSH denied: {name} must be > 0 {unit} (0 = default), asked {value:g}"
+    if value > upper:
+        return None, f"PUSH denied: {name} {value:g} {unit} exceeds {upper_key} {upper:g}"
+    return value, None

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..config.model import Config
 from ..control.core import ControlCore
+from ..wire import ACCEPTED, RESULT_NAMES, SEV_ERROR, SEV_INFO, SEV_WARNING, TEMPORARILY_REJECTED, UNSUPPORTED, S
 from .feet_link import FeetPort, FootCalibration, FootFrameParser
 from .health import RunMarker, SkipReport, Throttle
 from .mavlink_io import (
@@ -39,7 +40,7 @@ from .mavlink_io import (
 from .notify import Notifier
 from .params_check import ParamCheck
 from .signing import SignatureCheck, load_key, signing_time
-from .state_machine import INTERACTION, UNSUPPORTED, Inputs, Machine, S
+from .state_machine import INTERACTION, Inputs, Machine
 from .tlog import TlogWriter
 
 log = logging.getLogger("align_agent")
@@ -278,7 +279,7 @@ class Daemon:
         if self.request is not None and self.request[1] == c:
             return  # a retry of the pending one: one answer will come
         if self.request is not None:
-            self._answer(self.request, 1, "busy: another command pending")  # TEMPORARILY_REJECTED
+            self._answer(self.request, TEMPORARILY_REJECTED, "busy: another command pending")
         self.request = (req, c, conn, src, msg.get_srcComponent())
 
     # --------------------------------------------------------------- cycle
@@ -402,8 +403,13 @@ class Daemon:
             self.core.feet.reset()
             self.core.slip.reset()
             self.core.delta.reset()
+        if out.new_push:
+            self.core.new_push()
+        if out.tilt_axis_W is not None:
+            self.core.tilt_axis_W = out.tilt_axis_W
         if out.push_record is not None:
-            rec = dict(out.push_record, delta=_num(self.core.delta.delta()))
+            rec = out.push_record.as_dict()
+            rec["delta"] = _num(self.core.delta.delta())
             try:
                 if self.pushes is not None:
                     self.pushes.write(json.dumps(rec) + "\n")
@@ -416,12 +422,12 @@ class Daemon:
     def _answer(self, req, result: int, text: str) -> None:
         _, cmd, conn, src, comp = req
         conn.mav.command_ack_send(cmd, result, 0, 0, src, comp)
-        if text and (result == 0 or self.cmd_log.allow(time.monotonic())):
-            log.info("command %d from %d: result %d: %s", cmd, src, result, text)
-            send_statustext(conn, 4 if result else 6, text)
+        if text and (result == ACCEPTED or self.cmd_log.allow(time.monotonic())):
+            log.info("command %d from %d: result %s: %s", cmd, src, RESULT_NAMES.get(result, result), text)
+            send_statustext(conn, SEV_INFO if result == ACCEPTED else SEV_WARNING, text)
 
     def _reject_pending(self, why: str) -> None:
-        self._answer(self.request, 1, f"rejected: {why}")
+        self._answer(self.request, TEMPORARILY_REJECTED, f"rejected: {why}")
         self.request = None
 
     # --------------------------------------------------------------- timers
@@ -430,7 +436,7 @@ class Daemon:
         if self.tlog.errors != self.tlog_errors_reported:
             self.tlog_errors_reported = self.tlog.errors
             log.error("log write failed (%d so far): %s", self.tlog.errors, self.tlog.last_error)
-            self._statustext(3, f"log write failed: {self.tlog.last_error}"[:100])
+            self._statustext(SEV_ERROR, f"log write failed: {self.tlog.last_error}"[:100])
         # From the loop itself: a stalled loop stops the pings (and the HEARTBEAT below).
         self.notifier.watchdog(now)
         if not self.notifier.ready_sent and self.sm.state != S.BOOT:
@@ -439,14 +445,14 @@ class Daemon:
             self.fc.mav.param_request_read_send(self.sysid, FC_COMPONENT, name.encode(), -1)
         if not self.unclean_reported and self.last_state is not None:
             self.unclean_reported = True
-            self._statustext(4, self._unclean_text())
+            self._statustext(SEV_WARNING, self._unclean_text())
         if now >= self.next_skip_report:
             self.next_skip_report = now + 1.0
             self._report_skips()
         if self.params.done and not self.params_reported:
             self.params_reported = True
             log.log(logging.INFO if self.params.ok else logging.WARNING, "%s", self.params.note)
-            self._statustext(6 if self.params.ok else 3, self.params.note)
+            self._statustext(SEV_INFO if self.params.ok else SEV_ERROR, self.params.note)
         if now >= self.next_hb:
             self.next_hb = now + 1.0
             for c in self.links:
@@ -494,7 +500,7 @@ class Daemon:
         text = self.skips.delta(self._skip_counters())
         if text:
             log.warning("skipped in the last second: %s", text)
-            self._statustext(4, f"skipped: {text}"[:150])
+            self._statustext(SEV_WARNING, f"skipped: {text}"[:150])
 
     def _telemetry(self) -> None:
         ind = self.core.ind

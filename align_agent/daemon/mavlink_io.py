@@ -18,15 +18,10 @@ from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402,F401  (re-ex
 
 from ..control.state import VehicleState  # noqa: E402
 from ..geometry import quat_to_rot  # noqa: E402
+from ..wire import COMPONENT, FC_COMPONENT, PX4_OFFBOARD, Cmd  # noqa: E402,F401  (re-exported)
 from .state_machine import Request  # noqa: E402
 
 M = mavutil.mavlink
-COMPONENT = M.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
-FC_COMPONENT = 1
-PX4_OFFBOARD = 6
-
-# ALIGN_* commands (DESIGN §5.2).
-CMD_ENABLE, CMD_PUSH, CMD_RELEASE, CMD_ABORT, CMD_SETPOINT = 31010, 31011, 31012, 31013, 31014
 
 
 def open_link(url: str, sysid: int):
@@ -130,25 +125,20 @@ class StateDecoder:
         return None
 
 
+_REQUESTS = {
+    Cmd.ENABLE: lambda m: Request("enable" if m.param1 >= 0.5 else "disable"),
+    # Parameters as sent: 0 and NaN mean "the default"; the machine denies the rest out of range.
+    Cmd.PUSH: lambda m: Request("push", force=m.param1, ramp=m.param2, hold=m.param3),
+    Cmd.RELEASE: lambda m: Request("release"),
+    Cmd.ABORT: lambda m: Request("abort"),
+    Cmd.SETPOINT: lambda m: Request("setpoint", xyz=(m.param1, m.param2, m.param3), yaw=m.param4),
+}
+
+
 def request_from_command(msg):
-    """An ALIGN_* COMMAND_LONG (DESIGN §5.2) as a state-machine Request; None for any other
-    command.  Non-finite force/ramp/hold mean "the default" (0); the machine validates the rest."""
-    c = msg.command
-    if c == CMD_ENABLE:
-        return Request("enable" if msg.param1 >= 0.5 else "disable")
-    if c == CMD_PUSH:
-        return Request("push", force=_finite(msg.param1), ramp=_finite(msg.param2), hold=_finite(msg.param3))
-    if c == CMD_RELEASE:
-        return Request("release")
-    if c == CMD_ABORT:
-        return Request("abort")
-    if c == CMD_SETPOINT:
-        return Request("setpoint", xyz=(msg.param1, msg.param2, msg.param3), yaw=msg.param4)
-    return None
-
-
-def _finite(x: float) -> float:
-    return x if math.isfinite(x) else 0.0
+    """An ALIGN_* COMMAND_LONG (DESIGN §5.2) as a state-machine Request; None for any other command."""
+    make = _REQUESTS.get(msg.command)
+    return None if make is None else make(msg)
 
 
 def fc_mode(hb) -> tuple[bool, bool]:

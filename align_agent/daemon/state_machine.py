@@ -6,53 +6,101 @@ the answer to a ground-station request and the events to report.  It reads
 no clock and does no I/O: control timing (ramps, blends, hold times) runs on
 the flight controller's state time ``inputs.t``; link staleness, measured on
 the monotonic clock by the caller, arrives as the ``fc_ok``/``feet_ok`` flags.
+
+Exits.  Every way out of a push (RELEASING, ABORTING) runs the same three
+phases, so that FREE_FLIGHT always starts clear of the surface:
+
+1. ``unload``: the force ramps to zero (the push's ramp when releasing,
+   ``sequence.abort_force_rate`` when aborting).  Releasing keeps the passive
+   axes released while a foot touches; aborting re-engages attitude control
+   at once (within ``sequence.release_axes_time``), holding the attitude the
+   vehicle has, because a vehicle that tips must be caught, not blended back.
+2. ``retreat``: attitude held as it is (restoring the pre-push attitude with
+   the feet still on a tilted surface drags the tip sideways), position
+   control along the EE axis restored over ``sequence.restore_time`` towards
+   the point ``sequence.backoff`` back along -a from where the exit started.
+3. ``restore``: once no foot has touched for ``sequence.contact_lost_time``
+   and the vehicle has retreated at least ``BACKOFF_FRACTION`` of the
+   backoff, the attitude turns back to the free-flight one over
+   ``sequence.restore_time``; then FREE_FLIGHT holds the backed-off pose.
+
+A release that has not cleared the surface within ``sequence.release_timeout``
+becomes an abort (``release-stuck``); an abort that has not cleared it within
+the same time ends in FAULT (the flight controller's failsafe takes over).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from enum import IntEnum
+from dataclasses import asdict, dataclass, field
+from enum import Enum
 
 import numpy as np
 
 from ..config.model import Config
 from ..control.core import Command, Indicators
 from ..control.state import MotionReference, VehicleState
-from ..geometry import axis_angle_to_rot, cross, euler_to_rot, yaw_of
-from .interlocks import push_denial
+from ..geometry import axis_angle_to_rot, cross, euler_to_rot, vee, yaw_of
+from ..wire import (
+    ACCEPTED,
+    DENIED,
+    FAILED,
+    SEV_CRITICAL,
+    SEV_ERROR,
+    SEV_INFO,
+    SEV_NOTICE,
+    SEV_WARNING,
+    TEMPORARILY_REJECTED,
+    UNSUPPORTED,
+    S,
+)
+from .interlocks import push_denial, push_parameter, tilt_limit
 
-
-class S(IntEnum):
-    BOOT = 0
-    IDLE = 1
-    FREE_FLIGHT = 2
-    HANDOVER = 3
-    APPROACH = 4
-    CONTACT = 5
-    ALIGNED = 6
-    RELEASING = 7
-    ABORTING = 8
-    FAULT = 9
-
+__all__ = [
+    "ACCEPTED",
+    "DENIED",
+    "FAILED",
+    "TEMPORARILY_REJECTED",
+    "UNSUPPORTED",
+    "BACKOFF_FRACTION",
+    "Event",
+    "Inputs",
+    "Machine",
+    "Output",
+    "PushRecord",
+    "Request",
+    "RequestKind",
+    "S",
+]
 
 INTERACTION = (S.HANDOVER, S.APPROACH, S.CONTACT, S.ALIGNED, S.RELEASING, S.ABORTING)
-TOUCHING = (S.APPROACH, S.CONTACT, S.ALIGNED)  # states in which feet may touch and force is applied
+PUSHING = (S.APPROACH, S.CONTACT, S.ALIGNED)  # force applied, feet may touch
+EXITS = (S.RELEASING, S.ABORTING)
+FREE = (S.BOOT, S.IDLE, S.FREE_FLIGHT, S.FAULT)
 
-# COMMAND_ACK results (MAV_RESULT).
-ACCEPTED, TEMPORARILY_REJECTED, DENIED, UNSUPPORTED, FAILED = 0, 1, 2, 3, 4
-# STATUSTEXT severities (MAV_SEVERITY).
-SEV_CRITICAL, SEV_ERROR, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 3, 4, 5, 6
+BACKOFF_FRACTION = 0.8  # of sequence.backoff along -a before an exit may end
+
+
+class RequestKind(Enum):
+    ENABLE = "enable"
+    DISABLE = "disable"
+    PUSH = "push"
+    RELEASE = "release"
+    ABORT = "abort"
+    SETPOINT = "setpoint"
 
 
 @dataclass
 class Request:
-    """A ground-station command: ``kind`` in enable, disable, push, release, abort, setpoint."""
+    """A ground-station command; ``kind`` is a :class:`RequestKind` value.
+
+    Push parameters follow MAVLink's convention: 0 or NaN = the config default.
+    """
 
     kind: str
-    force: float = 0.0  # push: N (0 = config default)
-    ramp: float = 0.0  # push: N/s (0 = default)
-    hold: float = 0.0  # push: s after aligned (0 = until release)
+    force: float = 0.0  # push: N
+    ramp: float = 0.0  # push: N/s
+    hold: float = 0.0  # push: s after aligned (default: until release)
     xyz: tuple[float, float, float] | None = None  # setpoint, NED m
     yaw: float = math.nan  # setpoint, rad (NaN keeps)
 
@@ -66,7 +114,7 @@ class Inputs:
     fc_why: str = ""  # when not fc_ok: "fc-stale" (nothing arrives) or "fc-state-invalid" (rejected samples)
     armed: bool = False
     offboard: bool = False
-    feet_ok: bool = True  # foot data fresh, no sensor fault
+    feet_ok: bool = True  # foot data fresh, tared, no sensor fault
     params_checked: bool = True  # the parameter check has finished (either way)
     params_ok: bool = True  # flight-controller parameters verified
     params_note: str = ""
@@ -84,6 +132,27 @@ class Event:
 
 
 @dataclass
+class PushRecord:
+    """One push, one line of ``pushes.jsonl`` (times in s of flight-controller time)."""
+
+    t_push: float
+    target_force_n: float
+    ramp_n_s: float
+    hold_s: float
+    time_to_contact_s: float | None = None
+    time_to_aligned_s: float | None = None
+    impact_speed_m_s: float | None = None
+    slips: int = 0
+    end_reason: str | None = None  # release, hold-complete, or the abort / fault reason
+    t_end: float | None = None  # when the push ended (the exit finished, or FAULT / IDLE)
+    retreat_m: float | None = None  # m retreated along -a when the exit ended
+    exit_s: float | None = None  # s from the start of the exit to its end
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
 class Output:
     cmd: Command
     stream: bool = True
@@ -92,7 +161,9 @@ class Output:
     tare: bool = False  # start a foot tare now
     bias: str | None = None  # "start" / "freeze" the observer bias
     reset_contact: bool = False  # forget contact/slip history (after a tare)
-    push_record: dict | None = None  # a finished push (for pushes.jsonl)
+    new_push: bool = False  # a push starts: forget the learned surface normal, slip and delta
+    tilt_axis_W: np.ndarray | None = None  # EE axis in W to measure tilt from while the normal is unknown
+    push_record: PushRecord | None = None  # a finished push (for pushes.jsonl)
     exit: bool = False  # the daemon may exit now (after SIGTERM)
 
 
@@ -106,10 +177,23 @@ def _ramp(x: float, target: float, rate: float, dt: float) -> float:
     return min(target, x + step) if x < target else max(target, x - step)
 
 
+def _blend_rotation(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
+    """The rotation a fraction ``s`` of the way from ``R0`` to ``R1`` (geodesic)."""
+    E = R0.T @ R1
+    c = max(-1.0, min(1.0, 0.5 * (float(np.trace(E)) - 1.0)))
+    ang = math.acos(c)
+    if ang < 1e-9 or s >= 1.0:
+        return np.array(R1)
+    axis = vee(E - E.T) / (2.0 * math.sin(ang))
+    return R0 @ axis_angle_to_rot(axis, s * ang)
+
+
 class Machine:
     def __init__(self, cfg: Config, a_B: np.ndarray):
         self.cfg = cfg
         self.a_B = np.asarray(a_B, dtype=float)
+        self.tilt_limit, self.tilt_limit_source = tilt_limit(cfg)
+        self.rate_limit = math.radians(cfg.limits.max_release_rate_deg_s)
         self.state = S.BOOT
         self.t_enter = 0.0
         self.t_prev: float | None = None
@@ -124,13 +208,22 @@ class Machine:
         self.reason = ""
         self.t_aligned: float | None = None
         self.t_first_contact: float | None = None
+        self.ever_aligned = False  # this push has been ALIGNED (re-alignments time from their CONTACT entry)
         self.t_no_contact: float | None = None  # CONTACT: since when no foot touches (bounce)
         self.t_lost: float | None = None  # ALIGNED: since when no foot touches
+        self.t_last_touch = -math.inf  # last sample with a foot touching
         self.t_sat: float | None = None
         self.p_approach: np.ndarray | None = None
-        self.push: dict | None = None
+        self.push: PushRecord | None = None
         self.exiting = False
         self.tare_pending = False
+        # Exit (RELEASING / ABORTING) bookkeeping.
+        self.exit_phase = ""  # "unload" | "retreat" | "restore"
+        self.exit_t0 = 0.0
+        self.exit_p0: np.ndarray | None = None  # position at the start of the exit
+        self.exit_a_W: np.ndarray | None = None  # EE axis in W at the start of the exit
+        self.R_hold: np.ndarray | None = None  # attitude held during the retreat
+        self.restore_s = 0.0
 
     # ------------------------------------------------------------ helpers
     def _go(self, out: Output, new: S, t: float, why: str = "", severity: int = SEV_INFO) -> None:
@@ -148,11 +241,6 @@ class Machine:
         R = self.R_free if self.R_free is not None else _level(st.R_W_B)
         self.ref = MotionReference(p_W=np.array(st.p_W), R_W_B=R)
 
-    def _backed_off(self, st: VehicleState) -> MotionReference:
-        p = st.p_W - self.cfg.sequence.backoff * (st.R_W_B @ self.a_B)
-        R = self.R_free if self.R_free is not None else _level(st.R_W_B)
-        return MotionReference(p_W=p, R_W_B=R)
-
     def _facing_surface(self, ref: MotionReference) -> MotionReference:
         """The reference turned by the smallest rotation that points a at a known surface."""
         n_W = np.asarray(self.cfg.contact.surface_normal, dtype=float)
@@ -163,17 +251,57 @@ class Machine:
             return ref
         return MotionReference(p_W=ref.p_W, R_W_B=axis_angle_to_rot(axis / s, math.atan2(s, c)) @ ref.R_W_B)
 
-    def _start_abort(self, out: Output, inp: Inputs, reason: str) -> None:
-        self.reason = reason
-        self.ref = self._backed_off(inp.state)
-        self._go(out, S.ABORTING, inp.t, reason, SEV_CRITICAL)
+    def retreated(self, st: VehicleState) -> float:
+        """m moved along -a since the exit started (0 outside an exit)."""
+        if self.exit_p0 is None:
+            return 0.0
+        return -float(self.exit_a_W @ (st.p_W - self.exit_p0))
 
-    def _finish_push(self, out: Output, t: float, reason: str) -> None:
-        if self.push is not None:
-            self.push["end_reason"] = reason
-            self.push["t_end"] = t
-            out.push_record = self.push
+    def _start_exit(self, out: Output, inp: Inputs, new: S, reason: str, text: str, severity: int) -> None:
+        """Enter RELEASING or ABORTING.  An abort during a release keeps the release's start."""
+        self.reason = reason
+        if self.exit_p0 is None:
+            st = inp.state
+            self.exit_t0 = inp.t
+            self.exit_p0 = np.array(st.p_W)
+            self.exit_a_W = st.R_W_B @ self.a_B
+        self.exit_phase = "unload"
+        self.R_hold = np.array(inp.state.R_W_B)
+        self.restore_s = 0.0
+        if new == S.ABORTING:
+            # Attitude control is re-engaged at once, about the attitude the vehicle has now.
+            self.ref = MotionReference(p_W=np.array(self.ref.p_W), R_W_B=self.R_hold)
+        self.t_sat = self.t_lost = self.t_no_contact = None
+        self._go(out, new, inp.t, text, severity)
+
+    def _start_abort(self, out: Output, inp: Inputs, reason: str) -> None:
+        self._start_exit(out, inp, S.ABORTING, reason, reason, SEV_CRITICAL)
+
+    def _start_release(self, out: Output, inp: Inputs, reason: str, text: str, severity: int = SEV_INFO) -> None:
+        self._start_exit(out, inp, S.RELEASING, reason, text, severity)
+
+    def _finish_push(self, out: Output, inp: Inputs, reason: str) -> None:
+        p = self.push
+        if p is not None:
+            p.end_reason = reason
+            p.t_end = inp.t
+            if self.exit_p0 is not None:
+                p.retreat_m = self.retreated(inp.state)
+                p.exit_s = inp.t - self.exit_t0
+            out.push_record = p
             self.push = None
+
+    def _end_interaction(self) -> None:
+        self.exit_p0 = self.exit_a_W = self.R_hold = None
+        self.exit_phase = ""
+
+    def _leave_handover(self, out: Output, inp: Inputs, why: str, severity: int = SEV_INFO) -> None:
+        """HANDOVER back to FREE_FLIGHT, or through an abort if a foot touches."""
+        if inp.ind.n_contact > 0:
+            self._start_abort(out, inp, "contact-in-handover")
+            return
+        self._hold_here(inp.state)
+        self._go(out, S.FREE_FLIGHT, inp.t, why, severity)
 
     # --------------------------------------------------------------- step
     def step(self, inp: Inputs) -> Output:
@@ -183,16 +311,20 @@ class Machine:
         if self.ref is None:
             self._hold_here(inp.state)
         out = Output(cmd=Command(self.ref))
+        if inp.ind.n_contact > 0:
+            self.t_last_touch = t
 
         # Link health first: without state we cannot control at all.
         if not inp.fc_ok:
             if self.state not in (S.BOOT, S.FAULT):
                 why = inp.fc_why or "fc-stale"
-                self._finish_push(out, t, why)
+                self._finish_push(out, inp, why)
+                self._end_interaction()
                 text = (
                     "flight-controller state invalid" if why == "fc-state-invalid" else "flight-controller state stale"
                 )
                 self._go(out, S.FAULT, t, text, SEV_CRITICAL)
+                self._reset_blends()
             out.stream = False
             self._answer(out, inp)
             # Nothing to release without state (the FC's failsafe flies): SIGTERM exits now.
@@ -206,29 +338,28 @@ class Machine:
             else:
                 out.stream = False
                 self._answer(out, inp)
+                out.exit = inp.sigterm
                 return out
 
         if inp.sigterm and not self.exiting:
             self.exiting = True
-            if self.state in (S.APPROACH, S.CONTACT, S.ALIGNED):
-                self.reason = "sigterm"
-                self.ref = self._backed_off(inp.state)
-                self._go(out, S.RELEASING, t, "SIGTERM: releasing first", SEV_WARNING)
+            if self.state in PUSHING:
+                self._start_release(out, inp, "sigterm", "SIGTERM: releasing first", SEV_WARNING)
             elif self.state == S.HANDOVER:
-                self._hold_here(inp.state)
-                self._go(out, S.FREE_FLIGHT, t, "SIGTERM", SEV_WARNING)
+                self._leave_handover(out, inp, "SIGTERM", SEV_WARNING)
 
         # The flight controller left offboard or disarmed: it has taken over.
         if self.state not in (S.BOOT, S.IDLE) and not (inp.armed and inp.offboard):
-            self._finish_push(out, t, "fc-mode")
+            self._finish_push(out, inp, "fc-mode")
+            self._end_interaction()
             self._go(out, S.IDLE, t, "flight controller not armed in offboard", SEV_WARNING)
             self._reset_blends()
 
         self._answer(out, inp)
-        self._transitions(out, inp, dt)
+        _TRANSITIONS[self.state](self, out, inp)
         self._abort_triggers(out, inp)
         self._shape(out, inp, dt)
-        if self.exiting and self.state in (S.BOOT, S.IDLE, S.FREE_FLIGHT, S.FAULT):
+        if self.exiting and self.state in FREE:
             out.exit = True
         return out
 
@@ -240,188 +371,252 @@ class Machine:
         r = inp.request
         if r is None:
             return
-        st = self.state
-        k = r.kind
-        if st in (S.BOOT, S.FAULT) or (st == S.IDLE and k != "abort"):
-            out.ack = (TEMPORARILY_REJECTED, f"{k} rejected in {st.name}")
+        try:
+            kind = RequestKind(r.kind)
+        except ValueError:
+            out.ack = (UNSUPPORTED, f"unknown request {r.kind}")
             return
-        if k == "enable":
-            if st == S.FREE_FLIGHT:
-                if not inp.params_ok:
-                    out.ack = (DENIED, f"ENABLE denied: {inp.params_note or 'FC parameters differ'}")
-                    return
-                if self.exiting:
-                    out.ack = (TEMPORARILY_REJECTED, "ENABLE rejected: shutting down")
-                    return
-                self.tare_pending = True
-                out.tare, out.bias = True, "start"
-                if self.cfg.contact.surface_normal is not None:
-                    self.ref = self._facing_surface(self.ref)
-                self.R_free = np.array(self.ref.R_W_B)
-                self._go(out, S.HANDOVER, inp.t, "interaction engaged")
-                out.ack = (ACCEPTED, "")
-            elif st == S.HANDOVER:
-                out.ack = (ACCEPTED, "")  # a retry
-            else:
-                out.ack = (TEMPORARILY_REJECTED, f"ENABLE rejected in {st.name}")
-        elif k == "disable":
-            if st in (S.FREE_FLIGHT, S.HANDOVER):
-                if st == S.HANDOVER:
-                    self._hold_here(inp.state)
-                    self._go(out, S.FREE_FLIGHT, inp.t, "interaction disengaged")
-                out.ack = (ACCEPTED, "")
-            else:
-                out.ack = (TEMPORARILY_REJECTED, f"DISABLE rejected in {st.name}: use RELEASE")
-        elif k == "push":
-            if st not in (S.HANDOVER, S.APPROACH, S.CONTACT, S.ALIGNED) or (st == S.HANDOVER and self.tare_pending):
-                out.ack = (TEMPORARILY_REJECTED, f"PUSH rejected in {st.name}")
-                return
-            force = r.force if r.force > 0 else self.cfg.force.target
-            why = push_denial(self.cfg, force)
-            if why:
-                out.ack = (DENIED, why)  # the reason goes out as STATUSTEXT with the ACK
-                return
-            self.f_target = force
-            self.ramp = r.ramp if r.ramp > 0 else self.cfg.force.ramp
-            self.hold = max(0.0, r.hold)
-            if st == S.HANDOVER:
-                self.p_approach = np.array(inp.state.p_W)
-                self.t_first_contact = None
-                self.push = {
-                    "t_push": inp.t,
-                    "target_force_n": force,
-                    "ramp_n_s": self.ramp,
-                    "hold_s": self.hold,
-                    "time_to_contact_s": None,
-                    "time_to_aligned_s": None,
-                    "impact_speed_m_s": None,
-                    "delta": None,
-                    "slips": 0,
-                }
-                self._go(out, S.APPROACH, inp.t, f"push {force:.1f} N")
-            out.ack = (ACCEPTED, "")
-        elif k == "release":
-            if st in (S.APPROACH, S.CONTACT, S.ALIGNED):
-                self.reason = "release"
-                self.ref = self._backed_off(inp.state)
-                self._go(out, S.RELEASING, inp.t, "release")
-            elif st == S.HANDOVER:
-                self._hold_here(inp.state)
-                self._go(out, S.FREE_FLIGHT, inp.t, "release before push")
-            out.ack = (ACCEPTED, "")
-        elif k == "abort":
-            if st in (S.HANDOVER, S.APPROACH, S.CONTACT, S.ALIGNED, S.RELEASING):
-                self._finish_push(out, inp.t, "gcs-abort")
-                self._start_abort(out, inp, "gcs-abort")
-            out.ack = (ACCEPTED, "")
-        elif k == "setpoint":
-            if st != S.FREE_FLIGHT:
-                out.ack = (TEMPORARILY_REJECTED, f"SETPOINT rejected in {st.name}: free flight only")
-                return
-            if r.xyz is None or not all(math.isfinite(c) for c in r.xyz):
-                out.ack = (DENIED, "SETPOINT denied: x, y, z must be finite")
-                return
-            p = np.array(r.xyz, dtype=float)
-            if np.linalg.norm(p - inp.state.p_W) > 5.0:
-                out.ack = (DENIED, "SETPOINT denied: more than 5 m from the vehicle")
-                return
-            R = self.ref.R_W_B
-            if math.isfinite(r.yaw):
-                R = euler_to_rot(0.0, 0.0, r.yaw)
-            self.ref = MotionReference(p_W=p, R_W_B=R)
-            out.ack = (ACCEPTED, "")
-        else:
-            out.ack = (UNSUPPORTED, f"unknown request {k}")
+        st = self.state
+        if st in (S.BOOT, S.FAULT) or (st == S.IDLE and kind != RequestKind.ABORT):
+            out.ack = (TEMPORARILY_REJECTED, f"{kind.value} rejected in {st.name}")
+            return
+        out.ack = _HANDLERS[kind](self, out, inp, r)
+
+    def _on_enable(self, out: Output, inp: Inputs, r: Request) -> tuple[int, str]:
+        st = self.state
+        if st == S.HANDOVER:
+            return ACCEPTED, ""  # a retry
+        if st != S.FREE_FLIGHT:
+            return TEMPORARILY_REJECTED, f"ENABLE rejected in {st.name}"
+        if not inp.params_ok:
+            return DENIED, f"ENABLE denied: {inp.params_note or 'FC parameters differ'}"
+        if self.exiting:
+            return TEMPORARILY_REJECTED, "ENABLE rejected: shutting down"
+        self.tare_pending = True
+        out.tare, out.bias = True, "start"
+        if self.cfg.contact.surface_normal is not None:
+            self.ref = self._facing_surface(self.ref)
+        self.R_free = np.array(self.ref.R_W_B)
+        # Tilt is measured from the EE axis the approach keeps, whatever way it points.
+        out.tilt_axis_W = self.R_free @ self.a_B
+        self._go(out, S.HANDOVER, inp.t, "interaction engaged")
+        return ACCEPTED, ""
+
+    def _on_disable(self, out: Output, inp: Inputs, r: Request) -> tuple[int, str]:
+        st = self.state
+        if st == S.HANDOVER:
+            self._leave_handover(out, inp, "interaction disengaged")
+            return ACCEPTED, ""
+        if st == S.FREE_FLIGHT:
+            return ACCEPTED, ""
+        return TEMPORARILY_REJECTED, f"DISABLE rejected in {st.name}: use RELEASE"
+
+    def _on_push(self, out: Output, inp: Inputs, r: Request) -> tuple[int, str]:
+        st, cfg = self.state, self.cfg
+        if st not in (S.HANDOVER, *PUSHING) or (st == S.HANDOVER and self.tare_pending):
+            return TEMPORARILY_REJECTED, f"PUSH rejected in {st.name}"
+        if not inp.feet_ok:
+            return DENIED, "PUSH denied: foot data stale, faulty or untared"
+        lim = cfg.limits
+        force, why = push_parameter(r.force, cfg.force.target, "force", "N", lim.max_force, "limits.max_force")
+        if why is None:
+            why = push_denial(cfg, force)
+        if why is None:
+            ramp, why = push_parameter(r.ramp, cfg.force.ramp, "ramp", "N/s", cfg.force.max_ramp, "force.max_ramp")
+        if why is None:
+            hold, why = push_parameter(r.hold, 0.0, "hold", "s", cfg.sequence.max_hold, "sequence.max_hold")
+        if why is not None:
+            return DENIED, why  # the reason goes out as STATUSTEXT with the ACK
+        self.f_target, self.ramp, self.hold = force, ramp, hold
+        if st == S.HANDOVER:
+            self.p_approach = np.array(inp.state.p_W)
+            self.t_first_contact = None
+            self.ever_aligned = False
+            self.push = PushRecord(t_push=inp.t, target_force_n=force, ramp_n_s=ramp, hold_s=hold)
+            out.new_push = True
+            self._go(out, S.APPROACH, inp.t, f"push {force:.1f} N")
+        return ACCEPTED, ""
+
+    def _on_release(self, out: Output, inp: Inputs, r: Request) -> tuple[int, str]:
+        st = self.state
+        if st in PUSHING:
+            self._start_release(out, inp, "release", "release")
+        elif st == S.HANDOVER:
+            self._leave_handover(out, inp, "release before push")
+        return ACCEPTED, ""
+
+    def _on_abort(self, out: Output, inp: Inputs, r: Request) -> tuple[int, str]:
+        if self.state in (S.HANDOVER, *PUSHING, S.RELEASING):
+            self._start_abort(out, inp, "gcs-abort")
+        return ACCEPTED, ""
+
+    def _on_setpoint(self, out: Output, inp: Inputs, r: Request) -> tuple[int, str]:
+        if self.state != S.FREE_FLIGHT:
+            return TEMPORARILY_REJECTED, f"SETPOINT rejected in {self.state.name}: free flight only"
+        if r.xyz is None or not all(math.isfinite(c) for c in r.xyz):
+            return DENIED, "SETPOINT denied: x, y, z must be finite"
+        p = np.array(r.xyz, dtype=float)
+        if np.linalg.norm(p - inp.state.p_W) > 5.0:
+            return DENIED, "SETPOINT denied: more than 5 m from the vehicle"
+        R = self.ref.R_W_B
+        if math.isfinite(r.yaw):
+            R = euler_to_rot(0.0, 0.0, r.yaw)
+        self.ref = MotionReference(p_W=p, R_W_B=R)
+        return ACCEPTED, ""
 
     # ---------------------------------------------------------- transitions
-    def _transitions(self, out: Output, inp: Inputs, dt: float) -> None:
-        st, t, ind, q = self.state, inp.t, inp.ind, self.cfg.sequence
-        if st == S.BOOT:
-            if inp.feet_ok and inp.params_checked:
-                self._hold_here(inp.state)
-                self._go(out, S.IDLE, t, "links up")
-        elif st == S.IDLE:
-            self.R_free = None
-            self._hold_here(inp.state)  # follow the vehicle: offboard starts without a jump
-            if inp.armed and inp.offboard:
-                self._go(out, S.FREE_FLIGHT, t, "armed in offboard")
-        elif st == S.HANDOVER:
-            if self.tare_pending:
-                if inp.tare_failed:
-                    self.tare_pending = False
-                    out.bias = "freeze"
-                    self._hold_here(inp.state)
-                    self._go(out, S.FREE_FLIGHT, t, f"tare implausible: {inp.tare_failed}", SEV_ERROR)
-                elif t - self.t_enter >= q.tare_time:
-                    self.tare_pending = False
-                    out.bias = "freeze"
-                    out.reset_contact = True
-        elif st == S.APPROACH:
-            if ind.n_contact >= 1:
-                if self.push is not None and self.push["time_to_contact_s"] is None:
-                    self.push["time_to_contact_s"] = t - self.push["t_push"]
-                    self.push["impact_speed_m_s"] = max(0.0, ind.v_axis)
-                    self.t_first_contact = t
-                    # The approach was speed-limited: ramp on from the force actually applied.
-                    self.f_ref = min(self.f_ref, max(0.0, inp.f_cmd))
-                self.t_no_contact = None
-                self._go(out, S.CONTACT, t, f"{ind.n_contact} feet touching")
-            elif self.p_approach is not None:
-                travelled = float(self.a_B @ (inp.state.R_W_B.T @ (inp.state.p_W - self.p_approach)))
-                if travelled > self.cfg.approach.max_distance:
-                    self._finish_push(out, t, "no-contact")
-                    self._start_abort(out, inp, "no-contact")
-        elif st == S.CONTACT:
-            if ind.n_contact == 3:
-                if self.push is not None and self.push["time_to_aligned_s"] is None:
-                    self.push["time_to_aligned_s"] = t - self.push["t_push"]
-                self.t_aligned = t
-                self._go(out, S.ALIGNED, t, "3 feet touching")
-            elif t - (self.t_first_contact if self.t_first_contact is not None else self.t_enter) > q.align_timeout:
-                self._finish_push(out, t, "align-timeout")
-                self._start_abort(out, inp, "align-timeout")
-            elif ind.n_contact == 0:
-                # Bounced off: back to a speed-limited approach with the attitude held.
-                if self.t_no_contact is None:
-                    self.t_no_contact = t
-                elif t - self.t_no_contact >= q.contact_lost_time:
-                    self.t_no_contact = None
-                    self._go(out, S.APPROACH, t, "bounced off", SEV_NOTICE)
-            else:
-                self.t_no_contact = None
-        elif st == S.ALIGNED:
-            if 0 < ind.n_contact < 3:
-                self._go(out, S.CONTACT, t, f"{ind.n_contact} feet touching", SEV_NOTICE)
-            elif self.hold > 0 and self.t_aligned is not None and t - self.t_aligned >= self.hold:
-                self.reason = "hold-complete"
-                self.ref = self._backed_off(inp.state)
-                self._go(out, S.RELEASING, t, "hold time elapsed")
-        elif st == S.RELEASING:
-            if self.f_ref <= 0.0 and self.s_ang <= 0.0 and self.s_lin <= 0.0 and ind.n_contact == 0:
-                self._finish_push(out, t, self.reason or "release")
-                self._hold_here(inp.state)
-                self._go(out, S.FREE_FLIGHT, t, "released")
-        elif st == S.ABORTING and self.f_ref <= 0.0 and self.s_lin <= 0.0 and self.s_ang <= 0.0:
-            self._finish_push(out, t, self.reason)
-            self._hold_here(inp.state)
-            self._go(out, S.FREE_FLIGHT, t, f"abort complete ({self.reason})", SEV_WARNING)
+    def _in_nothing(self, out: Output, inp: Inputs) -> None:
+        pass
 
+    def _in_boot(self, out: Output, inp: Inputs) -> None:
+        if inp.feet_ok and inp.params_checked:
+            self._hold_here(inp.state)
+            self._go(out, S.IDLE, inp.t, "links up")
+
+    def _in_idle(self, out: Output, inp: Inputs) -> None:
+        self.R_free = None
+        self._hold_here(inp.state)  # follow the vehicle: offboard starts without a jump
+        if inp.armed and inp.offboard:
+            self._go(out, S.FREE_FLIGHT, inp.t, "armed in offboard")
+
+    def _in_handover(self, out: Output, inp: Inputs) -> None:
+        if not self.tare_pending:
+            return
+        if inp.tare_failed:
+            self.tare_pending = False
+            out.bias = "freeze"
+            self._leave_handover(out, inp, f"tare implausible: {inp.tare_failed}", SEV_ERROR)
+        elif inp.t - self.t_enter >= self.cfg.sequence.tare_time:
+            self.tare_pending = False
+            out.bias = "freeze"
+            out.reset_contact = True
+
+    def _in_approach(self, out: Output, inp: Inputs) -> None:
+        t, ind = inp.t, inp.ind
+        if ind.n_contact >= 1:
+            p = self.push
+            if p is not None and p.time_to_contact_s is None:
+                p.time_to_contact_s = t - p.t_push
+                p.impact_speed_m_s = max(0.0, ind.v_axis)
+                self.t_first_contact = t
+                # The approach was speed-limited: ramp on from the force actually applied.
+                self.f_ref = min(self.f_ref, max(0.0, inp.f_cmd))
+            self.t_no_contact = None
+            self._go(out, S.CONTACT, t, f"{ind.n_contact} feet touching")
+        elif self.p_approach is not None:
+            travelled = float(self.a_B @ (inp.state.R_W_B.T @ (inp.state.p_W - self.p_approach)))
+            if travelled > self.cfg.approach.max_distance:
+                self._start_abort(out, inp, "no-contact")
+
+    def _in_contact(self, out: Output, inp: Inputs) -> None:
+        t, ind, q = inp.t, inp.ind, self.cfg.sequence
+        # The first alignment times from the first touch; a re-alignment from its own CONTACT entry.
+        if self.ever_aligned:
+            t0, timeout, reason = self.t_enter, q.realign_timeout, "realign-timeout"
+        else:
+            t0 = self.t_first_contact if self.t_first_contact is not None else self.t_enter
+            timeout, reason = q.align_timeout, "align-timeout"
+        if ind.n_contact == 3:
+            p = self.push
+            if p is not None and p.time_to_aligned_s is None:
+                p.time_to_aligned_s = t - p.t_push
+            self.t_aligned = t
+            self.ever_aligned = True
+            self._go(out, S.ALIGNED, t, "3 feet touching")
+        elif t - t0 > timeout:
+            self._start_abort(out, inp, reason)
+        elif ind.n_contact == 0:
+            # Bounced off: back to a speed-limited approach with the attitude held.
+            if self.t_no_contact is None:
+                self.t_no_contact = t
+            elif t - self.t_no_contact >= q.contact_lost_time:
+                self.t_no_contact = None
+                self._go(out, S.APPROACH, t, "bounced off", SEV_NOTICE)
+        else:
+            self.t_no_contact = None
+
+    def _in_aligned(self, out: Output, inp: Inputs) -> None:
+        t, ind = inp.t, inp.ind
+        if 0 < ind.n_contact < 3:
+            self._go(out, S.CONTACT, t, f"{ind.n_contact} feet touching", SEV_NOTICE)
+        elif self.hold > 0 and self.t_aligned is not None and t - self.t_aligned >= self.hold:
+            self._start_release(out, inp, "hold-complete", "hold time elapsed")
+
+    def _clear(self, inp: Inputs) -> bool:
+        """Clear of the surface: retreated far enough and no foot touching for a while
+        (with stale foot data, by the retreat alone: it is all there is)."""
+        q = self.cfg.sequence
+        if self.retreated(inp.state) < BACKOFF_FRACTION * q.backoff:
+            return False
+        if not inp.feet_ok:
+            return True
+        return inp.ind.n_contact == 0 and inp.t - self.t_last_touch >= q.contact_lost_time
+
+    def _in_exit(self, out: Output, inp: Inputs) -> None:
+        t, q = inp.t, self.cfg.sequence
+        clear = self._clear(inp)
+        if self.exit_phase == "restore" and clear and self.restore_s >= 1.0:
+            self._finish_exit(out, inp)
+            return
+        if t - self.t_enter >= q.release_timeout:  # each of RELEASING and ABORTING is bounded
+            if clear:
+                self._finish_exit(out, inp)
+            elif self.state == S.RELEASING:
+                self._start_abort(out, inp, "release-stuck")  # the retreat keeps its origin
+            else:
+                self._finish_push(out, inp, self.reason)
+                self._end_interaction()
+                self._go(out, S.FAULT, t, f"abort-stuck ({self.reason}): cannot clear the surface", SEV_CRITICAL)
+                self._reset_blends()
+            return
+        if self.exit_phase == "unload":
+            engaged = self.state == S.RELEASING or self.s_ang <= 0.0
+            if self.f_ref <= 0.0 and engaged:
+                self.exit_phase = "retreat"
+                # Hold the attitude the vehicle has, and back off from where the exit started.
+                self.R_hold = np.array(inp.state.R_W_B) if self.state == S.RELEASING else self.R_hold
+                p = self.exit_p0 - q.backoff * self.exit_a_W
+                self.ref = MotionReference(p_W=p, R_W_B=self.R_hold)
+        elif self.exit_phase == "retreat":
+            if clear:
+                self.exit_phase = "restore"
+                self.restore_s = 0.0
+        elif self.exit_phase == "restore" and not clear:
+            # Touched again (or pushed back): hold the attitude as it is until clear.
+            self.exit_phase = "retreat"
+            self.R_hold = np.array(self.ref.R_W_B)
+
+    def _finish_exit(self, out: Output, inp: Inputs) -> None:
+        why = "released" if self.state == S.RELEASING else f"abort complete ({self.reason})"
+        sev = SEV_INFO if self.state == S.RELEASING else SEV_WARNING
+        self._finish_push(out, inp, self.reason or "release")
+        # Hold the backed-off pose with the free-flight attitude, not wherever the vehicle is.
+        p = self.exit_p0 - self.cfg.sequence.backoff * self.exit_a_W
+        R = self.R_free if self.R_free is not None else _level(inp.state.R_W_B)
+        self.ref = MotionReference(p_W=p, R_W_B=R)
+        self._end_interaction()
+        self._go(out, S.FREE_FLIGHT, inp.t, why, sev)
+
+    # --------------------------------------------------------- abort triggers
     def _abort_triggers(self, out: Output, inp: Inputs) -> None:
         st, ind, lim = self.state, inp.ind, self.cfg.limits
-        if st not in TOUCHING:
+        if st not in PUSHING and st != S.RELEASING:
             self.t_sat = None
             return
         reason = ""
         touching = ind.n_contact > 0
-        if touching and not inp.feet_ok:
+        released = touching or self.s_ang > 0.0
+        if not inp.feet_ok:
             reason = "feet-stale"
         elif st in (S.CONTACT, S.ALIGNED) and ind.slipped:
             reason = "slip"
             if self.push is not None:
-                self.push["slips"] += 1
-        elif touching and ind.tilt > math.radians(lim.max_tilt_deg):
+                self.push.slips += 1
+        elif (released or st == S.RELEASING) and ind.tilt > self.tilt_limit:
             reason = "tilt"
-        elif ind.f_est > lim.max_force:
+        elif released and self._release_rate(inp.state) > self.rate_limit:
+            reason = "tilt-rate"
+        elif ind.observer_valid and ind.f_est > lim.max_force:
             reason = "over-force"
         elif st == S.ALIGNED and ind.n_contact == 0:
             if self.t_lost is None:
@@ -430,7 +625,7 @@ class Machine:
                 reason = "contact-lost"
         else:
             self.t_lost = None
-        if inp.saturated:
+        if st in PUSHING and inp.saturated:
             if self.t_sat is None:
                 self.t_sat = inp.t
             elif inp.t - self.t_sat >= lim.saturation_time and not reason:
@@ -438,8 +633,13 @@ class Machine:
         else:
             self.t_sat = None
         if reason:
-            self._finish_push(out, inp.t, reason)
             self._start_abort(out, inp, reason)
+
+    def _release_rate(self, st: VehicleState) -> float:
+        """rad/s about the passive axes (the body rate with its part along a removed)."""
+        w = st.w_B
+        wa = float(w @ self.a_B)
+        return math.sqrt(max(0.0, float(w @ w) - wa * wa))
 
     # ----------------------------------------------------- command shaping
     def _shape(self, out: Output, inp: Inputs, dt: float) -> None:
@@ -447,11 +647,12 @@ class Machine:
         st, q, cfg = self.state, self.cfg.sequence, self.cfg
         lin_rate = 1.0 / q.handover_time
         restore = 1.0 / q.restore_time
+        axes = 1.0 / q.release_axes_time
         approach_speed = None
-        if st in (S.BOOT, S.IDLE, S.FREE_FLIGHT, S.FAULT):
+        if st in FREE:
             # Free flight: full pose control (a disengage blends back quickly).
             self.s_lin = _ramp(self.s_lin, 0.0, restore, dt)
-            self.s_ang = _ramp(self.s_ang, 0.0, restore, dt)
+            self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
             self.f_ref = 0.0
         elif st == S.HANDOVER:
             self.s_ang = 0.0
@@ -460,7 +661,6 @@ class Machine:
                 self.s_lin = _ramp(self.s_lin, 1.0, lin_rate, dt)
         elif st == S.APPROACH:
             self.s_lin = _ramp(self.s_lin, 1.0, lin_rate, dt)
-            self.s_ang = _ramp(self.s_ang, 0.0, 1.0 / q.release_axes_time, dt)
             self.f_ref = _ramp(self.f_ref, self.f_target, self.ramp, dt)
             approach_speed = cfg.approach.speed
         elif st in (S.CONTACT, S.ALIGNED):
@@ -471,17 +671,46 @@ class Machine:
                 self.ref = MotionReference(p_W=np.array(inp.state.p_W), R_W_B=self.ref.R_W_B)
             self.s_lin = _ramp(self.s_lin, 1.0, lin_rate, dt)
             if inp.ind.n_contact > 0:  # passive axes released only while a foot touches
-                self.s_ang = _ramp(self.s_ang, 1.0, 1.0 / q.release_axes_time, dt)
+                self.s_ang = _ramp(self.s_ang, 1.0, axes, dt)
             self.f_ref = _ramp(self.f_ref, self.f_target, self.ramp, dt)
-        elif st == S.RELEASING:
-            self.f_ref = _ramp(self.f_ref, 0.0, self.ramp, dt)
-            if self.f_ref <= 0.0:
-                self.s_ang = _ramp(self.s_ang, 0.0, restore, dt)
-                if self.s_ang <= 0.0:
-                    self.s_lin = _ramp(self.s_lin, 0.0, restore, dt)
-        elif st == S.ABORTING:
-            self.f_ref = _ramp(self.f_ref, 0.0, q.abort_force_rate, dt)
-            self.s_ang = _ramp(self.s_ang, 0.0, restore, dt)
-            self.s_lin = _ramp(self.s_lin, 0.0, restore, dt)
+        elif st in EXITS:
+            aborting = st == S.ABORTING
+            self.f_ref = _ramp(self.f_ref, 0.0, q.abort_force_rate if aborting else self.ramp, dt)
+            if aborting or self.exit_phase != "unload":
+                self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
+            if self.exit_phase in ("retreat", "restore"):
+                self.s_lin = _ramp(self.s_lin, 0.0, restore, dt)
+            if self.exit_phase == "restore" and self.R_free is not None:
+                self.restore_s = min(1.0, self.restore_s + restore * dt)
+                R = _blend_rotation(self.R_hold, self.R_free, self.restore_s)
+                self.ref = MotionReference(p_W=self.ref.p_W, R_W_B=R)
+            elif self.exit_phase == "restore":
+                self.restore_s = 1.0
+        # Roll/pitch are never left released in free air: re-engaged within release_axes_time.
+        if inp.ind.n_contact == 0:
+            self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
         out.cmd = Command(self.ref, s_lin=self.s_lin, s_ang=self.s_ang, f_ref=self.f_ref, approach_speed=approach_speed)
         out.stream = st != S.FAULT
+
+
+# Dispatch tables: one handler per request kind and per state.
+_HANDLERS = {
+    RequestKind.ENABLE: Machine._on_enable,
+    RequestKind.DISABLE: Machine._on_disable,
+    RequestKind.PUSH: Machine._on_push,
+    RequestKind.RELEASE: Machine._on_release,
+    RequestKind.ABORT: Machine._on_abort,
+    RequestKind.SETPOINT: Machine._on_setpoint,
+}
+_TRANSITIONS = {
+    S.BOOT: Machine._in_boot,
+    S.IDLE: Machine._in_idle,
+    S.FREE_FLIGHT: Machine._in_nothing,
+    S.HANDOVER: Machine._in_handover,
+    S.APPROACH: Machine._in_approach,
+    S.CONTACT: Machine._in_contact,
+    S.ALIGNED: Machine._in_aligned,
+    S.RELEASING: Machine._in_exit,
+    S.ABORTING: Machine._in_exit,
+    S.FAULT: Machine._in_nothing,
+}

@@ -112,3 +112,11 @@ class Gcs:
                 if self._consume(state.name):
                     return time.monotonic() - t0
         raise AssertionError(f"daemon never reached {state.name}; texts: {self.texts[-8:]}")
+
+
+@pytest.fixture(scope="session")
+def cfg():
+    """The paper's platform (built-in ``paper-hex``)."""
+    from align_agent.config import load_config
+
+    return load_config("paper-hex")

@@ -7,8 +7,7 @@ import time
 
 import pytest
 
-from align_agent.daemon.mavlink_io import CMD_ENABLE, CMD_PUSH, CMD_RELEASE
-from align_agent.daemon.state_machine import ACCEPTED, DENIED, TEMPORARILY_REJECTED, S
+from align_agent.wire import ACCEPTED, DENIED, TEMPORARILY_REJECTED, Cmd, S
 
 from .conftest import Gcs
 
@@ -21,20 +20,20 @@ def test_push_cycle(serve, daemon, transport):
     d = daemon(h["daemon_config"])
     g = Gcs(h["gcs_url"])
     g.wait_state(S.IDLE)
-    assert g.command(191, CMD_PUSH, 20)[0] == TEMPORARILY_REJECTED  # nothing engaged yet
+    assert g.command(191, Cmd.PUSH, 20)[0] == TEMPORARILY_REJECTED  # nothing engaged yet
     g.arm_offboard()
     g.wait_state(S.FREE_FLIGHT)
-    assert g.command(191, CMD_PUSH, 20)[0] == TEMPORARILY_REJECTED  # PUSH before ENABLE
-    assert g.command(191, CMD_ENABLE, 1)[0] == ACCEPTED
-    assert g.command(191, CMD_ENABLE, 1)[0] == ACCEPTED  # a retry is harmless
-    result, text = g.command(191, CMD_PUSH, 5)
+    assert g.command(191, Cmd.PUSH, 20)[0] == TEMPORARILY_REJECTED  # PUSH before ENABLE
+    assert g.command(191, Cmd.ENABLE, 1)[0] == ACCEPTED
+    assert g.command(191, Cmd.ENABLE, 1)[0] == ACCEPTED  # a retry is harmless
+    result, text = g.command(191, Cmd.PUSH, 5)
     assert result == DENIED and "Condition 2 needs >= 19.4 N, asked 5.0 N" in text
     time.sleep(1.0)  # tare and handover
-    assert g.command(191, CMD_PUSH, 20)[0] == ACCEPTED
+    assert g.command(191, Cmd.PUSH, 20)[0] == ACCEPTED
     g.wait_state(S.CONTACT, timeout=40)
     g.wait_state(S.ALIGNED, timeout=40)
     time.sleep(1.0)
-    assert g.command(191, CMD_RELEASE)[0] == ACCEPTED
+    assert g.command(191, Cmd.RELEASE)[0] == ACCEPTED
     g.wait_state(S.FREE_FLIGHT, timeout=40)
     assert d.stop() == 0
     figures = h.stop()
@@ -74,9 +73,9 @@ def test_feet_unplugged_while_touching_aborts(serve, daemon):
     g.wait_state(S.IDLE)
     g.arm_offboard()
     g.wait_state(S.FREE_FLIGHT)
-    assert g.command(191, CMD_ENABLE, 1)[0] == ACCEPTED
+    assert g.command(191, Cmd.ENABLE, 1)[0] == ACCEPTED
     time.sleep(1.0)
-    assert g.command(191, CMD_PUSH, 20)[0] == ACCEPTED
+    assert g.command(191, Cmd.PUSH, 20)[0] == ACCEPTED
     g.wait_state(S.ALIGNED, timeout=40)
     h.proc.send_signal(signal.SIGUSR2)  # unplug the foot MCU
     g.wait_state(S.ABORTING, timeout=20)
@@ -103,7 +102,7 @@ def test_parameter_mismatch_blocks_enable(serve, daemon, tmp_path):
     g.wait_state(S.IDLE)
     g.arm_offboard()
     g.wait_state(S.FREE_FLIGHT)
-    result, text = g.command(191, CMD_ENABLE, 1)
+    result, text = g.command(191, Cmd.ENABLE, 1)
     assert result == DENIED
     assert "COM_OF_LOSS_T 2 != 0.5" in text and "SER_TEL2_BAUD 57600 != 921600" in text
     d.stop()

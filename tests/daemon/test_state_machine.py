@@ -6,100 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from align_agent.config import load_config
-from align_agent.control.core import Indicators
-from align_agent.control.state import VehicleState
 from align_agent.daemon.state_machine import (
     ACCEPTED,
     DENIED,
     TEMPORARILY_REJECTED,
     UNSUPPORTED,
-    Inputs,
-    Machine,
     Request,
     S,
 )
 from align_agent.geometry import euler_to_rot
-
-DT = 0.002
-
-
-@pytest.fixture(scope="module")
-def cfg():
-    return load_config("paper-hex")
-
-
-class Drive:
-    """Feeds the machine samples on the flight-controller clock (no real clock anywhere)."""
-
-    def __init__(self, cfg, **cfg_patch):
-        if cfg_patch:
-            cfg = dataclasses.replace(cfg, **cfg_patch)
-        self.cfg = cfg
-        self.m = Machine(cfg, np.array([0.0, 0.0, -1.0]))
-        self.t = 0.0
-        self.p = np.array([0.0, 0.0, -2.0])
-        self.R = np.eye(3)
-        self.ind = Indicators()
-        self.base = dict(armed=True, offboard=True, feet_ok=True, fc_ok=True)
-        self.outs = []
-
-    def step(self, request=None, **kw):
-        st = VehicleState(self.t, self.p.copy(), np.zeros(3), self.R, np.zeros(3))
-        self.ind.t = self.t
-        inp = Inputs(t=self.t, state=st, ind=self.ind, request=request, **{**self.base, **kw})
-        out = self.m.step(inp)
-        self.outs.append(out)
-        self.t += DT
-        return out
-
-    def run(self, seconds, **kw):
-        out = None
-        for _ in range(int(round(seconds / DT))):
-            out = self.step(**kw)
-        return out
-
-    def contact(self, n, **kw):
-        self.ind.n_contact = n
-        for k, v in kw.items():
-            setattr(self.ind, k, v)
-
-    @property
-    def state(self):
-        return self.m.state
-
-    def events(self):
-        return [e.text for o in self.outs for e in o.events]
-
-    def to_free_flight(self):
-        self.step(armed=False, offboard=False)
-        assert self.state == S.IDLE
-        self.step()
-        assert self.state == S.FREE_FLIGHT
-
-    def to_handover(self):
-        self.to_free_flight()
-        out = self.step(Request("enable"))
-        assert out.ack == (ACCEPTED, "") and self.state == S.HANDOVER and out.tare and out.bias == "start"
-        out = self.run(self.cfg.sequence.tare_time + self.cfg.sequence.handover_time + 0.05)
-        assert self.m.s_lin == pytest.approx(1.0)
-
-    def to_approach(self, force=0.0):
-        self.to_handover()
-        out = self.step(Request("push", force=force))
-        assert out.ack[0] == ACCEPTED, out.ack
-        assert self.state == S.APPROACH
-
-    def to_aligned(self):
-        self.to_approach()
-        self.run(0.3)
-        self.contact(1, v_axis=0.12)
-        self.step()
-        assert self.state == S.CONTACT
-        self.run(0.3)
-        self.contact(3)
-        self.step()
-        assert self.state == S.ALIGNED
+from tests.daemon.drive import DT, Drive
 
 
 def test_boot_waits_for_feet_then_idle_then_free_flight(cfg):
@@ -227,7 +143,7 @@ def test_first_contact_releases_passive_axes_and_records_impact(cfg):
     assert d.m.f_ref <= 1.5 + cfg.force.ramp * DT + 1e-9  # force ramps on from what was applied
     out = d.run(cfg.sequence.release_axes_time + 0.01)
     assert out.cmd.s_ang == pytest.approx(1.0)
-    assert d.m.push["impact_speed_m_s"] == pytest.approx(0.14)
+    assert d.m.push.impact_speed_m_s == pytest.approx(0.14)
 
 
 def test_bounce_goes_back_to_approach_with_attitude_held(cfg):
@@ -257,17 +173,25 @@ def test_aligned_then_release_back_to_free_flight(cfg):
     assert d.state == S.FREE_FLIGHT
     assert out.cmd.s_lin == 0.0 and out.cmd.s_ang == 0.0
     rec = next(o.push_record for o in d.outs if o.push_record)
-    assert rec["end_reason"] == "release" and rec["time_to_aligned_s"] > 0
+    assert rec.end_reason == "release" and rec.time_to_aligned_s > 0
 
 
-def test_release_backs_off_along_the_axis_with_the_free_flight_attitude(cfg):
+def test_release_retreats_holding_the_tilt_then_restores_the_free_flight_attitude(cfg):
     d = Drive(cfg)
     d.to_aligned()
     d.R = euler_to_rot(0.05, 0.0, 0.0)  # the surface tilted the vehicle
-    out = d.step(Request("release"))
-    # a_B = -z_B: backing off means +z in NED (down), by sequence.backoff.
-    assert out.cmd.ref.p_W[2] - d.p[2] == pytest.approx(cfg.sequence.backoff, rel=0.01)
-    np.testing.assert_allclose(out.cmd.ref.R_W_B, np.eye(3), atol=1e-12)
+    p0 = d.p.copy()
+    d.step(Request("release"))
+    d.run(cfg.force.target / cfg.force.ramp + 0.01)  # unloaded: the retreat has begun
+    out = d.step()
+    assert d.m.exit_phase == "retreat"
+    a_W0 = d.R @ np.array([0.0, 0.0, -1.0])
+    np.testing.assert_allclose(out.cmd.ref.p_W, p0 - cfg.sequence.backoff * a_W0, atol=1e-9)
+    np.testing.assert_allclose(out.cmd.ref.R_W_B, d.R, atol=1e-12)  # the tilt is held while touching
+    d.contact(0)
+    d.run(1.5)
+    assert d.state == S.FREE_FLIGHT
+    np.testing.assert_allclose(d.outs[-1].cmd.ref.R_W_B, np.eye(3), atol=1e-9)  # then the free-flight attitude
 
 
 def test_hold_time_releases_by_itself(cfg):
@@ -286,7 +210,7 @@ def test_hold_time_releases_by_itself(cfg):
     [
         ("aligned", {"slipped": True}, {}, "slip"),
         ("aligned", {"tilt": math.radians(20)}, {}, "tilt"),
-        ("aligned", {"f_est": 45.0}, {}, "over-force"),
+        ("aligned", {"f_est": 45.0, "observer_valid": True}, {}, "over-force"),
         ("aligned", {}, {"feet_ok": False}, "feet-stale"),
         ("contact", {"slipped": True}, {}, "slip"),
     ],
@@ -375,7 +299,7 @@ def test_fc_fault_names_its_reason(cfg, why, text):
     d.step(fc_ok=False, fc_why=why)
     assert d.state == S.FAULT
     assert f"ALIGNED -> FAULT: {text}" in d.events()
-    assert [o.push_record["end_reason"] for o in d.outs if o.push_record] == [why or "fc-stale"]
+    assert [o.push_record.end_reason for o in d.outs if o.push_record] == [why or "fc-stale"]
 
 
 def test_sigterm_without_state_exits_at_once(cfg):
@@ -394,7 +318,7 @@ def test_fc_leaving_offboard_ends_interaction(cfg):
     d.to_aligned()
     d.step(offboard=False)
     assert d.state == S.IDLE
-    assert any(o.push_record and o.push_record["end_reason"] == "fc-mode" for o in d.outs)
+    assert any(o.push_record and o.push_record.end_reason == "fc-mode" for o in d.outs)
 
 
 def test_sigterm_while_touching_releases_first_then_exits(cfg):

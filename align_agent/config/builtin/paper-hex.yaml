@@ -53,6 +53,7 @@ force:
   kp: 0.3
   ki: 2.0                         # 1/s
   integral_limit: 10.0            # N
+  max_ramp: 200.0                 # N/s: the largest ramp a PUSH may ask for
 
 control:
   state_rate_hz: 500
@@ -88,6 +89,7 @@ limits:
   max_tilt_deg: 15.0
   slip_distance: 0.005            # m
   saturation_time: 0.25           # s
+  max_release_rate_deg_s: 60.0    # deg/s about the released axes (roll/pitch about a): abort beyond
 
 sequence:
   tare_time: 0.4                  # s: foot tare and observer bias in free flight
@@ -97,7 +99,10 @@ sequence:
   align_timeout: 8.0              # s in CONTACT without full contact: abort
   backoff: 0.15                   # m: retreat along -a after release or abort
   abort_force_rate: 100.0         # N/s
-  contact_lost_time: 0.1          # s with no foot after ALIGNED: abort
+  contact_lost_time: 0.1          # s with no foot after ALIGNED: abort; no foot this long = clear at an exit
+  release_timeout: 5.0            # s: a release (then an abort) must clear the surface within this
+  realign_timeout: 2.0            # s in CONTACT after losing full contact while ALIGNED: abort
+  max_hold: 600.0                 # s: the longest hold a PUSH may ask for
 
 links:
   fc: "udpout:127.0.0.1:14540"

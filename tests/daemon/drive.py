@@ -1,0 +1,89 @@
+"""A test driver for the pure state machine: samples on the flight-controller clock."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from align_agent.control.core import Indicators
+from align_agent.control.state import VehicleState
+from align_agent.daemon.state_machine import ACCEPTED, Inputs, Machine, Request, S
+
+DT = 0.002
+FOLLOW_TAU = 0.1  # s
+
+
+class Drive:
+    """Feeds the machine samples on the flight-controller clock (no real clock anywhere)."""
+
+    def __init__(self, cfg, follow=True, **cfg_patch):
+        if cfg_patch:
+            cfg = dataclasses.replace(cfg, **cfg_patch)
+        self.follow = follow  # the vehicle tracks the reference position (first order, FOLLOW_TAU)
+        self.cfg = cfg
+        self.m = Machine(cfg, np.array([0.0, 0.0, -1.0]))
+        self.t = 0.0
+        self.p = np.array([0.0, 0.0, -2.0])
+        self.R = np.eye(3)
+        self.ind = Indicators()
+        self.base = dict(armed=True, offboard=True, feet_ok=True, fc_ok=True)
+        self.outs = []
+
+    def step(self, request=None, **kw):
+        st = VehicleState(self.t, self.p.copy(), np.zeros(3), self.R, np.zeros(3))
+        self.ind.t = self.t
+        inp = Inputs(t=self.t, state=st, ind=self.ind, request=request, **{**self.base, **kw})
+        out = self.m.step(inp)
+        self.outs.append(out)
+        if self.follow and out.stream:
+            self.p = self.p + (out.cmd.ref.p_W - self.p) * (DT / FOLLOW_TAU)
+        self.t += DT
+        return out
+
+    def run(self, seconds, **kw):
+        out = None
+        for _ in range(int(round(seconds / DT))):
+            out = self.step(**kw)
+        return out
+
+    def contact(self, n, **kw):
+        self.ind.n_contact = n
+        for k, v in kw.items():
+            setattr(self.ind, k, v)
+
+    @property
+    def state(self):
+        return self.m.state
+
+    def events(self):
+        return [e.text for o in self.outs for e in o.events]
+
+    def to_free_flight(self):
+        self.step(armed=False, offboard=False)
+        assert self.state == S.IDLE
+        self.step()
+        assert self.state == S.FREE_FLIGHT
+
+    def to_handover(self):
+        self.to_free_flight()
+        out = self.step(Request("enable"))
+        assert out.ack == (ACCEPTED, "") and self.state == S.HANDOVER and out.tare and out.bias == "start"
+        out = self.run(self.cfg.sequence.tare_time + self.cfg.sequence.handover_time + 0.05)
+        assert self.m.s_lin == pytest.approx(1.0)
+
+    def to_approach(self, force=0.0):
+        self.to_handover()
+        out = self.step(Request("push", force=force))
+        assert out.ack[0] == ACCEPTED, out.ack
+        assert self.state == S.APPROACH
+
+    def to_aligned(self):
+        self.to_approach()
+        self.run(0.3)
+        self.contact(1, v_axis=0.12)
+        self.step()
+        assert self.state == S.CONTACT
+        self.run(0.3)
+        self.contact(3)
+        self.step()
+        assert self.state == S.ALIGNED
