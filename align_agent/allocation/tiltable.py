@@ -23,6 +23,7 @@ import numpy as np
 
 from ..vehicle import VehicleModel, effectiveness
 from .base import AllocationResult
+from .bvls import bvls
 from .priority import weighted_basis
 from .thrust_curve import thrust_to_command
 
@@ -50,28 +51,33 @@ class TiltableArmAllocator:
         a = np.zeros(self.n_motors) if tilt_rad is None else tilt_rad
         return self.A @ np.concatenate((thrust_n * np.cos(a), thrust_n * np.sin(a)))
 
-    def allocate(self, w_B: np.ndarray, up_B: np.ndarray | None = None) -> AllocationResult:
+    def _polar(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Thrust (N) and tilt (rad) of each arm from its ``(x, y)``.
+
+        Unidirectional rotors: negative x is reached by tilting, so T >= 0.
+        Reversible rotors: the smaller tilt with a negative thrust is preferred.
+        """
         n = self.n_motors
-        xy = self.A_pinv @ w_B
-        T = np.hypot(xy[:n], xy[n:])
-        saturated = bool(np.any(self.t_max * (1 + 1e-9) < T))
-        if saturated:
-            xy = self._prioritised(w_B, _UP_DEFAULT if up_B is None else up_B)
         alpha = np.arctan2(xy[n:], xy[:n])
         T = np.hypot(xy[:n], xy[n:])
-        if self.t_min.min() >= 0:
-            # Unidirectional rotors: negative x is reached by tilting, so T >= 0;
-            # a below-idle thrust is lifted to idle along its direction.
-            low = self.t_min > T
-            if low.any():
-                T = np.where(low, self.t_min, T)
-        else:
-            # Reversible rotors: prefer the smaller tilt and a negative thrust.
+        if self.t_min.min() < 0:
             flip = np.abs(alpha) > math.pi / 2
             alpha = np.where(flip, alpha - np.copysign(math.pi, alpha), alpha)
             T = np.where(flip, -T, T)
+        return T, alpha
+
+    def allocate(self, w_B: np.ndarray, up_B: np.ndarray | None = None) -> AllocationResult:
+        n = self.n_motors
+        T, alpha = self._polar(self.A_pinv @ w_B)
+        over = bool(np.any(self.t_max * (1 + 1e-9) < np.abs(T)))
+        out_of_range = bool(np.any(np.abs(alpha) > self.tilt_range + 1e-12))
+        saturated = over or out_of_range
+        if saturated:
+            T, alpha = self._prioritised(w_B, _UP_DEFAULT if up_B is None else up_B)
+        if self.t_min.min() >= 0:
+            # A below-idle thrust is lifted to idle along its direction.
+            T = np.maximum(T, self.t_min)
         clamped = np.clip(alpha, -self.tilt_range, self.tilt_range)
-        saturated = saturated or bool(np.any(clamped != alpha))
         T = np.clip(T, self.t_min, self.t_max)
         achieved = self.wrench(T, clamped)
         if not saturated:
@@ -86,7 +92,17 @@ class TiltableArmAllocator:
             saturated=saturated,
         )
 
-    def _prioritised(self, w_B: np.ndarray, up_B: np.ndarray) -> np.ndarray:
+    def _prioritised(self, w_B: np.ndarray, up_B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Thrusts (N) and tilts (rad) that meet the DESIGN §4 priorities within both limits.
+
+        First the priority levels are added one by one, each scaled by the
+        largest factor that keeps every arm inside its thrust disc.  If that
+        leaves a tilt outside its servo range, the tilts are fixed at the
+        clamped angles and the thrusts re-solved as a weighted bounded least
+        squares over the same priority basis: clamping the tilt after the
+        levels were shared out would hand the error to whichever level the arm
+        served, often the top one (the push along the EE axis).
+        """
         n = self.n_motors
         WQ = weighted_basis(self.R_B_E, up_B)
         weights = np.linalg.norm(WQ, axis=1)
@@ -102,7 +118,14 @@ class TiltableArmAllocator:
             d = self.A_pinv @ (Q[rows].T @ (Q[rows] @ w_B))
             xy = xy + _largest_step(xy, d, self.t_max, n) * d
             i = j
-        return xy
+        T, alpha = self._polar(xy)
+        if not np.any(np.abs(alpha) > self.tilt_range + 1e-12):
+            return T, alpha
+        alpha = np.clip(alpha, -self.tilt_range, self.tilt_range)
+        A_dir = self.A[:, :n] * np.cos(alpha) + self.A[:, n:] * np.sin(alpha)
+        lo = np.where(self.t_min >= 0, self.t_min, -self.t_max)
+        T = bvls(WQ @ A_dir, WQ @ w_B, lo, self.t_max, x0=np.clip(T, lo, self.t_max))
+        return T, alpha
 
 
 def _largest_step(xy: np.ndarray, d: np.ndarray, t_max: np.ndarray, n: int) -> float:

@@ -25,12 +25,13 @@ class Drive:
         self.t = 0.0
         self.p = np.array([0.0, 0.0, -2.0])
         self.R = np.eye(3)
+        self.w = np.zeros(3)  # rad/s, body rates
         self.ind = Indicators()
         self.base = dict(armed=True, offboard=True, feet_ok=True, fc_ok=True)
         self.outs = []
 
     def step(self, request=None, **kw):
-        st = VehicleState(self.t, self.p.copy(), np.zeros(3), self.R, np.zeros(3))
+        st = VehicleState(self.t, self.p.copy(), np.zeros(3), self.R, self.w)
         self.ind.t = self.t
         inp = Inputs(t=self.t, state=st, ind=self.ind, request=request, **{**self.base, **kw})
         out = self.m.step(inp)

@@ -1,0 +1,155 @@
+"""Safety invariants of the interaction sequence, as properties over random histories.
+
+A hypothesis strategy drives the pure ``Machine`` with random stretches of foot
+contact, stale feet, lost state, flight-controller mode changes, ground-station
+requests, SIGTERM, tilt, body rates and force estimates, with a vehicle that
+either follows the reference or is stuck.  After every step:
+
+- FREE_FLIGHT or IDLE is entered from an interaction only with no foot touching
+  (by fresh foot data) and, from RELEASING/ABORTING, only after the vehicle has
+  retreated ``BACKOFF_FRACTION`` of ``sequence.backoff`` along -a from where the
+  exit began; the one exception is the flight controller taking over (it left
+  offboard or disarmed: the daemon no longer commands anything);
+- RELEASING and ABORTING each last at most ``sequence.release_timeout``;
+- roll/pitch are released only while a foot touches or for at most
+  ``sequence.release_axes_time`` after the last touch;
+- the force reference along a stays within ``[0, limits.max_force]``.
+"""
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from align_agent.config import load_config
+from align_agent.daemon.state_machine import BACKOFF_FRACTION, EXITS, INTERACTION, Request
+from align_agent.wire import S
+from tests.daemon.drive import DT, Drive
+
+CFG = load_config("paper-hex")
+A_TOP = np.array([0.0, 0.0, -1.0])
+
+requests = st.one_of(
+    st.none(),
+    st.sampled_from(["enable", "disable", "release", "abort", "dance"]).map(Request),
+    st.builds(
+        Request,
+        st.just("push"),
+        force=st.sampled_from([0.0, math.nan, 20.0, 25.0, 5.0, -5.0, math.inf, 50.0]),
+        ramp=st.sampled_from([0.0, 40.0, 150.0, -1.0, 1e12]),
+        hold=st.sampled_from([0.0, 0.3, 2.0, -3.0]),
+    ),
+    st.builds(Request, st.just("setpoint"), xyz=st.just((0.0, 0.0, -2.0))),
+)
+
+segment = st.fixed_dictionaries(
+    {
+        "steps": st.integers(1, 400),
+        "n": st.sampled_from([0, 0, 1, 2, 3, 3]),
+        "feet_ok": st.sampled_from([True, True, True, False]),
+        "fc_ok": st.sampled_from([True] * 9 + [False]),
+        "fc_mode": st.sampled_from([True] * 9 + [False]),
+        "moves": st.booleans(),
+        "request": requests,
+        "sigterm": st.sampled_from([False] * 15 + [True]),
+        "tilt_deg": st.sampled_from([0.0, 2.0, 6.0, 7.0, 20.0]),
+        "rate_deg_s": st.sampled_from([0.0, 10.0, 90.0]),
+        "f_est": st.sampled_from([0.0, 20.0, 45.0]),
+        "observer_valid": st.booleans(),
+        "slipped": st.sampled_from([False] * 5 + [True]),
+        "saturated": st.sampled_from([False] * 5 + [True]),
+    }
+)
+
+START = {
+    "free_flight": Drive.to_free_flight,
+    "handover": Drive.to_handover,
+    "approach": Drive.to_approach,
+    "aligned": Drive.to_aligned,
+}
+
+
+class Watch:
+    """Checks the invariants on each step of a drive."""
+
+    def __init__(self, d: Drive):
+        self.d = d
+        self.q = d.cfg.sequence
+        self.exit_p0 = None  # position when the current exit began
+        self.t_exit_state = None  # when the current RELEASING / ABORTING began
+        self.t_last_touch = d.t - DT if d.ind.n_contact > 0 else -math.inf  # the start's last sample
+
+    def step(self, seg: dict, request) -> None:
+        d, q = self.d, self.q
+        before, p_in, t = d.state, d.p.copy(), d.t
+        fc_mode = seg["fc_mode"]
+        out = d.step(
+            request,
+            feet_ok=seg["feet_ok"],
+            fc_ok=seg["fc_ok"],
+            armed=fc_mode,
+            offboard=fc_mode,
+            saturated=seg["saturated"],
+            sigterm=seg["sigterm"],
+        )
+        after = d.state
+        touching = d.ind.n_contact > 0
+        if touching:
+            self.t_last_touch = t
+        if after in EXITS and before not in EXITS:
+            self.exit_p0 = p_in
+        if after != before:
+            self.t_exit_state = t if after in EXITS else None
+        # 1. exits end clear.
+        if before in INTERACTION and after in (S.FREE_FLIGHT, S.IDLE) and fc_mode and seg["fc_ok"]:
+            if seg["feet_ok"]:
+                assert not touching, f"{before.name} -> {after.name} with {d.ind.n_contact} feet touching"
+            if before in EXITS:
+                retreat = -float((p_in - self.exit_p0) @ A_TOP)
+                assert retreat >= BACKOFF_FRACTION * q.backoff - 1e-9, f"left {before.name} after {retreat:.3f} m"
+        if after not in EXITS:
+            self.exit_p0 = None if after not in INTERACTION else self.exit_p0
+        # 2. exits are bounded.
+        if after in EXITS:
+            assert t - self.t_exit_state <= q.release_timeout + 1e-9, f"{after.name} for {t - self.t_exit_state:.3f} s"
+        # 3. released axes only while touching, or briefly after.
+        if out.cmd.s_ang > 0.0 and not touching:
+            assert t - self.t_last_touch <= q.release_axes_time + DT + 1e-9, (
+                f"s_ang {out.cmd.s_ang:.2f} {t - self.t_last_touch:.3f} s after the last touch"
+            )
+        # 4. force within [0, max_force].
+        assert 0.0 <= out.cmd.f_ref <= d.cfg.limits.max_force
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(start=st.sampled_from(sorted(START)), segments=st.lists(segment, min_size=1, max_size=12))
+def test_sequence_invariants_hold_for_any_history(start, segments):
+    d = Drive(CFG)
+    START[start](d)
+    w = Watch(d)
+    for seg in segments:
+        d.follow = seg["moves"]
+        d.contact(
+            seg["n"],
+            tilt=math.radians(seg["tilt_deg"]),
+            f_est=seg["f_est"],
+            observer_valid=seg["observer_valid"],
+            slipped=seg["slipped"],
+            v_axis=0.1,
+        )
+        d.w = np.array([math.radians(seg["rate_deg_s"]), 0.0, 0.0])
+        for k in range(seg["steps"]):
+            w.step(seg, seg["request"] if k == 0 else None)
+
+
+def test_a_stuck_vehicle_never_reaches_free_flight_from_an_exit():
+    # The deterministic corner of the property: feet touching, vehicle not moving.
+    d = Drive(CFG, follow=False)
+    d.to_aligned()
+    d.step(Request("release"))
+    seen = set()
+    for _ in range(int(3 * CFG.sequence.release_timeout / DT)):
+        d.step()
+        seen.add(d.state)
+    assert S.FREE_FLIGHT not in seen and d.state == S.FAULT
