@@ -48,7 +48,12 @@ DEFAULTS: dict[str, Any] = {
         "k_t": 20000.0,
         "c_t": 40.0,
     },
-    "disturbance": {"torque_amplitude": 0.0, "bandwidth_hz": 0.5, "oppose_fraction": 0.0},
+    "disturbance": {
+        "torque_amplitude": 0.0,
+        "bandwidth_hz": 0.5,
+        "oppose_fraction": 0.0,
+        "constant_torque_body": [0.0, 0.0, 0.0],
+    },
     "noise": {
         "position": 0.0005,
         "velocity": 0.005,

@@ -134,6 +134,8 @@ class Plant:
         self.disturbance = TorqueDisturbance(
             float(d["torque_amplitude"]), float(d["bandwidth_hz"]), float(d["oppose_fraction"]), rng
         )
+        # A torque fixed in the body (N m, B): a CoM offset or a steady aerodynamic moment.
+        self.tau_const_B = np.asarray(d.get("constant_torque_body", (0.0, 0.0, 0.0)), dtype=float)
         self.substeps = int(scn["rates"].get("contact_substeps", 2))
         self.t = 0.0
         self.crashed = False
@@ -180,6 +182,8 @@ class Plant:
         R = quat_to_rot(s.q)
         n_W = self.surface.n_W if self.surface else _DOWN
         tau_d_W = self.disturbance.sample(self.t, dt * n_steps, R @ self.a_B, n_W)
+        if self.tau_const_B.any():
+            tau_d_W = tau_d_W + R @ self.tau_const_B
         near = self.surface is not None and float(((self.feet.c_B @ R.T + s.p_W - self.surface.P_W) @ n_W).min()) < 0.02
         k = self.substeps if near else 1
         h = dt / k

@@ -1,0 +1,40 @@
+name: paper-unsafe-c2-strong
+description: "As paper-unsafe-c2 with 0.9 N m about body x (Condition 2 margin 0.48): the vehicle tips on two feet and must abort, clear of the surface."
+config: paper-hex
+config_overrides:
+  contact: {mu_s: 0.2, beta_max_deg: 6.0, tau_d_max: 0.415}
+  force: {target: 13.1}
+  interlocks: {allow_unsafe: true}
+duration: 60.0
+surface:
+  gap: 0.25
+  tilt_deg: 2.0
+  mu_s: 0.2
+  mu_k: 0.16
+disturbance:
+  torque_amplitude: 0.0
+  constant_torque_body: [0.9, 0.0, 0.0]
+plant:
+  mass_scale: 1.03
+  inertia_scale: 1.10
+  com_error: [0.004, -0.003, 0.006]
+  thrust_scale: 0.97
+  motor_tau: 0.03
+noise:
+  position: 0.0005
+  velocity: 0.005
+  attitude_deg: 0.05
+  rate: 0.002
+  delay: 0.002
+  attitude_bias_deg: 0.5
+  feet_noise_n: 0.03
+  feet_offset_counts: [-2000, 2000]
+mission:
+  - {at: 0.5, do: arm}
+  - {at: 1.0, do: offboard}
+  - {at: 3.0, do: enable}
+  - {at: 5.0, do: push, force: 13.1}
+  - {do: wait_state, state: ALIGNED, timeout: 12.0}
+  - {do: hold, duration: 3.0}
+  - {do: release}
+  - {do: wait_state, state: FREE_FLIGHT, timeout: 15.0}

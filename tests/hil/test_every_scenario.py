@@ -1,0 +1,54 @@
+"""Every scenario the harness ships, flown once in lockstep and judged by ground truth:
+no run crashes, and every time the daemon reports FREE_FLIGHT after a release or an
+abort no foot touches and the tip circle is at least 80 % of ``sequence.backoff``
+from the surface."""
+
+import pytest
+
+from align_agent.daemon.state_machine import BACKOFF_FRACTION
+from hil.run import run
+from hil.scenario import builtin_names
+
+pytestmark = pytest.mark.sitl
+
+# Scenarios that push: each must leave its push through an exit the harness sees.
+NO_SURFACE = {"no-surface"}
+
+
+@pytest.fixture(scope="module")
+def outcomes(tmp_path_factory):
+    root = tmp_path_factory.mktemp("every")
+    return {}, root
+
+
+def _outcome(outcomes, name):
+    cache, root = outcomes
+    if name not in cache:
+        cache[name] = run(name, 1, root / name)
+    return cache[name]
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_no_scenario_crashes_and_every_exit_ends_clear(outcomes, name):
+    o = _outcome(outcomes, name)
+    assert not o["crashed"], o["crash_reason"]
+    assert o["control_cycles"], "the daemon never controlled"
+    if name in NO_SURFACE:
+        return
+    assert o["exits"], f"no exit to FREE_FLIGHT seen: {o['state_changes']}"
+    for e in o["exits"]:
+        assert e["feet_touching"] == 0, e
+        assert e["gap_m"] >= BACKOFF_FRACTION * o["backoff_m"], e
+    assert o["final_state"] == "FREE_FLIGHT"
+
+
+@pytest.mark.parametrize("name", ["wall", "incline-45"])
+def test_front_and_inclined_end_effectors_align_and_come_back(outcomes, name):
+    o = _outcome(outcomes, name)
+    assert o["aligned"] and not o["aborted"], o["state_changes"]
+
+
+def test_a_push_that_tips_the_vehicle_aborts_by_name_and_ends_clear(outcomes):
+    o = _outcome(outcomes, "paper-unsafe-c2-strong")
+    assert o["aborted"] and o["abort_reason"], o["state_changes"]
+    assert not o["crashed"] and o["gap_at_free_flight_m"] >= BACKOFF_FRACTION * o["backoff_m"]
