@@ -37,7 +37,7 @@ from .gcs import ScriptedGcs
 from .links import mavlink2 as mav
 from .scenario import load_scenario
 from .sim import DAEMON_STATES, Harness
-from .truth import IDX, dcc_final, delta_over, exits_to_free_flight
+from .truth import IDX, dcc_final, delta_over, exits_to_free_flight, pivot_figures
 
 STATE_NAMES = {v: k for k, v in DAEMON_STATES.items()}
 # The scripted ground station's commands: (target component, command id).
@@ -310,6 +310,7 @@ def run(
     )
     gaps = [e["gap_m"] for e in exits if e["gap_m"] is not None]
     final_gap = float(d[-1, IDX["gap"]]) if len(d) else None
+    piv = pivot_figures(d)
     outcome = {
         "scenario": scn.name,
         "seed": int(scn.raw["seed"]),
@@ -337,6 +338,8 @@ def run(
         "control_cycles": daemon.get("cycles"),
         "missed_cycles": (daemon.get("missed") or 0) + fig["lockstep_misses"],
         "target_force_n": push.get("target_force_n"),
+        "aligned_truth": piv["aligned_truth"],
+        "pivot_s": piv["pivot_s"],
         "final_gap_m": final_gap,
         "gap_at_free_flight_m": min(gaps) if gaps else None,
         "feet_touching_at_free_flight": max((e["feet_touching"] for e in exits), default=None),

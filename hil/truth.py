@@ -160,6 +160,36 @@ def exits_to_free_flight(d: np.ndarray, free_flight: int, exit_states: tuple[int
     return out
 
 
+FOOT_LOADED_N = 0.5  # a foot carries load (ground truth) at or above this
+ALIGNED_HOLD_S = 1.0  # three feet loaded this long, continuously: aligned by ground truth
+
+
+def pivot_figures(d: np.ndarray) -> dict:
+    """``pivot_s``: s from the first touch to three feet loaded (None if never);
+    ``aligned_truth``: every foot loaded continuously for ``ALIGNED_HOLD_S`` at some point.
+    Ground truth only, independent of what the daemon reports."""
+    out = {"pivot_s": None, "aligned_truth": False}
+    if not len(d):
+        return out
+    fn = d[:, [IDX["fn1"], IDX["fn2"], IDX["fn3"]]]
+    t = d[:, IDX["t"]]
+    touch = (fn > 0).any(axis=1)
+    loaded = (fn >= FOOT_LOADED_N).all(axis=1)
+    if touch.any():
+        k0 = int(np.argmax(touch))
+        after = np.flatnonzero(loaded[k0:])
+        if len(after):
+            out["pivot_s"] = float(t[k0 + after[0]] - t[k0])
+    # Longest run of consecutive loaded rows.
+    edges = np.diff(np.concatenate(([0], loaded.astype(np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    for a, b in zip(starts, ends):
+        if t[b - 1] - t[a] >= ALIGNED_HOLD_S:
+            out["aligned_truth"] = True
+            break
+    return out
+
+
 def delta_over(d: np.ndarray, mask: np.ndarray, min_axis_n: float = 1.0) -> float | None:
     """The paper's delta over the rows in ``mask``: per-foot load cells against
     ``S_ref = |f_axis| / 3``, ``f_axis`` from the F/T sensor (rows below ``min_axis_n`` skipped)."""

@@ -67,7 +67,6 @@ class TiltableArmAllocator:
         return T, alpha
 
     def allocate(self, w_B: np.ndarray, up_B: np.ndarray | None = None) -> AllocationResult:
-        n = self.n_motors
         T, alpha = self._polar(self.A_pinv @ w_B)
         over = bool(np.any(self.t_max * (1 + 1e-9) < np.abs(T)))
         out_of_range = bool(np.any(np.abs(alpha) > self.tilt_range + 1e-12))

@@ -94,6 +94,7 @@ class ControlConfig:
     state_rate_hz: float
     motion: MotionGains
     observer: ObserverConfig
+    contact_lateral: str  # CONTACT: lateral reference "follow"s the vehicle (damping only) or "hold"s (paper's law)
 
 
 @dataclass(frozen=True)
@@ -382,7 +383,12 @@ def _control(n: Node) -> ControlConfig:
                 f"K*dt = {k * dt:.3g} at {rate:g} Hz; the discrete observer needs 0 < K*dt < 2",
             )
     o.finish()
-    c = ControlConfig(state_rate_hz=rate, motion=motion, observer=obs)
+    c = ControlConfig(
+        state_rate_hz=rate,
+        motion=motion,
+        observer=obs,
+        contact_lateral=n.string("contact_lateral", "follow", choices=("follow", "hold")),
+    )
     n.finish()
     return c
 

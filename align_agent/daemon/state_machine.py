@@ -664,10 +664,11 @@ class Machine:
             self.f_ref = _ramp(self.f_ref, self.f_target, self.ramp, dt)
             approach_speed = cfg.approach.speed
         elif st in (S.CONTACT, S.ALIGNED):
-            if st == S.CONTACT:
-                # While pivoting, lateral position stiffness would act about the touching
-                # foot with the lever |l_C| and can stall the alignment: the lateral
-                # reference follows the vehicle (damping only) until all feet touch.
+            if st == S.CONTACT and cfg.control.contact_lateral == "follow":
+                # While pivoting, lateral position stiffness acts about the touching foot
+                # with the lever |l_C|: the lateral reference follows the vehicle (damping
+                # only) until all feet touch.  "hold" (the paper's x_E/y_E hold) aligned in
+                # none of the margin-sweep cases in SITL (docs/margin_sweep.md).
                 self.ref = MotionReference(p_W=np.array(inp.state.p_W), R_W_B=self.ref.R_W_B)
             self.s_lin = _ramp(self.s_lin, 1.0, lin_rate, dt)
             if inp.ind.n_contact > 0:  # passive axes released only while a foot touches

@@ -368,3 +368,14 @@ def test_abort_reengages_attitude_fast_and_ramps_the_force_down(cfg):
     assert out.cmd.f_ref == pytest.approx(
         max(0.0, f0 - cfg.sequence.abort_force_rate * (cfg.sequence.release_axes_time + 2 * DT)), abs=0.3
     )
+
+
+@pytest.mark.parametrize(("mode", "follows"), [("follow", True), ("hold", False)])
+def test_contact_lateral_reference_mode(cfg, mode, follows):
+    d = Drive(cfg, follow=False, control=dataclasses.replace(cfg.control, contact_lateral=mode))
+    d.to_approach()
+    held = d.outs[-1].cmd.ref.p_W.copy()
+    d.contact(1)
+    d.p = d.p + np.array([0.02, -0.01, 0.0])
+    out = d.step()
+    np.testing.assert_allclose(out.cmd.ref.p_W, d.p if follows else held)

@@ -58,6 +58,7 @@ force:
   max_ramp: 200.0                 # N/s: the largest ramp a PUSH may ask for
 
 control:
+  contact_lateral: follow          # CONTACT: lateral reference follows the vehicle (hold: the paper's x/y hold)
   state_rate_hz: 500
   motion:
     kp_pos: [36.0, 36.0, 36.0]    # N/m    (m * (3 rad/s)^2 ~ 38)
