@@ -108,17 +108,52 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _brief(r: dict | None) -> str:
+    if r is None:
+        return "-"
+    end = "crash" if r["crashed"] else (r["abort_reason"] or "released")
+    piv = "-" if r["pivot_s"] is None else f"{r['pivot_s']:.2f} s"
+    return f"{'**aligned**' if r['aligned_truth'] else 'not aligned'}, pivot {piv}, {end}"
+
+
+def comparison(before: list[dict], after: list[dict]) -> str:
+    """Markdown: each cell before and after, per lateral mode, and the counts."""
+    key = lambda r: (r["margin"], r["tilt_deg"], r["lateral"], r["seed"])  # noqa: E731
+    b, a = {key(r): r for r in before}, {key(r): r for r in after}
+    lines = [
+        "| margin | tilt deg | force N | follow, before | follow, after | hold, before | hold, after |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for m in MARGINS:
+        for t in TILTS_DEG:
+            for s in sorted({r["seed"] for r in after}):
+                cells = [_brief(x.get((m, t, lat, s))) for lat in LATERAL for x in (b, a)]
+                lines.append(f"| {m:g} | {t:g} | {force_for(m, t):.1f} | " + " | ".join(cells) + " |")
+    lines.append("")
+    for lat in LATERAL:
+        for name, rows in (("before", before), ("after", after)):
+            sel = [r for r in rows if r["lateral"] == lat]
+            n = sum(bool(r["aligned_truth"]) for r in sel)
+            crashes = sum(bool(r["crashed"]) for r in sel)
+            lines.append(f"- `{lat}`, {name}: aligned (ground truth) in {n} of {len(sel)} cells, {crashes} crashes")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hil.margin_sweep", description=__doc__.splitlines()[0])
     p.add_argument("--out", help="directory for the runs (default: a temporary one)")
     p.add_argument("--seeds", type=int, default=1)
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--before", help="a margin_sweep.json of an earlier daemon: print a before/after comparison")
     a = p.parse_args(argv)
     out = Path(a.out) if a.out else Path(tempfile.mkdtemp(prefix="margin-sweep-"))
     out.mkdir(parents=True, exist_ok=True)
     rows = sweep(out, a.seeds, a.jobs)
     (out / "margin_sweep.json").write_text(json.dumps(rows, indent=1))
     print(table(rows))
+    if a.before:
+        print()
+        print(comparison(json.loads(Path(a.before).read_text()), rows))
     return 0
 
 

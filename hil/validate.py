@@ -167,6 +167,12 @@ def _write(results: dict, path: Path, seeds: int) -> None:
     lines += ["", "## Reading", "", *_reading(results)]
     lines += [
         "",
+        "Condition 2 near its boundary (margins 1.05 to 1.6 at tilts 2 to 8.5°, the daemon's law against the "
+        "paper's x/y hold, before and after the fix of a stalled pivot) is in "
+        "[margin_sweep.md](margin_sweep.md) (`python -m hil.margin_sweep`).",
+    ]
+    lines += [
+        "",
         "Means over the seeds that produced a value. `slipped`: a touching foot slid 5 mm or more "
         "(ground truth, cumulative); `mu_max`: the largest tangential/normal ratio of the total contact force "
         "while its normal part exceeds 1 N; `delta`: ground truth over CONTACT and ALIGNED.",

@@ -73,11 +73,13 @@ class MotionController:
         ref: MotionReference,
         dt: float,
         integrate_mask: np.ndarray | None = None,
-        integral_scale: float = 1.0,
+        horizontal_scale: float = 1.0,
     ) -> np.ndarray:
         """``w_mot`` (6,).  ``integrate_mask`` (3x3 projector, B) selects the
         position directions whose integral may grow (released axes must not wind up);
-        ``integral_scale`` in [0, 1] scales the integral's output (it is kept, not reset)."""
+        ``horizontal_scale`` in [0, 1] scales the horizontal part (in W) of the
+        integral's output; its vertical part (weight support) always applies, and
+        the integral itself is kept, not reset."""
         e_p, e_v = pose_errors(state, ref)
         # Conditional integration: not during large transients (no wind-up on steps).
         if dt > 0.0 and self.Ki.any() and float(e_p[:3] @ e_p[:3]) < self.i_zone2:
@@ -86,7 +88,13 @@ class MotionController:
                 step = integrate_mask @ step
             np.clip(self.integral + step, -self.i_limit, self.i_limit, out=self.integral)
         w = -self.Kp * e_p - self.Dv * e_v
-        w[:3] -= integral_scale * self.integral
+        if horizontal_scale < 1.0:
+            up = state.R_W_B[2, :]  # W's vertical in B
+            i = self.integral
+            vert = float(i @ up) * up
+            w[:3] -= vert + horizontal_scale * (i - vert)
+        else:
+            w[:3] -= self.integral
         if ref.moving:  # feed-forward M dv_ref
             Rt = state.R_W_B.T
             w[:3] += self.mass * (Rt @ ref.a_W)
@@ -229,12 +237,13 @@ class HybridController:
         # No position integral along released axes, nor at all while the
         # passive axes are free (it would act about the touching foot).
         lin_mask = (_ZERO33 if s_ang > 0.0 else L[:3, :3]) if s_lin > 0.0 else None
-        # While the passive axes are released the free-flight position integral fades out
-        # (and back in after): it balanced free-flight biases at the free-flight attitude,
-        # and applied at the CoM, a lever arm away from the touching feet, it turns the
-        # vehicle against the alignment (measured: it stalls pivots near Condition 2's
-        # boundary; docs/validation.md, margin sweep).
-        w_mot = self.motion.wrench(state, ref, dt, lin_mask, integral_scale=1.0 - s_ang)
+        # While the passive axes are released the horizontal part of the free-flight
+        # position integral fades out (and back in after): it balanced biases of the
+        # free-flight attitude, and applied at the CoM, a lever arm away from the touching
+        # feet, it turns the vehicle against the alignment (measured: it stalled pivots near
+        # Condition 2's boundary, docs/margin_sweep.md).  Its vertical part is weight
+        # support (mass and thrust mismatch) and stays: without it a wall push sags and tips.
+        w_mot = self.motion.wrench(state, ref, dt, lin_mask, horizontal_scale=1.0 - s_ang)
         if s_lin > 0.0:
             f = self.force.update(f_ref, f_est, dt, integrate=in_contact and f_valid, valid=f_valid)
             if approach_speed is not None:

@@ -22,30 +22,18 @@ import numpy as np
 
 from ..config.model import Config
 from ..control.core import ControlCore
-from ..wire import ACCEPTED, RESULT_NAMES, SEV_ERROR, SEV_INFO, SEV_WARNING, TEMPORARILY_REJECTED, UNSUPPORTED, S
+from ..wire import SEV_ERROR, SEV_INFO, SEV_WARNING, TEMPORARILY_REJECTED, S
+from .commands import CommandGate
 from .feet_link import FeetPort, FootCalibration, FootFrameParser
-from .health import RunMarker, SkipReport, Throttle
-from .mavlink_io import (
-    COMPONENT,
-    FC_COMPONENT,
-    M,
-    StateDecoder,
-    fc_mode,
-    link_fd,
-    mavlink2,
-    open_link,
-    request_from_command,
-    send_statustext,
-)
+from .health import RunMarker, SkipReport
+from .mavlink_io import COMPONENT, FC_COMPONENT, M, StateDecoder, fc_mode, link_fd, open_link
 from .notify import Notifier
 from .params_check import ParamCheck
-from .signing import SignatureCheck, load_key, signing_time
 from .state_machine import INTERACTION, Inputs, Machine
+from .telemetry import Telemetry
 from .tlog import TlogWriter
 
 log = logging.getLogger("align_agent")
-
-TELEMETRY_HZ = 20.0
 
 
 class Daemon:
@@ -72,9 +60,8 @@ class Daemon:
         self.links = [c for c in (self.fc, self.gcs) if c is not None]
         for c in self.links:  # every message out goes to the tlog too
             c.mav.set_send_callback(self._log_out)
-        # Log-only messages (DEBUG_FLOAT_ARRAY "align") get their own MAVLink object.
-        self.log_mav = mavlink2.MAVLink(None, srcSystem=self.sysid, srcComponent=COMPONENT)
-        self.debug = [0.0] * 58
+        self.telemetry = Telemetry(self.links, self.tlog, self.sysid)
+        self.commands = CommandGate(cfg, self.sysid, self.log_dir)
         self.decoder = StateDecoder()
         self.parser = FootFrameParser()
         fc = cfg.feet
@@ -93,23 +80,15 @@ class Daemon:
         self.armed = self.offboard = False
         self.state_last = -math.inf  # monotonic time of the last state sample
         self.last_state = None
-        self.request: tuple | None = None  # (Request, command id, conn, src sys, src comp)
         self.sigterm = False
         self.running = True
         self.tare_failed = ""
         self.cycles = 0
         self.missed = 0
-        self.bad_commands = 0
-        self.next_hb = 0.0
-        self.next_tm = 0.0
         self.next_interval_req = 0.0
         self.out = None
         self.controls = [0.0] * 8
         self.params = ParamCheck(cfg)
-        self.signing: SignatureCheck | None = None
-        if cfg.mavlink.signing_key_file:
-            self.signing = SignatureCheck(load_key(cfg.mavlink.signing_key_file))
-            self.signing.restore(self.log_dir / "signing-streams.json")
         self.notifier = Notifier()
         self.tlog_errors_reported = 0
         self.params_reported = False
@@ -118,8 +97,6 @@ class Daemon:
         self.state_lost = 0  # samples missing by their time_usec (lost on the link)
         self._missed_prev = 0
         self.state_period_us = 1e6 / cfg.control.state_rate_hz
-        # A flood of bad commands must not become a flood of log lines and STATUSTEXTs.
-        self.cmd_log = Throttle(rate=5.0, burst=10)
         self.skips = SkipReport()
         self.next_skip_report = 0.0
         self.marker = RunMarker(self.log_dir / "daemon.run")
@@ -157,8 +134,7 @@ class Daemon:
         while self.running:
             self.poll(0.01)
         self.notifier.stopping()
-        if self.signing is not None:
-            self.signing.save(self.log_dir / "signing-streams.json")
+        self.commands.save()
         if self.pushes is not None:
             self.pushes.close()
         self.tlog.close()
@@ -186,8 +162,8 @@ class Daemon:
             self._cycle(*latest)
         elif self.last_state is not None and time.monotonic() - self.state_last > self.cfg.links.fc_stale_after:
             self._step_without_state()
-        elif self.request is not None and self.last_state is None:
-            self._reject_pending("no flight-controller state yet")
+        elif self.commands.pending is not None and self.last_state is None:
+            self.commands.answer(TEMPORARILY_REJECTED, "rejected: no flight-controller state yet")
 
     def _unclean_text(self) -> str:
         prev = self.previous_unclean or {}
@@ -217,7 +193,7 @@ class Daemon:
             if not self.calib.calibrated:
                 # Never calibrated (the start-up tare): without offsets nothing can fly an
                 # interaction, so try again rather than wait in BOOT for ever.
-                if self.cmd_log.allow(time.monotonic()):
+                if self.commands.log_limit.allow(time.monotonic()):
                     log.warning("start-up tare implausible (%s); taring again", self.tare_failed)
                 self.tare_failed = ""
                 self.calib.start_tare()
@@ -252,35 +228,8 @@ class Daemon:
                     latest = s
                     continue
             if typ == "COMMAND_LONG":
-                self._on_command(conn, msg)
+                self.commands.on_command(conn, msg)
         return latest
-
-    def _on_command(self, conn, msg) -> None:
-        if msg.target_system != self.sysid or msg.target_component != COMPONENT:
-            return
-        src = msg.get_srcSystem()
-        if self.signing is not None:
-            why = self.signing.check(bytes(msg.get_msgbuf()), signing_time())
-            if why:
-                self.bad_commands += 1
-                if self.cmd_log.allow(time.monotonic()):
-                    log.warning("command %d from system %d ignored: %s", msg.command, src, why.replace("_", " "))
-                return
-        if src not in self.cfg.mavlink.gcs_system_ids:
-            self.bad_commands += 1
-            if self.cmd_log.allow(time.monotonic()):
-                log.warning("command %d from system %d ignored: not in mavlink.gcs_system_ids", msg.command, src)
-            return
-        c = msg.command
-        req = request_from_command(msg)
-        if req is None:
-            conn.mav.command_ack_send(c, UNSUPPORTED, 0, 0, src, msg.get_srcComponent())
-            return
-        if self.request is not None and self.request[1] == c:
-            return  # a retry of the pending one: one answer will come
-        if self.request is not None:
-            self._answer(self.request, TEMPORARILY_REJECTED, "busy: another command pending")
-        self.request = (req, c, conn, src, msg.get_srcComponent())
 
     # --------------------------------------------------------------- cycle
     def _feet_ok(self, now: float) -> bool:
@@ -303,7 +252,6 @@ class Daemon:
         core = self.core
         feet_n = np.array(self.calib.forces(self.feet_raw))
         ind = core.sense(st, feet_n)
-        req = self.request
         inp = Inputs(
             t=st.t,
             state=st,
@@ -313,7 +261,7 @@ class Daemon:
             offboard=self.offboard,
             feet_ok=self._feet_ok(now),
             saturated=bool(core.last is not None and core.last.saturated),
-            request=req[0] if req else None,
+            request=self.commands.request,
             sigterm=self.sigterm,
             tare_failed=self.tare_failed,
             f_cmd=core.law.last_f_axis,
@@ -339,8 +287,9 @@ class Daemon:
     def _debug_array(self, time_usec: int, out, feet_n) -> None:
         """Controller internals, one DEBUG_FLOAT_ARRAY "align" per cycle, in the tlog only
         (at 500 Hz it would not fit the flight-controller link). Layout: tlog.ALIGN_LAYOUT."""
-        ind, core, d = self.core.ind, self.core, self.debug
-        d[0:13] = (
+        ind, core = self.core.ind, self.core
+        sat = float(bool(core.last is not None and core.last.saturated))
+        head = (
             float(self.sm.state),
             out.cmd.f_ref,
             ind.f_est,
@@ -353,17 +302,16 @@ class Daemon:
             out.cmd.s_lin,
             out.cmd.s_ang,
             core.law.last_f_axis,
-            float(bool(core.last is not None and core.last.saturated)),
+            sat,
         )
-        d[13:16] = feet_n.tolist()
-        if out.stream and core.last is not None:
-            d[16:22] = core.w_a.tolist()
-            th = core.last.thrust_n.tolist()[:8]
-            d[22 : 22 + len(th)] = th
-        if not all(-_F32_MAX <= x <= _F32_MAX for x in (max(d), min(d))):  # rare: saturate (NaN is fine)
-            d = [_f32(x) for x in d]
-        msg = self.log_mav.debug_float_array_encode(time_usec, b"align", 0, d)
-        self.tlog.write(bytes(msg.pack(self.log_mav)))
+        sent = out.stream and core.last is not None
+        self.telemetry.debug_array(
+            time_usec,
+            head,
+            feet_n.tolist(),
+            core.w_a.tolist() if sent else None,
+            core.last.thrust_n.tolist() if sent else None,
+        )
 
     def _step_without_state(self) -> None:
         """No fresh state: let the machine see the stale link (FAULT, stop streaming)."""
@@ -377,19 +325,18 @@ class Daemon:
             armed=self.armed,
             offboard=self.offboard,
             feet_ok=self._feet_ok(time.monotonic()),
-            request=self.request[0] if self.request else None,
+            request=self.commands.request,
             sigterm=self.sigterm,
         )
         self._after_step(self.sm.step(inp))
 
     def _after_step(self, out) -> None:
         self.out = out
-        if self.request is not None and out.ack is not None:
-            self._answer(self.request, *out.ack)
-            self.request = None
+        if out.ack is not None:
+            self.commands.answer(*out.ack)
         for ev in out.events:
             log.log(_LOG_LEVEL.get(ev.severity, logging.INFO), "%s", ev.text)
-            self._statustext(ev.severity, ev.text)
+            self.telemetry.statustext(ev.severity, ev.text)
         if out.events:
             self.tlog.sync()  # state changes reach the disk
             self.marker.write(self.sm.state.name, time.time())
@@ -419,17 +366,6 @@ class Daemon:
         if out.exit:
             self.running = False
 
-    def _answer(self, req, result: int, text: str) -> None:
-        _, cmd, conn, src, comp = req
-        conn.mav.command_ack_send(cmd, result, 0, 0, src, comp)
-        if text and (result == ACCEPTED or self.cmd_log.allow(time.monotonic())):
-            log.info("command %d from %d: result %s: %s", cmd, src, RESULT_NAMES.get(result, result), text)
-            send_statustext(conn, SEV_INFO if result == ACCEPTED else SEV_WARNING, text)
-
-    def _reject_pending(self, why: str) -> None:
-        self._answer(self.request, TEMPORARILY_REJECTED, f"rejected: {why}")
-        self.request = None
-
     # --------------------------------------------------------------- timers
     def _timers(self, now: float) -> None:
         self.tlog.maybe_flush(now)
@@ -453,15 +389,21 @@ class Daemon:
             self.params_reported = True
             log.log(logging.INFO if self.params.ok else logging.WARNING, "%s", self.params.note)
             self._statustext(SEV_INFO if self.params.ok else SEV_ERROR, self.params.note)
-        if now >= self.next_hb:
-            self.next_hb = now + 1.0
-            for c in self.links:
-                c.mav.heartbeat_send(
-                    M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID, 0, int(self.sm.state), M.MAV_STATE_ACTIVE
-                )
-        if now >= self.next_tm and self.last_state is not None:
-            self.next_tm = now + 1.0 / TELEMETRY_HZ
-            self._telemetry()
+        self.telemetry.heartbeat(now, int(self.sm.state))
+        if self.last_state is not None:
+            ind = self.core.ind
+            self.telemetry.values(
+                now,
+                ind.t,
+                (
+                    (b"f_ref", self.sm.f_ref),
+                    (b"f_est", ind.f_est),
+                    (b"n_contact", float(ind.n_contact)),
+                    (b"beta_deg", math.degrees(ind.beta)),
+                    (b"dcc_mm", ind.dcc * 1000.0),
+                    (b"delta", self.core.delta.delta()),
+                ),
+            )
         if now >= self.next_interval_req and now - self.state_last > 1.0:
             # Ask for the state stream until it flows (and again if it stops).
             self.next_interval_req = now + 2.0
@@ -489,10 +431,10 @@ class Daemon:
             "bad MAVLink frames (gcs)": self.bad_mavlink["gcs"],
             "invalid state samples": self.decoder.bad,
             "state samples lost": self.state_lost,
-            "ignored commands": self.bad_commands,
+            "ignored commands": self.commands.ignored,
             "bad foot frames": feet.bad_crc + feet.bad_version,
             "foot bytes skipped": feet.skipped_bytes,
-            "messages not logged": self.cmd_log.suppressed,
+            "messages not logged": self.commands.log_limit.suppressed,
         }
 
     def _report_skips(self) -> None:
@@ -502,24 +444,8 @@ class Daemon:
             log.warning("skipped in the last second: %s", text)
             self._statustext(SEV_WARNING, f"skipped: {text}"[:150])
 
-    def _telemetry(self) -> None:
-        ind = self.core.ind
-        t_ms = int(ind.t * 1000) & 0xFFFFFFFF
-        vals = (
-            (b"f_ref", self.sm.f_ref),
-            (b"f_est", ind.f_est),
-            (b"n_contact", float(ind.n_contact)),
-            (b"beta_deg", math.degrees(ind.beta)),
-            (b"dcc_mm", ind.dcc * 1000.0),
-            (b"delta", self.core.delta.delta()),
-        )
-        for c in self.links:
-            for name, v in vals:
-                c.mav.named_value_float_send(t_ms, name, _f32(float(v)))
-
     def _statustext(self, severity: int, text: str) -> None:
-        for c in self.links:
-            send_statustext(c, severity, text)
+        self.telemetry.statustext(severity, text)
 
     def status(self) -> dict:
         return {
@@ -529,29 +455,19 @@ class Daemon:
             "feet": self.parser.counters(),
             "bad_state": self.decoder.bad,
             "state_lost": self.state_lost,
-            "bad_commands": self.bad_commands,
+            "bad_commands": self.commands.ignored,
             "bad_mavlink": dict(self.bad_mavlink),
-            "messages_not_logged": self.cmd_log.suppressed,
+            "messages_not_logged": self.commands.log_limit.suppressed,
             "previous_unclean": self.previous_unclean,
             "tlog": str(self.tlog.path),
             "tlog_messages": self.tlog.messages,
             "tlog_errors": self.tlog.errors,
-            "signing": self.signing.counts if self.signing is not None else None,
+            "signing": self.commands.counts(),
         }
 
 
 # MAV_SEVERITY to logging levels: aborts and faults show as warnings and worse in the journal.
 _LOG_LEVEL = {0: logging.CRITICAL, 1: logging.CRITICAL, 2: logging.CRITICAL, 3: logging.ERROR, 4: logging.WARNING}
-
-
-_F32_MAX = 3.4028234663852886e38
-
-
-def _f32(x: float) -> float:
-    """``x`` as float32 packing takes it: beyond its range, infinite (struct would raise)."""
-    if -_F32_MAX <= x <= _F32_MAX or x != x:  # in range, or NaN
-        return x
-    return math.copysign(math.inf, x)
 
 
 def _num(x: float):

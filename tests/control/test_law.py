@@ -177,7 +177,7 @@ def test_pivot_fails_when_the_disturbance_wins(cfg, model, force_n, tau_d_nm):
     assert tilt[-1] > math.radians(5.0)  # rotated away from full contact
 
 
-def test_position_integral_fades_out_while_the_passive_axes_are_released():
+def test_horizontal_position_integral_fades_out_while_the_passive_axes_are_released():
     # Measured in SITL (docs/margin_sweep.md): a free-flight integral applied at the CoM,
     # a lever arm away from the touching feet, stalled pivots near Condition 2's boundary.
     from align_agent.config import load_config
@@ -192,5 +192,5 @@ def test_position_integral_fades_out_while_the_passive_axes_are_released():
     law.update(st, ref, 0.0, s_lin=1.0, s_ang=0.0)
     np.testing.assert_allclose(law.last_w_mot[:2], [-2.0, 1.0])
     law.update(st, ref, 0.0, s_lin=1.0, s_ang=1.0)
-    np.testing.assert_allclose(law.last_w_mot[:3], 0.0, atol=1e-12)
+    np.testing.assert_allclose(law.last_w_mot[:3], [0.0, 0.0, -0.5], atol=1e-12)  # weight support stays
     np.testing.assert_allclose(law.motion.integral, [2.0, -1.0, 0.5])  # kept, not reset
