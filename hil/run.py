@@ -37,7 +37,7 @@ from .gcs import ScriptedGcs
 from .links import mavlink2 as mav
 from .scenario import load_scenario
 from .sim import DAEMON_STATES, Harness
-from .truth import IDX, dcc_final, delta_over, exits_to_free_flight, pivot_figures
+from .truth import IDX, dcc_final, delta_over, exits_to_free_flight, phase_figures, pivot_figures
 
 STATE_NAMES = {v: k for k, v in DAEMON_STATES.items()}
 # The scripted ground station's commands: (target component, command id).
@@ -311,6 +311,9 @@ def run(
     gaps = [e["gap_m"] for e in exits if e["gap_m"] is not None]
     final_gap = float(d[-1, IDX["gap"]]) if len(d) else None
     piv = pivot_figures(d)
+    ph = phase_figures(d, h.plant.surface.n_W if h.plant.surface is not None else None, DAEMON_STATES)
+    paper = [x for x in (ph["slip_by_phase_m"]["pivot"], ph["slip_by_phase_m"]["aligned"]) if x is not None]
+    paper_mu = [x for x in (ph["mu_max_by_phase"]["pivot"], ph["mu_max_by_phase"]["aligned"]) if x is not None]
     outcome = {
         "scenario": scn.name,
         "seed": int(scn.raw["seed"]),
@@ -325,8 +328,12 @@ def run(
         "delta": win["delta"],
         "delta_daemon": push.get("delta"),
         "dcc_final_m": win["dcc_final_m"],
-        "mu_max": fig["mu_max"],
-        "slipped": fig["slipped"],
+        # The paper's quantities: pivot and aligned phases only (ground truth).
+        "mu_max": max(paper_mu) if paper_mu else None,
+        "slipped": bool(paper) and max(paper) >= scn.config.limits.slip_distance,
+        "slip_by_phase_m": ph["slip_by_phase_m"],
+        "mu_max_by_phase": ph["mu_max_by_phase"],
+        "max_penetration_m": float(d[:, IDX["pen"]].max()) if len(d) else None,
         "slip_max_m": fig["slip_max_m"],
         "impact_speed_m_s": fig["impact_speed_m_s"],
         "impact_speed_daemon_m_s": push.get("impact_speed_m_s"),

@@ -45,6 +45,9 @@ DAEMON_STATES = {
 }
 
 
+_NAN9 = [math.nan] * 9
+
+
 @dataclass
 class Endpoints:
     daemon_url: str
@@ -277,10 +280,17 @@ class Harness:
         tr = pl.last
         axis_W = R @ pl.a_B
         beta = dcc = gap = math.nan
+        cps = _NAN9
+        pen = 0.0
         if pl.surface is not None:
             n = pl.surface.n_W
             beta = math.acos(max(-1.0, min(1.0, -float(axis_W @ n))))
             gap = float((s.p_W + R @ pl.cc_B - pl.surface.P_W) @ n)  # tip-circle centre above the surface
+            # Each foot's contact point on the plane and its penetration (geometry, not the force model).
+            centres = pl.feet.c_B @ R.T + s.p_W
+            depth = pl.feet.r - (centres - pl.surface.P_W) @ n
+            pen = max(0.0, float(depth.max()))
+            cps = (centres - pl.feet.r * n).ravel().tolist()
             touching = tr.feet_fn > 0
             if touching.any():
                 n_B = R.T @ n
@@ -305,6 +315,8 @@ class Harness:
                 beta,
                 dcc,
                 gap,
+                *cps,
+                pen,
                 float(armed),
                 float(self.fc.offboard),
                 float(pl.crashed),

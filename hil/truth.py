@@ -45,6 +45,16 @@ COLUMNS = (
     "beta",
     "dcc",
     "gap",
+    "cp1x",
+    "cp1y",
+    "cp1z",
+    "cp2x",
+    "cp2y",
+    "cp2z",
+    "cp3x",
+    "cp3y",
+    "cp3z",
+    "pen",
     "armed",
     "offboard",
     "crashed",
@@ -188,6 +198,98 @@ def pivot_figures(d: np.ndarray) -> dict:
             out["aligned_truth"] = True
             break
     return out
+
+
+PHASES = ("impact", "pivot", "aligned", "release")
+IMPACT_S = 0.1  # s after each touchdown that count as the impact
+
+
+def _runs(mask: np.ndarray):
+    """(start, end) of each run of True in ``mask``."""
+    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    return zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1))
+
+
+def phase_masks(d: np.ndarray, states: dict) -> dict[str, np.ndarray]:
+    """Rows of each push phase, from ground truth (the daemon's state only marks where a
+    push starts, APPROACH, and where its release or abort starts, RELEASING/ABORTING):
+
+    - ``pivot``: from the first touch until all three feet are loaded (``FOOT_LOADED_N``);
+    - ``aligned``: from then until the release starts;
+    - ``release``: from the release (or abort) start until the push ends (FREE_FLIGHT,
+      IDLE or FAULT reported);
+    - ``impact``: the first ``IMPACT_S`` after each foot's touchdown, outside the release
+      (those rows leave ``pivot`` and ``aligned``).
+    """
+    n = len(d)
+    out = {p: np.zeros(n, dtype=bool) for p in PHASES}
+    if not n:
+        return out
+    t = d[:, IDX["t"]]
+    st = d[:, IDX["dstate"]]
+    fn = d[:, [IDX["fn1"], IDX["fn2"], IDX["fn3"]]]
+    touch = (fn > 0).any(axis=1)
+    loaded = (fn >= FOOT_LOADED_N).all(axis=1)
+    approach = st == states["APPROACH"]
+    exiting = np.isin(st, (states["RELEASING"], states["ABORTING"]))
+    ended = np.isin(st, (states["IDLE"], states["FREE_FLIGHT"], states["FAULT"]))
+    in_push = [states[k] for k in ("APPROACH", "CONTACT", "ALIGNED", "RELEASING", "ABORTING")]
+    starts = np.flatnonzero(approach & ~np.concatenate(([False], np.isin(st[:-1], in_push))))
+    for a in starts:
+        after = np.flatnonzero(ended[a:])
+        b = a + int(after[0]) if len(after) else n
+        r_rel = np.flatnonzero(exiting[a:b])
+        r = a + int(r_rel[0]) if len(r_rel) else b
+        out["release"][r:b] = True
+        k = np.flatnonzero(touch[a:r])
+        if len(k):
+            k0 = a + int(k[0])
+            kl = np.flatnonzero(loaded[k0:r])
+            k1 = k0 + int(kl[0]) if len(kl) else r
+            out["pivot"][k0:k1] = True
+            out["aligned"][k1:r] = True
+        for j in range(3):
+            on = fn[a:b, j] > 0
+            for s, _ in _runs(on):
+                i0 = a + int(s)
+                win = (t >= t[i0]) & (t < t[i0] + IMPACT_S)
+                win[:a] = False
+                win[b:] = False
+                out["impact"] |= win & ~out["release"]
+    out["pivot"] &= ~out["impact"]
+    out["aligned"] &= ~out["impact"]
+    return out
+
+
+def phase_figures(d: np.ndarray, n_W: np.ndarray | None, states: dict, normal_min_n: float = 1.0) -> dict:
+    """Per phase (:func:`phase_masks`): ``slip_by_phase_m``, the largest net displacement
+    along the surface of a touching foot's contact point since its touchdown or the
+    phase's start, whichever is later; ``mu_max_by_phase``, the largest tangential/normal
+    ratio of the total contact force while its normal part exceeds ``normal_min_n``.
+    None where the phase has no such rows."""
+    slip = dict.fromkeys(PHASES)
+    mu = dict.fromkeys(PHASES)
+    if not len(d) or n_W is None:
+        return {"slip_by_phase_m": slip, "mu_max_by_phase": mu}
+    masks = phase_masks(d, states)
+    fn = d[:, [IDX["fn1"], IDX["fn2"], IDX["fn3"]]]
+    fc = d[:, [IDX["fcx"], IDX["fcy"], IDX["fcz"]]]
+    f_n = fc @ n_W
+    f_t = np.linalg.norm(fc - np.outer(f_n, n_W), axis=1)
+    for p, m in masks.items():
+        ok = m & (f_n > normal_min_n)
+        if ok.any():
+            mu[p] = float(np.max(f_t[ok] / f_n[ok]))
+        worst = None
+        for j in range(3):
+            cp = d[:, [IDX[f"cp{j + 1}x"], IDX[f"cp{j + 1}y"], IDX[f"cp{j + 1}z"]]]
+            for s, e in _runs(m & (fn[:, j] > 0)):
+                disp = cp[s:e] - cp[s]
+                disp -= np.outer(disp @ n_W, n_W)
+                v = float(np.sqrt((disp * disp).sum(axis=1)).max())
+                worst = v if worst is None else max(worst, v)
+        slip[p] = worst
+    return {"slip_by_phase_m": slip, "mu_max_by_phase": mu}
 
 
 def delta_over(d: np.ndarray, mask: np.ndarray, min_axis_n: float = 1.0) -> float | None:

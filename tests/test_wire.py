@@ -9,7 +9,7 @@ from hil.sim import DAEMON_STATES
 
 
 def test_harness_state_numbers_equal_the_daemons():
-    assert DAEMON_STATES == {s.name: int(s) for s in S}
+    assert {s.name: int(s) for s in S} == DAEMON_STATES
 
 
 def test_design_numbers():

@@ -8,6 +8,7 @@ import sys
 
 import pytest
 
+from align_agent.daemon.state_machine import BACKOFF_FRACTION
 from hil.faults import DEFAULT_AT, KINDS, FaultSpecError, parse_fault
 
 
@@ -90,6 +91,9 @@ def _run(tmp_path, spec):
     assert o["fault_ok"]
     assert o["tlogs"] and all(t["ok"] for t in o["tlogs"]), o["tlogs"]
     assert sum(t["messages"] for t in o["tlogs"]) > 5000
+    # Every FREE_FLIGHT after a release or an abort: no foot touching, backed off (ground truth).
+    for e in o["exits"]:
+        assert e["feet_touching"] == 0 and e["gap_m"] >= BACKOFF_FRACTION * o["backoff_m"], e
     return o, log
 
 

@@ -19,20 +19,21 @@ def outcomes(tmp_path_factory):
 
 def test_group2_aligns_safely(outcomes):
     o = outcomes["paper-group2"]
-    assert o["aligned"] and not o["aborted"] and not o["crashed"]
+    assert o["aligned_truth"] and not o["aborted"] and not o["crashed"], o["state_changes"]
     assert o["impact_speed_m_s"] <= 0.3
     assert o["dcc_final_m"] < 0.002  # all three feet down: CC within 2 mm of the surface
 
 
 def test_5_newton_never_aligns_and_exits_safely(outcomes):
     o = outcomes["paper-fref5"]  # Condition 2 broken on purpose: 5 N against 0.5 N m
-    assert not o["aligned"] and o["aborted"] and not o["crashed"]
-    assert o["final_state"] == "FREE_FLIGHT"
+    # Judged by ground truth: the daemon may see three feet for a moment, but they never stay loaded.
+    assert not o["aligned_truth"] and o["aborted"] and not o["crashed"]
+    assert o["final_state"] == "FREE_FLIGHT" and o["feet_touching_at_free_flight"] == 0
 
 
 def test_20_newton_aligns_with_lower_delta_than_5(outcomes):
     hi, lo = outcomes["paper-fref20"], outcomes["paper-fref5"]
-    assert hi["aligned"] and not hi["crashed"]
+    assert hi["aligned_truth"] and not hi["crashed"]
     assert hi["delta"] < lo["delta"]
 
 
@@ -40,3 +41,11 @@ def test_outcome_is_json_clean(outcomes):
     for o in outcomes.values():
         json.dumps(o, allow_nan=False)
         assert all(not (isinstance(v, float) and math.isnan(v)) for v in o.values())
+
+
+def test_the_paper_quantities_come_from_the_pivot_and_aligned_phases(outcomes):
+    o = outcomes["paper-group2"]
+    assert set(o["slip_by_phase_m"]) == set(o["mu_max_by_phase"]) == {"impact", "pivot", "aligned", "release"}
+    paper = [o["mu_max_by_phase"][p] for p in ("pivot", "aligned") if o["mu_max_by_phase"][p] is not None]
+    assert o["mu_max"] == max(paper)
+    assert 0.0 < o["max_penetration_m"] < 0.01 and o["pivot_s"] > 0.0
