@@ -228,19 +228,36 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
             + ", ".join(
                 f"{k} = {outcome[k]}"
                 for k in (
+                    "aligned_truth",
                     "aligned",
+                    "pivot_s",
                     "time_to_aligned_s",
                     "slipped",
                     "mu_max",
                     "delta",
                     "dcc_final_m",
                     "impact_speed_m_s",
+                    "max_penetration_m",
+                    "gap_at_free_flight_m",
+                    "feet_touching_at_free_flight",
                     "crashed",
                     "realtime_factor",
                 )
                 if k in outcome
             ),
         ]
+        phases = ("impact", "pivot", "aligned", "release")
+        if outcome.get("slip_by_phase_m"):
+            slip, mu = outcome["slip_by_phase_m"], outcome.get("mu_max_by_phase") or {}
+            lines += [
+                "",
+                "| phase (ground truth) | slip mm | mu max |",
+                "|---|---|---|",
+                *[
+                    f"| {p} | {_text(None if slip.get(p) is None else 1000 * slip[p])} | {_text(mu.get(p))} |"
+                    for p in phases
+                ],
+            ]
     lines += ["", *[f"![{p}]({p})" for p in plots]]
     (out_dir / "summary.md").write_text("\n".join(lines) + "\n")
     return summary
@@ -314,6 +331,10 @@ def paper_figures(runs: dict[str, list[Path]], out_dir: Path) -> list[str]:
         plt.close(fig)
         names.append("delta_dcc_fref.png")
     return names
+
+
+def _text(x, fmt="{:.3g}") -> str:
+    return "-" if x is None else fmt.format(x)
 
 
 def find_runs(root: Path) -> dict[str, list[Path]]:

@@ -15,6 +15,7 @@ import math
 import statistics
 import sys
 import tempfile
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from .run import run
@@ -27,6 +28,9 @@ PAPER = {
     "paper-fref5": ("A, f_ref 5 N", 0.6, "worst contact (highest delta, d_CC)"),
     "paper-fref10": ("A, f_ref 10 N", 0.6, "delta between 5 N and 20 N"),
     "paper-fref20": ("A, f_ref 20 N", 0.6, "best contact (lowest delta, d_CC)"),
+    "wall": ("wall [0, 4]", 0.8, "(not in the paper) front-mounted EE"),
+    "incline-45": ("[0, 4]", 0.8, "(not in the paper) EE 45 deg between forward and up"),
+    "paper-unsafe-c2": ("2 deg", 0.2, "(not in the paper) Condition 2 short by 17 %"),
 }
 
 
@@ -45,19 +49,20 @@ def _mean(xs):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--out", default="docs")
     ap.add_argument("--scenarios", nargs="*", default=list(PAPER))
+    ap.add_argument("--jobs", type=int, default=2, help="runs at once (each is two processes: harness, daemon)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix="align-validate-"))
     results: dict[str, list[dict]] = {}
-    for name in args.scenarios:
-        for seed in range(1, args.seeds + 1):
-            o = run(name, seed, work / f"{name}-{seed}")
-            o["_dir"] = str(work / f"{name}-{seed}")
+    cells = [(name, seed, work / f"{name}-{seed}") for name in args.scenarios for seed in range(1, args.seeds + 1)]
+    with ProcessPoolExecutor(max_workers=args.jobs) as ex:
+        done = ex.map(_run_one, cells)
+        for (name, _, _), o in zip(cells, done):
             results.setdefault(name, []).append(o)
             print(
                 json.dumps(
@@ -67,6 +72,8 @@ def main(argv=None) -> int:
                             "scenario",
                             "seed",
                             "aligned",
+                            "aligned_truth",
+                            "pivot_s",
                             "slipped",
                             "slip_detected",
                             "aborted",
@@ -89,6 +96,13 @@ def main(argv=None) -> int:
         )
     )
     return 0
+
+
+def _run_one(cell) -> dict:
+    name, seed, d = cell
+    o = run(name, seed, d)
+    o["_dir"] = str(d)
+    return o
 
 
 def _figures(results: dict, figs: Path) -> None:
@@ -116,14 +130,16 @@ def _reading(results: dict) -> list[str]:
             f"{_fmt(d['paper-fref20'])}: it {order} (the paper: falls 5 -> 10 -> 20 N)."
         )
         out.append(
-            f"- aligned per f_ref: 5 N {_count(results['paper-fref5'], 'aligned')}, 10 N "
-            f"{_count(results['paper-fref10'], 'aligned')}, 20 N {_count(results['paper-fref20'], 'aligned')}."
+            f"- aligned (ground truth) per f_ref: 5 N {_count(results['paper-fref5'], 'aligned_truth')}, 10 N "
+            f"{_count(results['paper-fref10'], 'aligned_truth')}, 20 N "
+            f"{_count(results['paper-fref20'], 'aligned_truth')}."
         )
     for name in ("paper-group1", "paper-group3"):
         if name in results:
             runs = results[name]
             out.append(
-                f"- {name} (Condition 1 broken on purpose): aligned {_count(runs, 'aligned')}, feet slipped "
+                f"- {name} (Condition 1 broken on purpose): aligned (truth) {_count(runs, 'aligned_truth')}, "
+                f"slipped 5 mm while pivoting or aligned "
                 f"{_count(runs, 'slipped')}, crashed {_count(runs, 'crashed')}, daemon noticed the slip "
                 f"{_count(runs, 'slip_detected')}. The paper saw slip and instability."
             )
@@ -138,7 +154,30 @@ def _reading(results: dict) -> list[str]:
                 f"- {name}: mu_max below mu_lim/eta = {bound:.2f} in {below}/{len(mus)} runs "
                 f"(largest {_fmt(max(mus) if mus else None)}); the paper: always below."
             )
+    by_phase = {p: [] for p in ("impact", "pivot", "aligned", "release")}
+    for runs in results.values():
+        for o in runs:
+            for p, v in (o.get("slip_by_phase_m") or {}).items():
+                if v is not None:
+                    by_phase[p].append(v)
+    if any(by_phase.values()):
+        worst = {p: (1000 * max(v) if v else None) for p, v in by_phase.items()}
+        out.append(
+            "- where the feet slide, over every run: the largest slip in mm by phase was "
+            + ", ".join(f"{p} {_fmt(w)}" for p, w in worst.items())
+            + ". The paper's quantities (slipped, mu_max) count pivot and aligned only."
+        )
     return out
+
+
+def _phase(o: dict, key: str, phase: str, scale: float = 1.0):
+    v = (o.get(key) or {}).get(phase)
+    return None if v is None else scale * v
+
+
+def _max(xs):
+    xs = [x for x in xs if x is not None]
+    return max(xs) if xs else None
 
 
 def _write(results: dict, path: Path, seeds: int) -> None:
@@ -149,20 +188,29 @@ def _write(results: dict, path: Path, seeds: int) -> None:
         f"({seeds} seeds per scenario; `align-hil run --scenario NAME --seed N` reproduces one).",
         "Physics is not tuned to the paper; where the simulation disagrees, the table says so.",
         "",
-        "| scenario | paper: range, mu_S, outcome | SITL: aligned | slipped (truth) | slip detected | aborted (reason)"
-        " | crashed | mu_max | delta | d_CC final mm | t aligned s |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| scenario | paper: range, mu_S, outcome | aligned (truth) | daemon said aligned | pivot s"
+        " | slipped (pivot+aligned) | slip mm: pivot / aligned / release (max) | mu: pivot / aligned / release (max)"
+        " | aborted (reason) | crashed | delta | d_CC final mm | gap at FREE_FLIGHT mm (min) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, runs in results.items():
         rng, mu, expect = PAPER.get(name, ("", "", ""))
         reasons = sorted({o["abort_reason"] for o in runs if o["abort_reason"]})
         dcc_mm = [o["dcc_final_m"] * 1000 if o["dcc_final_m"] is not None else None for o in runs]
+        slips = " / ".join(
+            _fmt(_max([_phase(o, "slip_by_phase_m", p, 1000.0) for o in runs])) for p in ("pivot", "aligned", "release")
+        )
+        mus = " / ".join(
+            _fmt(_max([_phase(o, "mu_max_by_phase", p) for o in runs])) for p in ("pivot", "aligned", "release")
+        )
+        gaps = [o.get("gap_at_free_flight_m") for o in runs]
+        gap_min = _max([-g for g in gaps if g is not None])
         lines.append(
-            f"| {name} | {rng}, {mu}: {expect} | {_count(runs, 'aligned')} | {_count(runs, 'slipped')}"
-            f" | {_count(runs, 'slip_detected')} | {_count(runs, 'aborted')} ({', '.join(reasons) or '-'})"
-            f" | {_count(runs, 'crashed')} | {_fmt(_mean([o['mu_max'] for o in runs]))}"
+            f"| {name} | {rng}, {mu}: {expect} | {_count(runs, 'aligned_truth')} | {_count(runs, 'aligned')}"
+            f" | {_fmt(_mean([o.get('pivot_s') for o in runs]))} | {_count(runs, 'slipped')} | {slips} | {mus}"
+            f" | {_count(runs, 'aborted')} ({', '.join(reasons) or '-'}) | {_count(runs, 'crashed')}"
             f" | {_fmt(_mean([o['delta'] for o in runs]))} | {_fmt(_mean(dcc_mm))}"
-            f" | {_fmt(_mean([o['time_to_aligned_s'] for o in runs]))} |"
+            f" | {_fmt(None if gap_min is None else -1000 * gap_min)} |"
         )
     lines += ["", "## Reading", "", *_reading(results)]
     lines += [
@@ -173,23 +221,30 @@ def _write(results: dict, path: Path, seeds: int) -> None:
     ]
     lines += [
         "",
-        "Means over the seeds that produced a value. `slipped`: a touching foot slid 5 mm or more "
-        "(ground truth, cumulative); `mu_max`: the largest tangential/normal ratio of the total contact force "
-        "while its normal part exceeds 1 N; `delta`: ground truth over CONTACT and ALIGNED.",
+        "Means over the seeds that produced a value, maxima where the column says so. Phases come from ground "
+        "truth: `impact` (0.1 s after each touchdown), `pivot` (first touch to three feet loaded, 0.5 N), "
+        "`aligned` (then until the release starts), `release` (until the daemon reports the push over). "
+        "`aligned (truth)`: three feet loaded for 1 s without a break. `slipped`: a touching foot's contact "
+        "point moved 5 mm or more along the surface while pivoting or aligned; `mu`: the largest "
+        "tangential/normal ratio of the total contact force while its normal part exceeds 1 N; `delta`: "
+        "ground truth over CONTACT and ALIGNED; `gap at FREE_FLIGHT`: the tip-circle centre's distance from "
+        "the surface when the daemon reported FREE_FLIGHT after a release or abort.",
         "",
         "Per run:",
         "",
-        "| scenario | seed | surface tilt deg | aligned | slipped | slip max mm | abort | crashed "
-        "| mu_max | delta | impact m/s | rt factor |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| scenario | seed | surface tilt deg | aligned (truth) | pivot s | slipped | slip mm pivot / aligned"
+        " / release | abort | crashed | mu_max | delta | impact m/s | penetration mm | rt factor |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, runs in results.items():
         for o in runs:
+            slips = " / ".join(_fmt(_phase(o, "slip_by_phase_m", p, 1000.0)) for p in ("pivot", "aligned", "release"))
+            pen = o.get("max_penetration_m")
             lines.append(
-                f"| {name} | {o['seed']} | {_fmt(o['surface_tilt_deg'])} | {_fmt(o['aligned'])} | {_fmt(o['slipped'])}"
-                f" | {_fmt(1000 * o['slip_max_m'])} | {o['abort_reason'] or '-'} | {_fmt(o['crashed'])}"
-                f" | {_fmt(o['mu_max'])} | {_fmt(o['delta'])} | {_fmt(o['impact_speed_m_s'])}"
-                f" | {_fmt(o['realtime_factor'])} |"
+                f"| {name} | {o['seed']} | {_fmt(o['surface_tilt_deg'])} | {_fmt(o['aligned_truth'])}"
+                f" | {_fmt(o.get('pivot_s'))} | {_fmt(o['slipped'])} | {slips} | {o['abort_reason'] or '-'}"
+                f" | {_fmt(o['crashed'])} | {_fmt(o['mu_max'])} | {_fmt(o['delta'])} | {_fmt(o['impact_speed_m_s'])}"
+                f" | {_fmt(None if pen is None else 1000 * pen)} | {_fmt(o['realtime_factor'])} |"
             )
     lines += [
         "",

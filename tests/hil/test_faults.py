@@ -92,8 +92,8 @@ def _run(tmp_path, spec):
     assert o["tlogs"] and all(t["ok"] for t in o["tlogs"]), o["tlogs"]
     assert sum(t["messages"] for t in o["tlogs"]) > 5000
     # Every FREE_FLIGHT after a release or an abort: no foot touching, backed off (ground truth).
-    for e in o["exits"]:
-        assert e["feet_touching"] == 0 and e["gap_m"] >= BACKOFF_FRACTION * o["backoff_m"], e
+    for e in o["exits"]:  # (no gap without a surface)
+        assert e["feet_touching"] == 0 and (e["gap_m"] is None or e["gap_m"] >= BACKOFF_FRACTION * o["backoff_m"]), e
     return o, log
 
 
