@@ -1,8 +1,13 @@
 """Wrench-space priorities for saturated allocation (DESIGN §4).
 
-Highest first: (1) force along the EE axis and the force that supports
-gravity, (2) torques about the passive axes x_E, y_E, (3) the remaining
-lateral force, (4) torque about z_E (yaw).  They are realised as weights
+Highest first: (1) force along the EE axis (which, for a level top-mounted
+EE, is the force that supports gravity), (2) torques about the passive axes
+x_E, y_E together with the part of gravity support across the EE axis,
+(3) the remaining lateral force, (4) torque about z_E (yaw).  DESIGN §4 puts
+all of gravity support in (1); with the cross-axis part there, a vehicle
+tilted 15-20 deg after an abort spent its rotors on holding its weight
+sideways, could not turn back, and capsized (SITL, paper-fref10 seed 5):
+attitude is what gives the weight support back.  They are realised as weights
 on the wrench error expressed in a basis built from the EE frame and the
 gravity direction; each level weighs ``LEVEL_RATIO`` times the next, so a
 lower level yields first (weighted least squares in the manner of
@@ -17,9 +22,9 @@ import numpy as np
 
 LEVEL_RATIO = 30.0
 WEIGHTS = (LEVEL_RATIO**3, LEVEL_RATIO**2, LEVEL_RATIO, 1.0)
-# Gravity support gets full level-1 weight once the lateral part of "up"
-# (w.r.t. the EE axis) exceeds this; below it the weight fades to level 3,
-# so the basis has no discontinuity when up is parallel to the axis.
+# Gravity support across the EE axis gets full level-2 weight once the lateral
+# part of "up" (w.r.t. the EE axis) exceeds this; below it the weight fades to
+# level 3, so the basis has no discontinuity when up is parallel to the axis.
 _GRAVITY_BLEND_SIN = math.sin(math.radians(10.0))
 
 
@@ -39,7 +44,7 @@ def weighted_basis(R_B_E: np.ndarray, up_B: np.ndarray) -> np.ndarray:
         e3 = (ay * e2[2] - az * e2[1], az * e2[0] - ax * e2[2], ax * e2[1] - ay * e2[0])
     else:
         e2, e3 = (xx, xy, xz), (yx, yy, yz)
-    k2 = w3 + (w1 - w3) * min(1.0, s / _GRAVITY_BLEND_SIN)
+    k2 = w3 + (w2 - w3) * min(1.0, s / _GRAVITY_BLEND_SIN)
     z = 0.0
     return np.array(
         (

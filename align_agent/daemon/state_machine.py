@@ -15,14 +15,17 @@ phases, so that FREE_FLIGHT always starts clear of the surface:
    axes released while a foot touches; aborting re-engages attitude control
    at once (within ``sequence.release_axes_time``), holding the attitude the
    vehicle has, because a vehicle that tips must be caught, not blended back.
-2. ``retreat``: attitude held as it is (restoring the pre-push attitude with
-   the feet still on a tilted surface drags the tip sideways), position
-   control along the EE axis restored over ``sequence.restore_time`` towards
-   the point ``sequence.backoff`` back along -a from where the exit started.
-3. ``restore``: once no foot has touched for ``sequence.contact_lost_time``
-   and the vehicle has retreated at least ``BACKOFF_FRACTION`` of the
-   backoff, the attitude turns back to the free-flight one over
-   ``sequence.restore_time``; then FREE_FLIGHT holds the backed-off pose.
+2. ``retreat``: attitude held as it is while a foot touches (restoring the
+   pre-push attitude with the feet still on a tilted surface drags the tip
+   sideways), position control along the EE axis restored over
+   ``sequence.restore_time`` towards the point ``sequence.backoff`` back
+   along -a from where the exit started.
+3. ``restore``: once no foot has touched for ``sequence.contact_lost_time``,
+   the attitude turns back to the free-flight one (over
+   ``sequence.restore_time`` when releasing, ``sequence.release_axes_time``
+   when aborting) while the retreat goes on; FREE_FLIGHT, holding the
+   backed-off pose, follows once the vehicle has also retreated at least
+   ``BACKOFF_FRACTION`` of the backoff.
 
 A release that has not cleared the surface within ``sequence.release_timeout``
 becomes an abort (``release-stuck``); an abort that has not cleared it within
@@ -78,7 +81,10 @@ PUSHING = (S.APPROACH, S.CONTACT, S.ALIGNED)  # force applied, feet may touch
 EXITS = (S.RELEASING, S.ABORTING)
 FREE = (S.BOOT, S.IDLE, S.FREE_FLIGHT, S.FAULT)
 
-BACKOFF_FRACTION = 0.8  # of sequence.backoff along -a before an exit may end
+BACKOFF_FRACTION = 0.8  # of sequence.backoff: the tip's distance from the surface an exit must leave
+# The machine measures the retreat along -a (the normal may be unknown), so it asks for more:
+# with the EE axis up to 27 deg off the normal, 0.9 along -a is still 0.8 along the normal.
+RETREAT_FRACTION = 0.9
 
 
 class RequestKind(Enum):
@@ -542,15 +548,16 @@ class Machine:
         elif self.hold > 0 and self.t_aligned is not None and t - self.t_aligned >= self.hold:
             self._start_release(out, inp, "hold-complete", "hold time elapsed")
 
-    def _clear(self, inp: Inputs) -> bool:
-        """Clear of the surface: retreated far enough and no foot touching for a while
-        (with stale foot data, by the retreat alone: it is all there is)."""
-        q = self.cfg.sequence
-        if self.retreated(inp.state) < BACKOFF_FRACTION * q.backoff:
-            return False
+    def _feet_off(self, inp: Inputs) -> bool:
+        """No foot has touched for ``contact_lost_time`` (with stale foot data: assumed,
+        the retreat distance then decides alone)."""
         if not inp.feet_ok:
             return True
-        return inp.ind.n_contact == 0 and inp.t - self.t_last_touch >= q.contact_lost_time
+        return inp.ind.n_contact == 0 and inp.t - self.t_last_touch >= self.cfg.sequence.contact_lost_time
+
+    def _clear(self, inp: Inputs) -> bool:
+        """Clear of the surface: the feet are off and the vehicle has retreated far enough."""
+        return self.retreated(inp.state) >= RETREAT_FRACTION * self.cfg.sequence.backoff and self._feet_off(inp)
 
     def _in_exit(self, out: Output, inp: Inputs) -> None:
         t, q = inp.t, self.cfg.sequence
@@ -578,11 +585,14 @@ class Machine:
                 p = self.exit_p0 - q.backoff * self.exit_a_W
                 self.ref = MotionReference(p_W=p, R_W_B=self.R_hold)
         elif self.exit_phase == "retreat":
-            if clear:
+            # The attitude is restored as soon as the feet are off: holding a tilt the
+            # surface imposed costs lateral thrust the vehicle may not have (measured: a
+            # 15-deg tilt held in free air saturated the rotors and the vehicle capsized).
+            if self._feet_off(inp):
                 self.exit_phase = "restore"
                 self.restore_s = 0.0
-        elif self.exit_phase == "restore" and not clear:
-            # Touched again (or pushed back): hold the attitude as it is until clear.
+        elif self.exit_phase == "restore" and not self._feet_off(inp):
+            # Touched again: hold the attitude as it is until the feet are off.
             self.exit_phase = "retreat"
             self.R_hold = np.array(self.ref.R_W_B)
 
@@ -682,7 +692,8 @@ class Machine:
             if self.exit_phase in ("retreat", "restore"):
                 self.s_lin = _ramp(self.s_lin, 0.0, restore, dt)
             if self.exit_phase == "restore" and self.R_free is not None:
-                self.restore_s = min(1.0, self.restore_s + restore * dt)
+                # An abort turns back fast (within release_axes_time), a release gently.
+                self.restore_s = min(1.0, self.restore_s + (axes if aborting else restore) * dt)
                 R = _blend_rotation(self.R_hold, self.R_free, self.restore_s)
                 self.ref = MotionReference(p_W=self.ref.p_W, R_W_B=R)
             elif self.exit_phase == "restore":
