@@ -140,11 +140,19 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario
 
 
 def write_daemon_config(
-    scn: Scenario, path: Path, links: dict, log_dir: str | None = None, params_file: str | None = None
+    scn: Scenario,
+    path: Path,
+    links: dict,
+    log_dir: str | None = None,
+    params_file: str | None = None,
+    extra: dict | None = None,
 ) -> Path:
     """The daemon config for this scenario with its links pointed at the harness (and, when
-    given, the parameter file the daemon verifies the flight controller against)."""
+    given, the parameter file the daemon verifies the flight controller against, and
+    ``extra`` merged over it)."""
     raw = deep_merge(scn.config_raw, {"links": links})
+    if extra:
+        raw = deep_merge(raw, extra)
     if params_file is not None:
         raw = deep_merge(raw, {"firmware": {"params_file": params_file}})
     if log_dir is not None:

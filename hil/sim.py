@@ -46,6 +46,7 @@ DAEMON_STATES = {
 
 
 _NAN9 = [math.nan] * 9
+LOCKSTEP_STALE_S = 1.0  # s: staleness limits written for the daemon in lockstep runs
 
 
 @dataclass
@@ -146,7 +147,16 @@ class Harness:
     def write_daemon_config(self, path: Path, log_dir: str | None = None) -> Path:
         ep = self.endpoints()
         links = {"fc": ep.daemon_url, "feet_port": ep.feet_pty, "feet_baud": self.cfg.links.feet_baud}
-        return write_daemon_config(self.scn, Path(path), links, log_dir, params_file=str(self.params_file))
+        extra = None
+        if not self.realtime:
+            # Lockstep: the daemon's staleness limits run on its wall clock, which in lockstep
+            # measures how the two processes were scheduled, not the links (a loaded CI core
+            # stalled a foot frame past 50 ms and aborted pushes with feet-stale).  Real-time
+            # runs, where staleness means something (the fault tests), keep the configured ones.
+            c = self.cfg
+            links["fc_stale_after"] = max(c.links.fc_stale_after, LOCKSTEP_STALE_S)
+            extra = {"feet": {"stale_after": max(c.feet.stale_after, LOCKSTEP_STALE_S)}}
+        return write_daemon_config(self.scn, Path(path), links, log_dir, params_file=str(self.params_file), extra=extra)
 
     # ------------------------------------------------------------------ loop
     def service(self, timeout: float = 0.0) -> None:
