@@ -190,8 +190,8 @@ class DaemonUnderFuzz:
         d.tlog.close()
         status = d.status()
         d.fc.close()
-        if d.feet is not None:
-            d.feet.close()
+        if d.feet_in.port is not None:
+            d.feet_in.port.close()
         self.feet.close()
         self.tx.close()
         return status

@@ -159,3 +159,74 @@ class FeetPort:
 
     def close(self) -> None:
         self.ser.close()
+
+
+class FeetInput:
+    """The foot sensors as the daemon sees them: the port (reopened once a second after a
+    failure), the parser, calibration, and the newest sample with its monotonic time.
+
+    ``read`` takes whatever the port has; ``ok(now)`` says whether the data can be
+    used (port open, tared, no sensor fault, not older than ``stale_after`` s).
+    """
+
+    def __init__(self, cfg, register, unregister, log):
+        fc = cfg.feet
+        self.port_name, self.baud = cfg.links.feet_port, cfg.links.feet_baud
+        self.stale_after = fc.stale_after
+        self._register, self._unregister, self._log = register, unregister, log
+        self.parser = FootFrameParser()
+        self.calib = FootCalibration(fc.gain_n_per_count, fc.tare_samples, fc.tare_max_spread_n)
+        self.calib.start_tare()  # the first tare at start-up, so forces read sensibly at once
+        self.port: FeetPort | None = None
+        self.last = float("-inf")  # monotonic time of the last good frame
+        self.raw = (0, 0, 0)
+        self.status = 0
+        self.retry_at = 0.0
+        self.open()
+
+    def open(self) -> None:
+        try:
+            self.port = FeetPort(self.port_name, self.baud)
+            self._register(self.port.fileno())
+            self._log.info("foot sensors on %s", self.port_name)
+        except Exception as e:  # a missing adapter is a state, not a crash
+            self.port = None
+            self._log.warning("cannot open foot sensors %s: %s", self.port_name, e)
+
+    def close(self, why: str) -> None:
+        if self.port is not None:
+            try:
+                self._unregister(self.port.fileno())
+            except Exception:
+                pass
+            self.port.close()
+            self.port = None
+            self._log.warning("foot sensor link lost: %s", why)
+
+    def maybe_reopen(self, now: float) -> None:
+        if self.port is None and now >= self.retry_at:
+            self.retry_at = now + 1.0
+            self.open()
+
+    def read(self, now: float) -> str:
+        """Take the port's bytes; returns why a tare was implausible ("" if none was)."""
+        try:
+            data = self.port.read()
+        except Exception as e:
+            self.close(str(e))
+            return ""
+        for fr in self.parser.feed(data):
+            self.calib.add(fr)
+            self.raw, self.status = fr.raw, fr.status
+            self.last = now
+        failure, self.calib.failure = self.calib.failure, ""
+        return failure
+
+    def ok(self, now: float) -> bool:
+        return (
+            self.port is not None and self.calib.calibrated and self.status == 0 and now - self.last <= self.stale_after
+        )
+
+    def forces(self) -> list[float]:
+        """N per foot from the newest sample."""
+        return self.calib.forces(self.raw)

@@ -24,7 +24,7 @@ from ..config.model import Config
 from ..control.core import ControlCore
 from ..wire import SEV_ERROR, SEV_INFO, SEV_WARNING, TEMPORARILY_REJECTED, S
 from .commands import CommandGate
-from .feet_link import FeetPort, FootCalibration, FootFrameParser
+from .feet_link import FeetInput
 from .health import RunMarker, SkipReport
 from .mavlink_io import COMPONENT, FC_COMPONENT, M, StateDecoder, fc_mode, link_fd, open_link
 from .notify import Notifier
@@ -63,20 +63,16 @@ class Daemon:
         self.telemetry = Telemetry(self.links, self.tlog, self.sysid)
         self.commands = CommandGate(cfg, self.sysid, self.log_dir)
         self.decoder = StateDecoder()
-        self.parser = FootFrameParser()
-        fc = cfg.feet
-        self.calib = FootCalibration(fc.gain_n_per_count, fc.tare_samples, fc.tare_max_spread_n)
-        self.calib.start_tare()  # the first tare at start-up, so forces read sensibly at once
-        self.feet: FeetPort | None = None
-        self.feet_last = -math.inf  # monotonic time of the last good frame
-        self.feet_raw = (0, 0, 0)
-        self.feet_status = 0
-        self.feet_retry = 0.0
         self.sel = selectors.DefaultSelector()
         self.sel.register(link_fd(self.fc), selectors.EVENT_READ, self.fc)
         if self.gcs is not None:
             self.sel.register(link_fd(self.gcs), selectors.EVENT_READ, self.gcs)
-        self._open_feet()
+        self.feet_in = FeetInput(
+            cfg,
+            lambda fd: self.sel.register(fd, selectors.EVENT_READ, "feet"),
+            self.sel.unregister,
+            log,
+        )
         self.armed = self.offboard = False
         self.state_last = -math.inf  # monotonic time of the last state sample
         self.last_state = None
@@ -105,25 +101,6 @@ class Daemon:
         self.marker.write("BOOT", time.time())
 
     # -------------------------------------------------------------- set-up
-    def _open_feet(self) -> None:
-        try:
-            self.feet = FeetPort(self.cfg.links.feet_port, self.cfg.links.feet_baud)
-            self.sel.register(self.feet.fileno(), selectors.EVENT_READ, "feet")
-            log.info("foot sensors on %s", self.cfg.links.feet_port)
-        except Exception as e:  # a missing adapter is a state, not a crash
-            self.feet = None
-            log.warning("cannot open foot sensors %s: %s", self.cfg.links.feet_port, e)
-
-    def _close_feet(self, why: str) -> None:
-        if self.feet is not None:
-            try:
-                self.sel.unregister(self.feet.fileno())
-            except Exception:
-                pass
-            self.feet.close()
-            self.feet = None
-            log.warning("foot sensor link lost: %s", why)
-
     # ---------------------------------------------------------------- run
     def run(self) -> int:
         signal.signal(signal.SIGTERM, self._on_signal)
@@ -179,24 +156,17 @@ class Daemon:
 
     # -------------------------------------------------------------- inputs
     def _read_feet(self) -> None:
-        try:
-            data = self.feet.read()
-        except Exception as e:
-            self._close_feet(str(e))
+        failure = self.feet_in.read(time.monotonic())
+        if not failure:
             return
-        for fr in self.parser.feed(data):
-            self.calib.add(fr)
-            self.feet_raw, self.feet_status = fr.raw, fr.status
-            self.feet_last = time.monotonic()
-        if self.calib.failure:
-            self.tare_failed, self.calib.failure = self.calib.failure, ""
-            if not self.calib.calibrated:
-                # Never calibrated (the start-up tare): without offsets nothing can fly an
-                # interaction, so try again rather than wait in BOOT for ever.
-                if self.commands.log_limit.allow(time.monotonic()):
-                    log.warning("start-up tare implausible (%s); taring again", self.tare_failed)
-                self.tare_failed = ""
-                self.calib.start_tare()
+        if self.feet_in.calib.calibrated:
+            self.tare_failed = failure  # the machine decides (HANDOVER back to FREE_FLIGHT)
+            return
+        # Never calibrated (the start-up tare): without offsets nothing can fly an
+        # interaction, so try again rather than wait in BOOT for ever.
+        if self.commands.log_limit.allow(time.monotonic()):
+            log.warning("start-up tare implausible (%s); taring again", failure)
+        self.feet_in.calib.start_tare()
 
     def _read_mavlink(self, conn, latest):
         for _ in range(1000):  # bounded: a flood cannot starve the loop
@@ -232,14 +202,6 @@ class Daemon:
         return latest
 
     # --------------------------------------------------------------- cycle
-    def _feet_ok(self, now: float) -> bool:
-        return (
-            self.feet is not None
-            and self.calib.calibrated
-            and self.feet_status == 0
-            and now - self.feet_last <= self.cfg.feet.stale_after
-        )
-
     def _cycle(self, time_usec: int, st) -> None:
         now = time.monotonic()
         skipped, self._missed_prev = self.missed - self._missed_prev, self.missed  # received, not controlled on
@@ -250,7 +212,7 @@ class Daemon:
         self.state_last = now
         self.last_state = (time_usec, st)
         core = self.core
-        feet_n = np.array(self.calib.forces(self.feet_raw))
+        feet_n = np.array(self.feet_in.forces())
         ind = core.sense(st, feet_n)
         inp = Inputs(
             t=st.t,
@@ -259,7 +221,7 @@ class Daemon:
             fc_ok=True,
             armed=self.armed,
             offboard=self.offboard,
-            feet_ok=self._feet_ok(now),
+            feet_ok=self.feet_in.ok(now),
             saturated=bool(core.last is not None and core.last.saturated),
             request=self.commands.request,
             sigterm=self.sigterm,
@@ -324,7 +286,7 @@ class Daemon:
             fc_why="fc-state-invalid" if self.state_rejected_last > self.state_last else "fc-stale",
             armed=self.armed,
             offboard=self.offboard,
-            feet_ok=self._feet_ok(time.monotonic()),
+            feet_ok=self.feet_in.ok(time.monotonic()),
             request=self.commands.request,
             sigterm=self.sigterm,
         )
@@ -341,7 +303,7 @@ class Daemon:
             self.tlog.sync()  # state changes reach the disk
             self.marker.write(self.sm.state.name, time.time())
         if out.tare:
-            self.calib.start_tare()
+            self.feet_in.calib.start_tare()
         if out.bias == "start":
             self.core.observer.start_bias()
         elif out.bias == "freeze":
@@ -420,12 +382,10 @@ class Daemon:
                 0,
                 0,
             )
-        if self.feet is None and now >= self.feet_retry:
-            self.feet_retry = now + 1.0
-            self._open_feet()
+        self.feet_in.maybe_reopen(now)
 
     def _skip_counters(self) -> dict:
-        feet = self.parser
+        feet = self.feet_in.parser
         return {
             "bad MAVLink frames (fc)": self.bad_mavlink["fc"],
             "bad MAVLink frames (gcs)": self.bad_mavlink["gcs"],
@@ -452,7 +412,7 @@ class Daemon:
             "state": self.sm.state.name,
             "cycles": self.cycles,
             "missed": self.missed,
-            "feet": self.parser.counters(),
+            "feet": self.feet_in.parser.counters(),
             "bad_state": self.decoder.bad,
             "state_lost": self.state_lost,
             "bad_commands": self.commands.ignored,
