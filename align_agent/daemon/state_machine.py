@@ -622,7 +622,9 @@ class Machine:
             reason = "slip"
             if self.push is not None:
                 self.push.slips += 1
-        elif (released or st == S.RELEASING) and ind.tilt > self.tilt_limit:
+        elif released and ind.tilt > self.tilt_limit:
+            # (not once the feet are off and attitude control is back: restoring the
+            # free-flight attitude during a release turns a away from the surface normal)
             reason = "tilt"
         elif released and self._release_rate(inp.state) > self.rate_limit:
             reason = "tilt-rate"

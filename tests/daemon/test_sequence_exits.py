@@ -379,3 +379,14 @@ def test_contact_lateral_reference_mode(cfg, mode, follows):
     d.p = d.p + np.array([0.02, -0.01, 0.0])
     out = d.step()
     np.testing.assert_allclose(out.cmd.ref.p_W, d.p if follows else held)
+
+
+def test_tilt_during_the_restore_of_a_release_is_not_an_abort(cfg):
+    # Feet off, attitude control back: restoring the free-flight attitude turns the EE axis
+    # away from a tilted surface's normal; that is not the vehicle tipping on its feet.
+    d = Drive(cfg)
+    d.to_aligned()
+    _release_then(d, seconds=cfg.force.target / cfg.force.ramp + 0.05)
+    d.contact(0, tilt=math.radians(12))
+    d.run(0.5)
+    assert d.state in (S.RELEASING, S.FREE_FLIGHT) and d.m.reason == "release"
