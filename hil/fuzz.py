@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 from pymavlink.generator.mavcrc import x25crc
 
+from align_agent.wire import COMPONENT, Cmd
+
 from .feet_mcu import _BODY as _FOOT_BODY
 from .feet_mcu import crc16_ccitt_false, encode_frame
 from .links import mavlink2
@@ -83,9 +85,9 @@ _FLOATS = (0.0, 1.0, -1.0, 0.5, 20.0, 1e9, -1e9, 3e38, math.nan, math.inf, -math
 def _command(rng: np.random.Generator) -> bytes:
     """A COMMAND_LONG addressed to the daemon: an ALIGN_* or any id, odd parameters."""
     mav = mavlink2.MAVLink(None, int(rng.choice([255, 255, 77])), 190)
-    cmd = int(rng.choice([31010, 31011, 31012, 31013, 31014, int(rng.integers(65536))]))
+    cmd = int(rng.choice([*map(int, Cmd), int(rng.integers(65536))]))
     p = [float(rng.choice(_FLOATS)) if rng.random() < 0.5 else float(rng.normal(0, 10)) for _ in range(7)]
-    return mav.command_long_encode(1, 191, cmd, int(rng.integers(256)), *p).pack(mav)
+    return mav.command_long_encode(1, COMPONENT, cmd, int(rng.integers(256)), *p).pack(mav)
 
 
 def random_mavlink_input(rng: np.random.Generator, t_us: int = 0) -> bytes:
