@@ -20,11 +20,13 @@ from .observer import MomentumObserver, ee_force_on_surface
 from .state import MotionReference, VehicleState
 
 
-def level_axis(R_W_B: np.ndarray, a_B: np.ndarray) -> np.ndarray:
+def level_axis(R_W_B: np.ndarray, a_B) -> tuple[float, float, float]:
     """``a_B`` in W at the attitude with roll and pitch removed (same heading)."""
-    yaw = math.atan2(R_W_B[1, 0], R_W_B[0, 0])
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array((c * a_B[0] - s * a_B[1], s * a_B[0] + c * a_B[1], a_B[2]))
+    r0, r1 = R_W_B[0, 0], R_W_B[1, 0]
+    h = math.hypot(r0, r1)
+    c, s = (r0 / h, r1 / h) if h > 1e-12 else (1.0, 0.0)
+    a0, a1, a2 = a_B
+    return (c * a0 - s * a1, s * a0 + c * a1, a2)
 
 
 @dataclass
@@ -85,6 +87,11 @@ class ControlCore:
         # EE axis in W that tilt is measured from while the surface normal is unknown
         # (set at ENABLE to the axis the approach keeps; None: the axis at level attitude).
         self.tilt_axis_W: np.ndarray | None = None
+        self._a = tuple(self.a_B.tolist())
+
+    @property
+    def _tilt_ref(self) -> tuple[float, float, float]:
+        return tuple(self.tilt_axis_W.tolist())
 
     def new_push(self) -> None:
         """A push starts: the surface may be another one (normal, slip, delta forgotten)."""
@@ -119,8 +126,9 @@ class ControlCore:
             proxy = n_W
         else:
             ind.beta = ind.dcc = math.nan
-            ref = self.tilt_axis_W if self.tilt_axis_W is not None else level_axis(R, self.a_B)
-            ind.tilt = math.acos(max(-1.0, min(1.0, float(axis_W @ ref))))
+            x, y, z = axis_W.tolist()
+            rx, ry, rz = self._tilt_ref if self.tilt_axis_W is not None else level_axis(R, self._a)
+            ind.tilt = math.acos(max(-1.0, min(1.0, x * rx + y * ry + z * rz)))
             proxy = -axis_W
         if n:
             ind.slipped = self.slip.update(state.p_W, R, self.r_feet_B, touching, proxy)

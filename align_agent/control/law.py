@@ -89,10 +89,14 @@ class MotionController:
             np.clip(self.integral + step, -self.i_limit, self.i_limit, out=self.integral)
         w = -self.Kp * e_p - self.Dv * e_v
         if horizontal_scale < 1.0:
-            up = state.R_W_B[2, :]  # W's vertical in B
-            i = self.integral
-            vert = float(i @ up) * up
-            w[:3] -= vert + horizontal_scale * (i - vert)
+            # Python floats: three components are too few for numpy to pay off (per cycle).
+            ux, uy, uz = state.R_W_B[2].tolist()  # W's vertical in B
+            ix, iy, iz = self.integral.tolist()
+            v = ix * ux + iy * uy + iz * uz
+            k = horizontal_scale
+            w[0] -= v * ux + k * (ix - v * ux)
+            w[1] -= v * uy + k * (iy - v * uy)
+            w[2] -= v * uz + k * (iz - v * uz)
         else:
             w[:3] -= self.integral
         if ref.moving:  # feed-forward M dv_ref
