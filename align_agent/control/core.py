@@ -63,6 +63,25 @@ class Indicators:
 
 
 class ControlCore:
+    """The control core's contract: once per state sample, ``sense`` then ``act``.
+
+    1. ``sense(state, feet_n)``: ``state`` is a :class:`VehicleState` (s, m, m/s in B,
+       R_W_B, rad/s in B) and ``feet_n`` the three foot forces (N).  It advances the
+       momentum observer with the wrench applied since the previous sample and returns
+       :class:`Indicators` (``f_est`` N along a, ``n_contact``, ``beta``/``tilt``/``dcc``
+       in rad and m, slip, ``observer_valid``).
+    2. The caller (the state machine) chooses a :class:`Command` from them.
+    3. ``act(state, cmd)`` with the *same* sample: hybrid law, then allocation.  It
+       returns the :class:`AllocationResult` (thrusts N, normalised commands, tilts)
+       and remembers the achieved wrench for the next ``sense``.
+
+    Calling ``act`` without ``sense`` for that sample is allowed (the bias terms are
+    then recomputed) but the observer will not have seen the sample.  Between pushes
+    the daemon calls ``new_push`` (surface forgotten) and sets ``tilt_axis_W`` (the EE
+    axis in W that tilt is measured from while the surface normal is unknown).  No
+    clock, no I/O: time enters as ``state.t``.
+    """
+
     def __init__(self, cfg: Config, model: VehicleModel | None = None):
         self.cfg = cfg
         self.model = m = model or build(cfg)
