@@ -14,6 +14,7 @@ over the run.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import subprocess
@@ -29,7 +30,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from bench_e2e import _proc_stats as _proc  # noqa: E402  (this directory is on sys.path)
 
 from hil.run import Mission  # noqa: E402
-from hil.scenario import load_scenario  # noqa: E402
+from hil.scenario import load_scenario, parse_mission  # noqa: E402
 from hil.sim import DAEMON_STATES, Harness  # noqa: E402
 from hil.truth import TruthLog  # noqa: E402
 
@@ -63,7 +64,7 @@ def main(argv=None) -> int:
     seconds = args.minutes * 60.0
     work = Path(tempfile.mkdtemp(prefix="soak-"))
     scn = load_scenario(args.scenario)
-    scn.raw["duration"] = seconds + 10.0
+    scn = dataclasses.replace(scn, duration=seconds + 10.0)
     h = Harness(scn, realtime=True, out_dir=work)
     h.truth = TruthLog(max_rows=1 << 17)  # the newest ~4 min only: a soak must not grow itself
     log_dir = work / "daemon"
@@ -73,7 +74,7 @@ def main(argv=None) -> int:
         stdout=open(work / "daemon.stderr", "w"),
         stderr=subprocess.STDOUT,
     )
-    mission = Mission(_mission(int(seconds / 4) + 10), h)  # more cycles than fit (one takes about 7.7 s)
+    mission = Mission(parse_mission(_mission(int(seconds / 4) + 10)), h)  # more cycles than fit (one takes about 7.7 s)
     h.measure_latency()
     samples = []
     mark = {"wall": time.monotonic(), "ticks": 0, "sp": 0, "cpu": 0.0, "aligned": 0}

@@ -39,7 +39,7 @@ def _serve(args) -> int:
         **ep.as_dict(),
         "out_dir": str(out),
         "scenario": scn.name,
-        "seed": int(scn.raw["seed"]),
+        "seed": scn.seed,
         "transport": args.transport,
         "realtime": bool(args.realtime),
     }
@@ -84,7 +84,7 @@ def _run(args) -> int:
 def _list(args) -> int:
     for name in builtin_names():
         scn = load_scenario(name)
-        print(f"{name:14s} {scn.raw['description']}")
+        print(f"{name:14s} {scn.description}")
     return 0
 
 

@@ -20,6 +20,7 @@ on the simulation clock, and only in real time do the two agree.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -53,7 +54,8 @@ CMD = {
 
 
 class Mission:
-    def __init__(self, steps: list[dict], harness: Harness, key: bytes | None = None):
+    def __init__(self, steps, harness: Harness, key: bytes | None = None):
+        """``steps``: :class:`hil.scenario.MissionStep` s."""
         self.steps = list(steps)
         self.h = harness
         self.i = 0
@@ -75,23 +77,23 @@ class Mission:
             step = self.steps[self.i]
             if self.t_step is None:
                 self.t_step = rel
-            kind = step["do"]
-            if "at" in step and rel < float(step["at"]):
+            kind = step.do
+            if step.at is not None and rel < step.at:
                 return
             if kind == "wait_state":
-                want = DAEMON_STATES[step["state"]]
+                want = DAEMON_STATES[step.state]
                 if h.daemon_state == want:
-                    self._next(f"{rel:8.3f} reached {step['state']}")
+                    self._next(f"{rel:8.3f} reached {step.state}")
                     continue
-                if rel - self.t_step > float(step.get("timeout", 30.0)):
-                    self.failures.append(f"{step['state']} not reached within {step.get('timeout', 30.0)} s")
-                    self._next(f"{rel:8.3f} timeout waiting for {step['state']}")
+                if rel - self.t_step > step.timeout:
+                    self.failures.append(f"{step.state} not reached within {step.timeout} s")
+                    self._next(f"{rel:8.3f} timeout waiting for {step.state}")
                     continue
                 return
             if kind == "hold":
-                if rel - self.t_step < float(step["duration"]):
+                if rel - self.t_step < step.duration:
                     return
-                self._next(f"{rel:8.3f} held {step['duration']} s")
+                self._next(f"{rel:8.3f} held {step.duration} s")
                 continue
             self._command(kind, step)
             self._next(f"{rel:8.3f} {kind}")
@@ -102,7 +104,7 @@ class Mission:
         self.i += 1
         self.t_step = None
 
-    def _command(self, kind: str, step: dict) -> None:
+    def _command(self, kind: str, step) -> None:
         comp, cmd = CMD[kind]
         p = [0.0] * 7
         if kind == "arm":
@@ -112,7 +114,7 @@ class Mission:
         elif kind == "enable":
             p[0] = 1.0
         elif kind == "push":
-            p[0], p[1], p[2] = float(step.get("force", 0.0)), float(step.get("ramp", 0.0)), float(step.get("hold", 0.0))
+            p[0], p[1], p[2] = step.force, step.ramp, step.hold
         self.gcs.command(self.h, comp, cmd, p)
 
 
@@ -249,7 +251,7 @@ def run(
     faults = list(faults or [])
     scn = load_scenario(scenario, seed)
     if any(f.name == "no-surface" for f in faults):
-        scn.raw["surface"]["present"] = False
+        scn = dataclasses.replace(scn, surface=dataclasses.replace(scn.surface, present=False))
     realtime = realtime or bool(faults)
     out_dir.mkdir(parents=True, exist_ok=True)
     h = Harness(scn, realtime=realtime, out_dir=out_dir)
@@ -269,8 +271,8 @@ def run(
         out_dir / "daemon.stderr",
     )
     dproc.start()
-    mission = Mission(scn.raw["mission"], h, key)
-    injector = Injector(faults, dproc, int(scn.raw["seed"]), key, mission.gcs) if faults else None
+    mission = Mission(scn.mission, h, key)
+    injector = Injector(faults, dproc, scn.seed, key, mission.gcs) if faults else None
     wall0 = time.monotonic()
     last_print = [0.0]
 
@@ -282,14 +284,14 @@ def run(
         if progress and time.monotonic() - last_print[0] > 0.5:
             last_print[0] = time.monotonic()
             name = STATE_NAMES.get(hh.daemon_state, "?")
-            progress(f"\r{scn.name} seed {scn.raw['seed']}: t = {hh.t:6.2f} s, daemon {name:12s}")
+            progress(f"\r{scn.name} seed {scn.seed}: t = {hh.t:6.2f} s, daemon {name:12s}")
 
     def stop():
         # A daemon that exited for good: 3 s more to see what the flight controller does.
         return mission.done or dproc.gone_for() > (3.0 if faults else 0.0) or time.monotonic() - wall0 > 600
 
     try:
-        h.run(duration=float(scn.raw["duration"]), stop=stop, on_tick=on_tick)
+        h.run(duration=scn.duration, stop=stop, on_tick=on_tick)
     finally:
         dproc.stop()
         h.save_truth(out_dir / "truth.npz")
@@ -316,7 +318,7 @@ def run(
     paper_mu = [x for x in (ph["mu_max_by_phase"]["pivot"], ph["mu_max_by_phase"]["aligned"]) if x is not None]
     outcome = {
         "scenario": scn.name,
-        "seed": int(scn.raw["seed"]),
+        "seed": scn.seed,
         "aligned": push.get("time_to_aligned_s") is not None,
         "time_to_aligned_s": push.get("time_to_aligned_s"),
         "slip_detected": any(p.get("end_reason") == "slip" for p in pushes),

@@ -14,10 +14,12 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from align_agent.config import ConfigError, load_mapping, read_yaml, resolve
 from align_agent.config.model import Config
+from align_agent.config.reader import Node, number_list
 
 DEFAULTS: dict[str, Any] = {
     "description": "",
@@ -70,16 +72,251 @@ DEFAULTS: dict[str, Any] = {
 }
 
 
-@dataclass
+Range = tuple[float, float]  # [lo, hi], drawn uniformly per seed; (x, x) for a fixed value
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class RatesSpec:
+    physics_hz: float  # rigid body and rotors
+    state_hz: float  # ODOMETRY to the companion
+    feet_hz: float  # foot MCU frames
+    contact_substeps: int  # physics sub-steps near the surface
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """Model mismatch and geometry the daemon's config does not know."""
+
+    mass_scale: float
+    inertia_scale: float
+    com_error: Vec3  # m, B: true CoM minus the configured one
+    thrust_scale: float
+    motor_tau: float  # s, first-order rotor lag
+    prop_radius: float  # m (hull for crash detection)
+    foot_protrusion: float  # m, foot tips ahead of the EE face
+    ee_rim_margin: float  # m, EE face radius beyond d_r
+
+
+@dataclass(frozen=True)
+class SurfaceSpec:
+    present: bool
+    gap: float  # m from the initial EE tip along the EE axis
+    normal: Vec3 | None  # unit, W, towards the vehicle; None: facing the initial EE axis
+    tilt_deg: Range  # about a random axis in the nominal plane
+    mu_s: float
+    mu_k: float | None  # None: 0.8 mu_s
+    k_n: float  # N/m per foot
+    c_n: float  # N s/m per foot
+    k_t: float  # N/m tangential stick stiffness
+    c_t: float  # N s/m
+
+
+@dataclass(frozen=True)
+class DisturbanceSpec:
+    torque_amplitude: float  # N m, bounded band-limited torque
+    bandwidth_hz: float
+    oppose_fraction: float  # of windows in which the torque opposes alignment
+    constant_torque_body: Vec3  # N m, B, fixed in the body
+
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    position: float  # m, white
+    velocity: float  # m/s
+    attitude_deg: float
+    rate: float  # rad/s
+    delay: float  # s, estimate latency
+    attitude_bias_deg: Range  # constant over a run, random roll/pitch direction per seed
+    feet_noise_n: float  # N per load cell
+    feet_offset_counts: Range  # ADC offsets drawn per foot
+
+
+@dataclass(frozen=True)
+class InitialSpec:
+    position: Vec3  # m, NED, the config's CoM
+    yaw_deg: float
+
+
+@dataclass(frozen=True)
+class FcSpec:
+    params_file: str  # in firmware_params/
+    param_overrides: tuple[tuple[str, float], ...]
+    velocity_frame: str  # body | local
+
+
+MISSION_STEPS = ("arm", "offboard", "enable", "disable", "push", "release", "abort", "wait_state", "hold")
+
+
+@dataclass(frozen=True)
+class MissionStep:
+    """One step of the scripted ground station (``hil.run``)."""
+
+    do: str
+    at: float | None = None  # s after the daemon streams; None: right after the previous step
+    state: str | None = None  # wait_state
+    timeout: float = 30.0  # s, wait_state
+    duration: float = 0.0  # s, hold
+    force: float = 0.0  # push: N (0 = default)
+    ramp: float = 0.0  # push: N/s
+    hold: float = 0.0  # push: s
+
+
+@dataclass(frozen=True)
 class Scenario:
+    """A parsed, validated scenario (every key of the file, defaults filled in)."""
+
     name: str
-    raw: dict  # merged with DEFAULTS
+    description: str
+    seed: int
+    duration: float  # s of simulation at most
+    rates: RatesSpec
+    plant: PlantSpec
+    surface: SurfaceSpec
+    disturbance: DisturbanceSpec
+    noise: NoiseSpec
+    initial: InitialSpec
+    fc: FcSpec
+    mission: tuple[MissionStep, ...]
     config_raw: dict  # the daemon config mapping (overrides applied)
     config: Config
     source: str
+    raw: dict  # the merged mapping it was parsed from (for reference; read the fields)
 
-    def __getitem__(self, key):
-        return self.raw[key]
+
+def draw(rng, r: Range, size=None):
+    """A value (or ``size`` values) from ``r``: uniform when lo < hi, else the constant
+    (without a draw, so a fixed value leaves the seed's stream as it was)."""
+    lo, hi = r
+    if lo < hi:
+        return rng.uniform(lo, hi, size) if size is not None else float(rng.uniform(lo, hi))
+    return np.full(size, lo) if size is not None else lo
+
+
+def _range(n: Node, key: str, default) -> Range:
+    v = n.raw_value(key, default)
+    p = n.key_path(key)
+    if isinstance(v, (list, tuple)):
+        lo, hi = number_list(p, v, 2)
+        if lo > hi:
+            raise ConfigError(p, f"[lo, hi] with lo <= hi, got {list(v)}")
+        return (lo, hi)
+    x = Node({key: v}, n.path).number(key)
+    return (x, x)
+
+
+def _optional_number(n: Node, key: str, **bounds) -> float | None:
+    return None if n.raw_value(key, None) is None else n.number(key, **bounds)
+
+
+def parse_mission(steps) -> tuple[MissionStep, ...]:
+    """Mission steps (a list of mappings) as :class:`MissionStep` s; ConfigError names the key."""
+    if not isinstance(steps, list):
+        raise ConfigError("mission", "expected a list of steps")
+    out = []
+    for i, raw in enumerate(steps):
+        st = Node(raw, f"mission[{i}]")
+        step = MissionStep(
+            do=st.string("do", choices=MISSION_STEPS),
+            at=_optional_number(st, "at", ge=0.0),
+            state=st.string("state", None, allow_none=True),
+            timeout=st.number("timeout", 30.0, gt=0.0),
+            duration=st.number("duration", 0.0, ge=0.0),
+            force=st.number("force", 0.0),
+            ramp=st.number("ramp", 0.0),
+            hold=st.number("hold", 0.0),
+        )
+        st.finish()
+        if step.do == "wait_state" and step.state is None:
+            raise ConfigError(f"mission[{i}].state", "wait_state needs a state")
+        out.append(step)
+    return tuple(out)
+
+
+def _parse(m: dict) -> dict:
+    """Typed sections of the merged mapping ``m``; raises ConfigError naming the key."""
+    top = Node(m, "")
+    r = top.section("rates")
+    rates = RatesSpec(
+        r.number("physics_hz", gt=0.0),
+        r.number("state_hz", gt=0.0),
+        r.number("feet_hz", gt=0.0),
+        r.integer("contact_substeps", ge=1, le=100),
+    )
+    r.finish()
+    pl = top.section("plant")
+    plant = PlantSpec(
+        pl.number("mass_scale", gt=0.0),
+        pl.number("inertia_scale", gt=0.0),
+        pl.vector("com_error", 3),
+        pl.number("thrust_scale", gt=0.0),
+        pl.number("motor_tau", gt=0.0),
+        pl.number("prop_radius", ge=0.0),
+        pl.number("foot_protrusion", ge=0.0),
+        pl.number("ee_rim_margin", ge=0.0),
+    )
+    pl.finish()
+    su = top.section("surface")
+    surface = SurfaceSpec(
+        su.boolean("present"),
+        su.number("gap", gt=0.0),
+        su.vector("normal", 3, None, unit=True),
+        _range(su, "tilt_deg", 0.0),
+        su.number("mu_s", gt=0.0),
+        _optional_number(su, "mu_k", gt=0.0),
+        su.number("k_n", gt=0.0),
+        su.number("c_n", ge=0.0),
+        su.number("k_t", gt=0.0),
+        su.number("c_t", ge=0.0),
+    )
+    su.finish()
+    di = top.section("disturbance")
+    disturbance = DisturbanceSpec(
+        di.number("torque_amplitude", ge=0.0),
+        di.number("bandwidth_hz", gt=0.0),
+        di.number("oppose_fraction", ge=0.0, le=1.0),
+        di.vector("constant_torque_body", 3),
+    )
+    di.finish()
+    no = top.section("noise")
+    noise = NoiseSpec(
+        no.number("position", ge=0.0),
+        no.number("velocity", ge=0.0),
+        no.number("attitude_deg", ge=0.0),
+        no.number("rate", ge=0.0),
+        no.number("delay", ge=0.0),
+        _range(no, "attitude_bias_deg", 0.0),
+        no.number("feet_noise_n", ge=0.0),
+        _range(no, "feet_offset_counts", (0.0, 0.0)),
+    )
+    no.finish()
+    ini = top.section("initial")
+    initial = InitialSpec(ini.vector("position", 3), ini.number("yaw_deg"))
+    ini.finish()
+    f = top.section("fc")
+    overrides = f.raw_value("param_overrides", {}) or {}
+    if not isinstance(overrides, dict):
+        raise ConfigError(f.key_path("param_overrides"), "expected a mapping of parameter names to numbers")
+    ov = Node(overrides, f.key_path("param_overrides"))
+    fc = FcSpec(
+        f.string("params_file"),
+        tuple((k, ov.number(k)) for k in overrides),
+        f.string("velocity_frame", choices=("body", "local")),
+    )
+    f.finish()
+    return {
+        "description": str(m.get("description", "")),
+        "seed": int(m["seed"]),
+        "duration": float(m["duration"]),
+        "rates": rates,
+        "plant": plant,
+        "surface": surface,
+        "disturbance": disturbance,
+        "noise": noise,
+        "initial": initial,
+        "fc": fc,
+        "mission": parse_mission(m.get("mission") or []),
+    }
 
 
 def builtin_dir() -> Path:
@@ -136,7 +373,8 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario
         cfg = load_mapping(cfg_raw, str(cfg_path))
     except ConfigError as e:
         raise ConfigError(f"config_overrides -> {e.path}", e.reason) from None
-    return Scenario(name=str(merged["name"]), raw=merged, config_raw=cfg_raw, config=cfg, source=str(p))
+    fields = _parse(merged)
+    return Scenario(name=str(merged["name"]), config_raw=cfg_raw, config=cfg, source=str(p), raw=merged, **fields)
 
 
 def write_daemon_config(

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from .physics.body import quat_mul, quat_to_rot
+from .scenario import draw
 
 
 class StateEstimate:
@@ -18,20 +19,20 @@ class StateEstimate:
     attitude noise is a small random rotation applied in W.
     """
 
-    def __init__(self, noise: dict, rng: np.random.Generator):
+    def __init__(self, noise, rng: np.random.Generator):
+        """``noise``: a :class:`hil.scenario.NoiseSpec`."""
         self.rng = rng
         self.sigma = np.repeat(
             [
-                float(noise["position"]),
-                float(noise["velocity"]),
-                math.radians(float(noise["attitude_deg"])),
-                float(noise["rate"]),
+                noise.position,
+                noise.velocity,
+                math.radians(noise.attitude_deg),
+                noise.rate,
             ],
             3,
         )
-        self.delay = float(noise["delay"])
-        bias = noise.get("attitude_bias_deg", 0.0)
-        bias = float(rng.uniform(*bias)) if isinstance(bias, (list, tuple)) else float(bias)
+        self.delay = noise.delay
+        bias = float(draw(rng, noise.attitude_bias_deg))
         axis = rng.normal(size=3)
         axis[2] = 0.0  # roll/pitch bias: what leaves feet off the surface
         axis /= np.linalg.norm(axis)
@@ -60,8 +61,8 @@ class PressureSensors:
     def __init__(self, gains, noise_n: float, offset_counts, rng: np.random.Generator):
         self.gain = np.asarray(gains, dtype=float)
         self.noise = float(noise_n)
-        if isinstance(offset_counts, (list, tuple)) and len(offset_counts) == 2:
-            self.offset = rng.uniform(offset_counts[0], offset_counts[1], 3)
+        if isinstance(offset_counts, tuple) and len(offset_counts) == 2:  # a Range
+            self.offset = np.asarray(draw(rng, offset_counts, 3), dtype=float)
         else:
             self.offset = np.full(3, float(offset_counts))
         self.rng = rng

@@ -72,21 +72,20 @@ class Harness:
     ):
         self.scn = scn
         self.cfg = cfg = scn.config
-        raw = scn.raw
-        ss = np.random.SeedSequence(int(raw["seed"]))
+        ss = np.random.SeedSequence(scn.seed)
         seeds = ss.spawn(6)
         r_plant, r_est, r_feet = (np.random.default_rng(s) for s in seeds[:3])
         self._ready_seeds = seeds[3:]
-        self.plant = Plant(cfg, raw, r_plant)
-        self.estimator = StateEstimate(raw["noise"], r_est)
+        self.plant = Plant(cfg, scn, r_plant)
+        self.estimator = StateEstimate(scn.noise, r_est)
         self.pressure = PressureSensors(
-            cfg.feet.gain_n_per_count, raw["noise"]["feet_noise_n"], raw["noise"]["feet_offset_counts"], r_feet
+            cfg.feet.gain_n_per_count, scn.noise.feet_noise_n, scn.noise.feet_offset_counts, r_feet
         )
-        rates = raw["rates"]
-        self.state_hz = float(rates["state_hz"])
-        self.n_phys = max(1, int(round(float(rates["physics_hz"]) / self.state_hz)))
+        rates = scn.rates
+        self.state_hz = rates.state_hz
+        self.n_phys = max(1, int(round(rates.physics_hz / self.state_hz)))
         self.dt_state = 1.0 / self.state_hz
-        self.feet_period = 1.0 / float(rates["feet_hz"])
+        self.feet_period = 1.0 / rates.feet_hz
         self.realtime = realtime
         self.lockstep_timeout = lockstep_timeout
         self.out_dir = Path(out_dir) if out_dir else None
@@ -99,12 +98,11 @@ class Harness:
         gcs = UdpServerLink("gcs", sysid, 1)
         self.links = {"companion": companion, "gcs": gcs}
         self.feet = FootMcu()
-        fc_cfg = raw.get("fc", {}) or {}
-        self.params_file = default_params_dir() / fc_cfg.get("params_file", "px4-v1.13-fixed-tilt-hex.params")
+        self.params_file = default_params_dir() / scn.fc.params_file
         params = read_params(self.params_file)
-        for name, value in (fc_cfg.get("param_overrides") or {}).items():
-            params[name].value = float(value)
-        vframe = mav.MAV_FRAME_LOCAL_NED if fc_cfg.get("velocity_frame") == "local" else mav.MAV_FRAME_BODY_FRD
+        for name, value in scn.fc.param_overrides:
+            params[name].value = value
+        vframe = mav.MAV_FRAME_LOCAL_NED if scn.fc.velocity_frame == "local" else mav.MAV_FRAME_BODY_FRD
         self.fc = FakeFlightController(params, self.links, len(cfg.vehicle.rotors), self.state_hz, sysid, vframe)
         self.hold = HoldController(cfg)
         self.truth = TruthLog()
@@ -455,7 +453,7 @@ class Harness:
             path,
             {
                 "scenario": self.scn.name,
-                "seed": int(self.scn.raw["seed"]),
+                "seed": self.scn.seed,
                 "surface_n_W": n_W,
                 "state_hz": self.state_hz,
             },

@@ -15,6 +15,7 @@ import numpy as np
 
 from align_agent.config.model import Config
 
+from ..scenario import draw
 from .body import BodyState, RigidBody, cross3, quat_to_rot, rot_to_quat
 from .disturbance import TorqueDisturbance
 from .feet import FeetContact, Surface
@@ -78,16 +79,18 @@ class StepTruth:
 
 
 class Plant:
-    def __init__(self, cfg: Config, scn: dict, rng: np.random.Generator):
+    def __init__(self, cfg: Config, scn, rng: np.random.Generator):
+        """``scn``: a :class:`hil.scenario.Scenario` (its plant, surface, disturbance,
+        initial and rates sections)."""
         v, e = cfg.vehicle, cfg.end_effector
-        pl = scn["plant"]
+        pl = scn.plant
         self.cfg = cfg
         self.rng = rng
-        self.mass = v.mass * float(pl["mass_scale"])
-        J = np.array(v.inertia, dtype=float) * float(pl["inertia_scale"])
+        self.mass = v.mass * pl.mass_scale
+        J = np.array(v.inertia, dtype=float) * pl.inertia_scale
         self.body = RigidBody(self.mass, J)
         # True CoM in the reference frame, and its error w.r.t. what the config says.
-        self.com_error_B = np.asarray(pl["com_error"], dtype=float)
+        self.com_error_B = np.asarray(pl.com_error, dtype=float)
         com_true = np.asarray(v.com_offset, dtype=float) + self.com_error_B
         self.rotors = RotorBank(
             [np.asarray(r.position) - com_true for r in v.rotors],
@@ -97,8 +100,8 @@ class Plant:
             [r.thrust_min for r in v.rotors],
             [r.thrust_max for r in v.rotors],
             v.thrust_curve_k,
-            float(pl["motor_tau"]),
-            float(pl["thrust_scale"]),
+            pl.motor_tau,
+            pl.thrust_scale,
         )
         self.E_B = ee_frame(cfg)
         self.a_B = self.E_B[:, 2]
@@ -107,15 +110,15 @@ class Plant:
         centres = self.feet_B - e.foot_radius * self.a_B
         # Hull: rotor hubs and prop tips, and the rim of the EE face.
         hull = []
-        rp = float(pl["prop_radius"])
+        rp = pl.prop_radius
         for r, u in zip(self.rotors.r_B, self.rotors.u_B):
             t1 = _unit(np.cross(u, [1.0, 0, 0]) if abs(u[0]) < 0.9 else np.cross(u, [0, 1.0, 0]))
             t2 = np.cross(u, t1)
             hull.append(r)
             hull += [r + rp * (math.cos(k * math.pi / 2) * t1 + math.sin(k * math.pi / 2) * t2) for k in range(4)]
         # The EE face: a disc just enclosing the feet, set back by the feet's protrusion.
-        rim = e.d_r + float(pl["ee_rim_margin"])
-        recess = float(pl["foot_protrusion"])
+        rim = e.d_r + pl.ee_rim_margin
+        recess = pl.foot_protrusion
         for k in range(12):
             ang = k * math.pi / 6
             hull.append(
@@ -123,32 +126,29 @@ class Plant:
             )
         self.hull_B = np.array(hull)
         # Initial state and the surface placed relative to the initial EE tip.
-        ini = scn["initial"]
-        R0 = _rot_about([0, 0, 1], math.radians(float(ini.get("yaw_deg", 0.0))))
-        p_ref0 = np.asarray(ini["position"], dtype=float)  # where the config's CoM is
+        ini = scn.initial
+        R0 = _rot_about([0, 0, 1], math.radians(ini.yaw_deg))
+        p_ref0 = np.asarray(ini.position, dtype=float)  # where the config's CoM is
         p0 = p_ref0 + R0 @ self.com_error_B
         self.state = BodyState(p0, np.zeros(3), rot_to_quat(R0), np.zeros(3))
-        self.surface, self.surface_tilt_rad = self._make_surface(scn["surface"], R0, p0)
+        self.surface, self.surface_tilt_rad = self._make_surface(scn.surface, R0, p0)
         self.feet = FeetContact(centres, e.foot_radius, self.surface) if self.surface else None
-        d = scn["disturbance"]
-        self.disturbance = TorqueDisturbance(
-            float(d["torque_amplitude"]), float(d["bandwidth_hz"]), float(d["oppose_fraction"]), rng
-        )
+        d = scn.disturbance
+        self.disturbance = TorqueDisturbance(d.torque_amplitude, d.bandwidth_hz, d.oppose_fraction, rng)
         # A torque fixed in the body (N m, B): a CoM offset or a steady aerodynamic moment.
-        self.tau_const_B = np.asarray(d.get("constant_torque_body", (0.0, 0.0, 0.0)), dtype=float)
-        self.substeps = int(scn["rates"].get("contact_substeps", 2))
+        self.tau_const_B = np.asarray(d.constant_torque_body, dtype=float)
+        self.substeps = scn.rates.contact_substeps
         self.t = 0.0
         self.crashed = False
         self.crash_reason = ""
         self.last = StepTruth(0.0, np.zeros(3), np.zeros(3), np.zeros(3, bool), np.zeros(3), np.zeros(3), False)
 
-    def _make_surface(self, s: dict, R0: np.ndarray, p0: np.ndarray):
-        if not s.get("present", True):
+    def _make_surface(self, s, R0: np.ndarray, p0: np.ndarray):
+        if not s.present:
             return None, 0.0
         axis_W = R0 @ self.a_B
-        n_nom = _unit(s["normal"]) if s.get("normal") is not None else -axis_W
-        tilt = s.get("tilt_deg", 0.0)
-        tilt_deg = float(self.rng.uniform(*tilt)) if isinstance(tilt, (list, tuple)) else float(tilt)
+        n_nom = _unit(s.normal) if s.normal is not None else -axis_W
+        tilt_deg = float(draw(self.rng, s.tilt_deg))
         # Tilt about a random axis in the nominal plane.
         helper = np.array([1.0, 0, 0]) if abs(n_nom[0]) < 0.9 else np.array([0, 1.0, 0])
         u = _unit(np.cross(n_nom, helper))
@@ -156,17 +156,17 @@ class Plant:
         phi = self.rng.uniform(0, 2 * math.pi)
         n = _rot_about(math.cos(phi) * u + math.sin(phi) * w, math.radians(tilt_deg)) @ n_nom
         tip0 = p0 + R0 @ self.cc_B
-        mu_s = float(s["mu_s"])
-        mu_k = float(s["mu_k"]) if s.get("mu_k") is not None else 0.8 * mu_s
+        mu_s = s.mu_s
+        mu_k = s.mu_k if s.mu_k is not None else 0.8 * mu_s
         surf = Surface(
-            P_W=tip0 + float(s["gap"]) * (-n_nom),
+            P_W=tip0 + s.gap * (-n_nom),
             n_W=n,
             mu_s=mu_s,
             mu_k=min(mu_k, mu_s),
-            k_n=float(s["k_n"]),
-            c_n=float(s["c_n"]),
-            k_t=float(s["k_t"]),
-            c_t=float(s["c_t"]),
+            k_n=s.k_n,
+            c_n=s.c_n,
+            k_t=s.k_t,
+            c_t=s.c_t,
         )
         return surf, math.radians(tilt_deg)
 

@@ -138,7 +138,7 @@ def test_feet_never_pull():
 
 def _run_plant(seed):
     scn = load_scenario("paper-fref20", seed=seed)
-    pl = Plant(scn.config, scn.raw, np.random.default_rng(seed))
+    pl = Plant(scn.config, scn, np.random.default_rng(seed))
     cmd = np.full(6, 0.55)
     for _ in range(500):
         pl.step(0.001, cmd, True, 2)
@@ -152,7 +152,7 @@ def test_same_seed_same_trajectory():
 
 def test_hull_crossing_is_a_crash():
     scn = load_scenario("paper-group2")
-    pl = Plant(scn.config, scn.raw, np.random.default_rng(0))
+    pl = Plant(scn.config, scn, np.random.default_rng(0))
     pl.state.p_W = pl.state.p_W - 0.6 * pl.surface.n_W  # push the whole vehicle through the ceiling
     pl.step(0.001, np.zeros(6), True)
     assert pl.crashed and "surface" in pl.crash_reason

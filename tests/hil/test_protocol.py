@@ -212,9 +212,7 @@ def test_lockstep_same_seed_same_trajectory(serve, cfg):
     runs = []
     for _ in range(2):
         h = serve("paper-fref20", "--autostart", "--seed", "7")
-        c = HoverClient(
-            h["daemon_url"], scn.config, feet_port=h["feet_pty"], hold_at=(scn.raw["initial"]["position"], 0.0)
-        )
+        c = HoverClient(h["daemon_url"], scn.config, feet_port=h["feet_pty"], hold_at=(scn.initial.position, 0.0))
         while c.last_time_usec < 4_000_000:  # 4 s of sim time
             c.poll(0.05)
         t_end = c.last_time_usec
