@@ -257,6 +257,10 @@ class Machine:
             return ref
         return MotionReference(p_W=ref.p_W, R_W_B=axis_angle_to_rot(axis / s, math.atan2(s, c)) @ ref.R_W_B)
 
+    def _backoff_point(self) -> np.ndarray:
+        """Where an exit retreats to: ``sequence.backoff`` back along -a from where it began."""
+        return self.exit_p0 - self.cfg.sequence.backoff * self.exit_a_W
+
     def retreated(self, st: VehicleState) -> float:
         """m moved along -a since the exit started (0 outside an exit)."""
         if self.exit_p0 is None:
@@ -582,8 +586,7 @@ class Machine:
                 self.exit_phase = "retreat"
                 # Hold the attitude the vehicle has, and back off from where the exit started.
                 self.R_hold = np.array(inp.state.R_W_B) if self.state == S.RELEASING else self.R_hold
-                p = self.exit_p0 - q.backoff * self.exit_a_W
-                self.ref = MotionReference(p_W=p, R_W_B=self.R_hold)
+                self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=self.R_hold)
         elif self.exit_phase == "retreat":
             # The attitude is restored as soon as the feet are off: holding a tilt the
             # surface imposed costs lateral thrust the vehicle may not have (measured: a
@@ -601,9 +604,8 @@ class Machine:
         sev = SEV_INFO if self.state == S.RELEASING else SEV_WARNING
         self._finish_push(out, inp, self.reason or "release")
         # Hold the backed-off pose with the free-flight attitude, not wherever the vehicle is.
-        p = self.exit_p0 - self.cfg.sequence.backoff * self.exit_a_W
         R = self.R_free if self.R_free is not None else _level(inp.state.R_W_B)
-        self.ref = MotionReference(p_W=p, R_W_B=R)
+        self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=R)
         self._end_interaction()
         self._go(out, S.FREE_FLIGHT, inp.t, why, sev)
 
