@@ -104,13 +104,18 @@ class ControlCore:
         self.ind = Indicators()
         self.h = np.zeros(6)
         # EE axis in W that tilt is measured from while the surface normal is unknown
-        # (set at ENABLE to the axis the approach keeps; None: the axis at level attitude).
-        self.tilt_axis_W: np.ndarray | None = None
+        # (``tilt_axis_W``, set at ENABLE to the axis the approach keeps; None: the axis at
+        # level attitude), kept as floats: it is read every cycle and set once a push.
+        self._tilt_ref: tuple[float, float, float] | None = None
         self._a = tuple(self.a_B.tolist())
 
     @property
-    def _tilt_ref(self) -> tuple[float, float, float]:
-        return tuple(self.tilt_axis_W.tolist())
+    def tilt_axis_W(self) -> np.ndarray | None:
+        return None if self._tilt_ref is None else np.array(self._tilt_ref)
+
+    @tilt_axis_W.setter
+    def tilt_axis_W(self, axis_W) -> None:
+        self._tilt_ref = None if axis_W is None else tuple(float(c) for c in axis_W)
 
     def new_push(self) -> None:
         """A push starts: the surface may be another one (normal, slip, delta forgotten)."""
@@ -146,7 +151,7 @@ class ControlCore:
         else:
             ind.beta = ind.dcc = math.nan
             x, y, z = axis_W.tolist()
-            rx, ry, rz = self._tilt_ref if self.tilt_axis_W is not None else level_axis(R, self._a)
+            rx, ry, rz = self._tilt_ref if self._tilt_ref is not None else level_axis(R, self._a)
             ind.tilt = math.acos(max(-1.0, min(1.0, x * rx + y * ry + z * rz)))
             proxy = -axis_W
         if n:
