@@ -94,9 +94,8 @@ def table(rows: list[dict]) -> str:
     ]
 
     def cell(r):
-        end = "crash" if r["crashed"] else (r["abort_reason"] or "released")
-        piv = "-" if r["pivot_s"] is None else f"{r['pivot_s']:.2f}"
-        return f"{'yes' if r['aligned_truth'] else 'no'} | {piv} | {end}"
+        aligned, piv, end = _outcome(r)
+        return f"{'yes' if aligned else 'no'} | {piv} | {end}"
 
     by = {(r["margin"], r["tilt_deg"], r["lateral"], r["seed"]): r for r in rows}
     for m in MARGINS:
@@ -108,12 +107,19 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _outcome(r: dict) -> tuple[bool, str, str]:
+    """One cell's ground-truth verdict: aligned, pivot time, how it ended."""
+    end = "crash" if r["crashed"] else (r["abort_reason"] or "released")
+    piv = "-" if r["pivot_s"] is None else f"{r['pivot_s']:.2f}"
+    return bool(r["aligned_truth"]), piv, end
+
+
 def _brief(r: dict | None) -> str:
     if r is None:
         return "-"
-    end = "crash" if r["crashed"] else (r["abort_reason"] or "released")
-    piv = "-" if r["pivot_s"] is None else f"{r['pivot_s']:.2f} s"
-    return f"{'**aligned**' if r['aligned_truth'] else 'not aligned'}, pivot {piv}, {end}"
+    aligned, piv, end = _outcome(r)
+    piv = piv if piv == "-" else f"{piv} s"
+    return f"{'**aligned**' if aligned else 'not aligned'}, pivot {piv}, {end}"
 
 
 def comparison(before: list[dict], after: list[dict]) -> str:
