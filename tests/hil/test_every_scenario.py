@@ -45,7 +45,7 @@ def test_no_scenario_crashes_and_every_exit_ends_clear(outcomes, name):
 @pytest.mark.parametrize("name", ["wall", "incline-45"])
 def test_front_and_inclined_end_effectors_align_and_come_back(outcomes, name):
     o = _outcome(outcomes, name)
-    assert o["aligned"] and not o["aborted"], o["state_changes"]
+    assert o["aligned_truth"] and o["aligned"] and not o["aborted"], o["state_changes"]  # ground truth too
 
 
 def test_a_push_that_tips_the_vehicle_aborts_by_name_and_ends_clear(outcomes):
