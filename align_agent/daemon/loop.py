@@ -352,10 +352,9 @@ class Daemon:
             log.log(logging.INFO if self.params.ok else logging.WARNING, "%s", self.params.note)
             self._statustext(SEV_INFO if self.params.ok else SEV_ERROR, self.params.note)
         self.telemetry.heartbeat(now, int(self.sm.state))
-        if self.last_state is not None:
+        if self.last_state is not None and self.telemetry.values_due(now):
             ind = self.core.ind
             self.telemetry.values(
-                now,
                 ind.t,
                 (
                     (b"f_ref", self.sm.f_ref),

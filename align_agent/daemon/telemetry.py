@@ -47,11 +47,16 @@ class Telemetry:
         for c in self.links:
             c.mav.heartbeat_send(M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID, 0, state, M.MAV_STATE_ACTIVE)
 
-    def values(self, now: float, t: float, named: tuple) -> None:
-        """NAMED_VALUE_FLOAT ``(name, value)`` pairs at ``TELEMETRY_HZ``; ``t`` in s (FC time)."""
+    def values_due(self, now: float) -> bool:
+        """Whether NAMED_VALUE_FLOATs are due (``TELEMETRY_HZ``); the caller then builds them,
+        so the values (δ is a mean over a second of samples) are computed only when sent."""
         if now < self.next_values:
-            return
+            return False
         self.next_values = now + 1.0 / TELEMETRY_HZ
+        return True
+
+    def values(self, t: float, named: tuple) -> None:
+        """NAMED_VALUE_FLOAT ``(name, value)`` pairs; ``t`` in s (FC time)."""
         t_ms = int(t * 1000) & 0xFFFFFFFF
         for c in self.links:
             for name, v in named:

@@ -129,3 +129,23 @@ def test_sigkill_leaves_a_readable_tlog(serve, daemon):
     assert last is not None
     assert t_kill - last._timestamp <= 0.2  # flushed every 100 ms (plus the kill's own latency)
     h.stop()
+
+
+def test_named_values_at_the_telemetry_rate(serve, daemon):
+    # DESIGN §5.2: NAMED_VALUE_FLOAT f_ref, f_est, n_contact, beta_deg, dcc_mm, delta at 10-50 Hz
+    # (the daemon's TELEMETRY_HZ is 20), forwarded by the flight controller to the ground station.
+    h = serve("paper-group2", "--realtime")
+    d = daemon(h["daemon_config"])
+    g = Gcs(h["gcs_url"])
+    g.wait_state(S.IDLE)
+    counts: dict[str, int] = {}
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 2.0:
+        m = g.conn.recv_match(type="NAMED_VALUE_FLOAT", blocking=True, timeout=0.2)
+        if m is not None and m.get_srcComponent() == 191:
+            name = m.name if isinstance(m.name, str) else m.name.decode()
+            counts[name.rstrip("\x00")] = counts.get(name.rstrip("\x00"), 0) + 1
+    d.stop()
+    h.stop()
+    assert set(counts) == {"f_ref", "f_est", "n_contact", "beta_deg", "dcc_mm", "delta"}, counts
+    assert all(20 <= n <= 100 for n in counts.values()), counts  # 10-50 Hz over 2 s
