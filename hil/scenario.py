@@ -34,6 +34,11 @@ DEFAULTS: dict[str, Any] = {
         "com_error": [0.0, 0.0, 0.0],
         "thrust_scale": 1.0,
         "motor_tau": 0.03,
+        "motor_tau_down": 0.05,
+        "thrust_spread": 0.03,
+        "axis_spread_deg": 1.0,
+        "ceiling_effect": False,
+        "ceiling_k": 0.0625,
         "prop_radius": 0.165,
         "foot_protrusion": 0.015,
         "ee_rim_margin": 0.0075,
@@ -43,18 +48,21 @@ DEFAULTS: dict[str, Any] = {
         "gap": 0.25,
         "normal": None,
         "tilt_deg": 0.0,
+        "tilt_azimuth_deg": None,
         "mu_s": 0.6,
         "mu_k": None,
-        "k_n": 6000.0,
-        "c_n": 60.0,
-        "k_t": 20000.0,
-        "c_t": 40.0,
+        "k_n": 1.0e5,
+        "restitution": 0.2,
+        "v_ref": 0.15,
+        "k_t": 1.0e5,
+        "c_t": None,
     },
     "disturbance": {
         "torque_amplitude": 0.0,
         "bandwidth_hz": 0.5,
         "oppose_fraction": 0.0,
         "constant_torque_body": [0.0, 0.0, 0.0],
+        "force_amplitude": 0.0,
     },
     "noise": {
         "position": 0.0005,
@@ -63,8 +71,17 @@ DEFAULTS: dict[str, Any] = {
         "rate": 0.002,
         "delay": 0.0,
         "attitude_bias_deg": 0.0,
+        "attitude_gm_deg": 0.5,
+        "attitude_gm_tau": 5.0,
+        "position_gm": 0.001,
+        "position_gm_tau": 2.0,
         "feet_noise_n": 0.03,
         "feet_offset_counts": [-2000, 2000],
+        "feet_gain_error": 0.02,
+        "feet_hysteresis_n": 0.05,
+        "feet_drift_n_per_s": 0.002,
+        "feet_latency": 0.003,
+        "feet_jitter": 0.002,
     },
     "initial": {"position": [0.0, 0.0, -2.0], "yaw_deg": 0.0},
     "fc": {"params_file": "px4-v1.13-fixed-tilt-hex.params", "param_overrides": {}, "velocity_frame": "body"},
@@ -91,8 +108,13 @@ class PlantSpec:
     mass_scale: float
     inertia_scale: float
     com_error: Vec3  # m, B: true CoM minus the configured one
-    thrust_scale: float
-    motor_tau: float  # s, first-order rotor lag
+    thrust_scale: float  # all rotors
+    motor_tau: float  # s, first-order rotor lag spinning up
+    motor_tau_down: float  # s, spinning down (slower: only drag brakes a propeller)
+    thrust_spread: float  # per-rotor thrust error drawn per seed in +-this fraction
+    axis_spread_deg: float  # per-rotor axis error drawn per seed, up to this angle
+    ceiling_effect: bool  # thrust gain of rotors whose inflow faces the surface
+    ceiling_k: float  # gain = 1 / (1 - k (R/z)^2); 1/16 is the mirrored ground-effect form
     prop_radius: float  # m (hull for crash detection)
     foot_protrusion: float  # m, foot tips ahead of the EE face
     ee_rim_margin: float  # m, EE face radius beyond d_r
@@ -103,13 +125,15 @@ class SurfaceSpec:
     present: bool
     gap: float  # m from the initial EE tip along the EE axis
     normal: Vec3 | None  # unit, W, towards the vehicle; None: facing the initial EE axis
-    tilt_deg: Range  # about a random axis in the nominal plane
+    tilt_deg: Range  # about an axis in the nominal plane ...
+    tilt_azimuth_deg: float | None  # ... at this azimuth; None: drawn per seed
     mu_s: float
     mu_k: float | None  # None: 0.8 mu_s
     k_n: float  # N/m per foot
-    c_n: float  # N s/m per foot
-    k_t: float  # N/m tangential stick stiffness
-    c_t: float  # N s/m
+    restitution: float  # coefficient of restitution at v_ref (Hunt–Crossley damping)
+    v_ref: float  # m/s
+    k_t: float  # N/m per foot, tangential bristle
+    c_t: float | None  # N s/m per foot; None: critical on a third of the vehicle's mass
 
 
 @dataclass(frozen=True)
@@ -118,6 +142,7 @@ class DisturbanceSpec:
     bandwidth_hz: float
     oppose_fraction: float  # of windows in which the torque opposes alignment
     constant_torque_body: Vec3  # N m, B, fixed in the body
+    force_amplitude: float  # N, bounded band-limited force (W), same bandwidth
 
 
 @dataclass(frozen=True)
@@ -128,14 +153,23 @@ class NoiseSpec:
     rate: float  # rad/s
     delay: float  # s, estimate latency
     attitude_bias_deg: Range  # constant over a run, random roll/pitch direction per seed
-    feet_noise_n: float  # N per load cell
+    attitude_gm_deg: float  # Gauss–Markov roll/pitch error, stationary sigma
+    attitude_gm_tau: float  # s, its correlation time
+    position_gm: float  # m, Gauss–Markov position error sigma per axis
+    position_gm_tau: float  # s
+    feet_noise_n: float  # N per load cell, white
     feet_offset_counts: Range  # ADC offsets drawn per foot
+    feet_gain_error: float  # per-foot gain error drawn in +-this fraction
+    feet_hysteresis_n: float  # N, width of the play
+    feet_drift_n_per_s: float  # N/sqrt(s), random-walk drift
+    feet_latency: float  # s, sample to arrival at the daemon
+    feet_jitter: float  # s, extra latency drawn per frame in [0, jitter]
 
 
 @dataclass(frozen=True)
 class InitialSpec:
     position: Vec3  # m, NED, the config's CoM
-    yaw_deg: float
+    yaw_deg: Range  # drawn per seed: a value or [lo, hi]
 
 
 @dataclass(frozen=True)
@@ -251,6 +285,11 @@ def _parse(m: dict) -> dict:
         pl.vector("com_error", 3),
         pl.number("thrust_scale", gt=0.0),
         pl.number("motor_tau", gt=0.0),
+        pl.number("motor_tau_down", gt=0.0),
+        pl.number("thrust_spread", ge=0.0, lt=0.5),
+        pl.number("axis_spread_deg", ge=0.0, le=20.0),
+        pl.boolean("ceiling_effect"),
+        pl.number("ceiling_k", ge=0.0, le=1.0),
         pl.number("prop_radius", ge=0.0),
         pl.number("foot_protrusion", ge=0.0),
         pl.number("ee_rim_margin", ge=0.0),
@@ -262,12 +301,14 @@ def _parse(m: dict) -> dict:
         su.number("gap", gt=0.0),
         su.vector("normal", 3, None, unit=True),
         _range(su, "tilt_deg", 0.0),
+        _optional_number(su, "tilt_azimuth_deg"),
         su.number("mu_s", gt=0.0),
         _optional_number(su, "mu_k", gt=0.0),
         su.number("k_n", gt=0.0),
-        su.number("c_n", ge=0.0),
+        su.number("restitution", gt=0.0, le=1.0),
+        su.number("v_ref", gt=0.0),
         su.number("k_t", gt=0.0),
-        su.number("c_t", ge=0.0),
+        _optional_number(su, "c_t", ge=0.0),
     )
     su.finish()
     di = top.section("disturbance")
@@ -276,6 +317,7 @@ def _parse(m: dict) -> dict:
         di.number("bandwidth_hz", gt=0.0),
         di.number("oppose_fraction", ge=0.0, le=1.0),
         di.vector("constant_torque_body", 3),
+        di.number("force_amplitude", ge=0.0),
     )
     di.finish()
     no = top.section("noise")
@@ -286,12 +328,21 @@ def _parse(m: dict) -> dict:
         no.number("rate", ge=0.0),
         no.number("delay", ge=0.0),
         _range(no, "attitude_bias_deg", 0.0),
+        no.number("attitude_gm_deg", ge=0.0),
+        no.number("attitude_gm_tau", gt=0.0),
+        no.number("position_gm", ge=0.0),
+        no.number("position_gm_tau", gt=0.0),
         no.number("feet_noise_n", ge=0.0),
         _range(no, "feet_offset_counts", (0.0, 0.0)),
+        no.number("feet_gain_error", ge=0.0, lt=0.5),
+        no.number("feet_hysteresis_n", ge=0.0),
+        no.number("feet_drift_n_per_s", ge=0.0),
+        no.number("feet_latency", ge=0.0, le=1.0),
+        no.number("feet_jitter", ge=0.0, le=1.0),
     )
     no.finish()
     ini = top.section("initial")
-    initial = InitialSpec(ini.vector("position", 3), ini.number("yaw_deg"))
+    initial = InitialSpec(ini.vector("position", 3), _range(ini, "yaw_deg", 0.0))
     ini.finish()
     f = top.section("fc")
     overrides = f.raw_value("param_overrides", {}) or {}

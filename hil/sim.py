@@ -78,9 +78,7 @@ class Harness:
         self._ready_seeds = seeds[3:]
         self.plant = Plant(cfg, scn, r_plant)
         self.estimator = StateEstimate(scn.noise, r_est)
-        self.pressure = PressureSensors(
-            cfg.feet.gain_n_per_count, scn.noise.feet_noise_n, scn.noise.feet_offset_counts, r_feet
-        )
+        self.pressure = PressureSensors(cfg.feet.gain_n_per_count, scn.noise, r_feet)
         rates = scn.rates
         self.state_hz = rates.state_hz
         self.n_phys = max(1, int(round(rates.physics_hz / self.state_hz)))
@@ -219,9 +217,10 @@ class Harness:
         self.t_ready = self.t
         r_plant, r_est, r_feet = (np.random.default_rng(s) for s in self._ready_seeds)
         self.plant.disturbance.rng = r_plant
+        self.plant.force_disturbance.rng = r_plant
         self.plant.disturbance.window_end = self.t
-        self.estimator.rng = r_est
-        self.pressure.rng = r_feet
+        self.estimator.rng_reset(r_est)
+        self.pressure.rng_reset(r_feet)
         self.fc._event(self.t, "companion streaming")
 
     def _autostart(self) -> None:
@@ -267,9 +266,10 @@ class Harness:
             self.applied_prev = None
         self.t = plant.t
         while self.next_feet_t <= self.t + 1e-12:
-            raw = self.pressure.raw(plant.foot_axis_forces())
-            self.feet.send(int(round(self.next_feet_t * 1e6)), raw, self.pressure.fault)
+            self.pressure.sample(self.next_feet_t, plant.foot_axis_forces())
             self.next_feet_t += self.feet_period
+        for t_sample, raw, status in self.pressure.due(self.t):
+            self.feet.send(int(round(t_sample * 1e6)), raw, status)
         self.est = self.estimator.sample(self.t, *plant.reference_pose())
         fc.check_failsafe(self.t)
         # The companion's state first: the rest overlaps with its computation.

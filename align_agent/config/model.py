@@ -120,7 +120,8 @@ class FeetConfig:
 class LimitsConfig:
     max_force: float  # N
     max_tilt_deg: float  # from the surface normal
-    slip_distance: float  # m of tangential travel of a touching foot
+    slip_distance: float  # m of tangential travel of a touching foot ...
+    slip_window: float  # s: ... from an anchor that follows the foot with this time constant
     saturation_time: float  # s of continuous allocation saturation
     max_release_rate_deg_s: float  # deg/s about the released (passive) axes: beyond it, abort
 
@@ -430,6 +431,7 @@ def _limits(n: Node) -> LimitsConfig:
         max_force=n.number("max_force", 40.0, gt=0.0),
         max_tilt_deg=n.number("max_tilt_deg", 15.0, gt=0.0, lt=90.0),
         slip_distance=n.number("slip_distance", 0.005, gt=0.0),
+        slip_window=n.number("slip_window", 0.5, gt=0.0),
         saturation_time=n.number("saturation_time", 0.25, gt=0.0),
         max_release_rate_deg_s=n.number("max_release_rate_deg_s", 60.0, gt=0.0),
     )

@@ -146,42 +146,68 @@ def delta_of(forces_n: np.ndarray, f_axis_n: np.ndarray) -> float:
 
 
 class SlipMonitor:
-    """Tangential travel (m) of each touching foot since its touchdown.
+    """Tangential travel (m) of each touching foot from a slowly following anchor.
 
-    Uses the foot's estimated contact point ``p_W + R r_foot`` (no velocity
-    integration, so noise does not accumulate); ``slipped`` latches once a
-    foot has travelled ``limit_m`` along the surface.  Pass the surface
-    normal, or ``-R a_B`` as a proxy while it is unknown.
+    A foot's point is tracked as ``p_W + rho_j``: the estimated position plus
+    the lever ``rho_j = R r_j`` taken from the attitude estimate at touchdown
+    and then turned by the body rates (``d rho_j = R (w x r_j) dt``), not read
+    from the attitude estimate again.  Over seconds the gyro is drift-free
+    while the fused attitude's tilt error wanders (0.5 deg of it at a 0.3 m
+    lever reads as 2.6 mm of slip); pivoting about the foot still moves
+    nothing, and a yaw slip still counts.  ``slipped`` latches once a foot is
+    ``limit_m`` along the surface from its anchor, which starts at touchdown
+    and follows the foot with time constant ``window_s`` (inf: travel since
+    touchdown), so only a slide faster than about ``limit_m / window_s``
+    counts and slow estimate drift over a long push does not.  Pass the
+    surface normal, or ``-R a_B`` as a proxy while it is unknown.
     """
 
-    def __init__(self, limit_m: float):
+    def __init__(self, limit_m: float, window_s: float = math.inf):
         self.limit_m = float(limit_m)
+        self.window_s = float(window_s)
         self.reset()
 
     def reset(self) -> None:
         self._anchor: list[list[float] | None] = [None, None, None]
+        self._rho: list[np.ndarray | None] = [None, None, None]
         self.travel = [0.0, 0.0, 0.0]
         self.slipped = False
         self.slipped_foot = -1
+        self._t: float | None = None
 
-    def update(self, p_W, R_W_B, r_feet_B, touching, n_W) -> bool:
-        # One matrix product, then Python floats: 3 feet x 3 axes is too small for numpy.
-        x = (r_feet_B @ R_W_B.T + p_W).tolist()
+    def update(self, p_W, R_W_B, w_B, r_feet_B, touching, n_W, t: float) -> bool:
+        """Feed one estimate (position m, attitude, body rates rad/s) at ``t`` (s)."""
+        dt = 0.0 if self._t is None else max(0.0, t - self._t)
+        self._t = t
+        leak = 1.0 - math.exp(-dt / self.window_s) if math.isfinite(self.window_s) else 0.0
+        px, py, pz = p_W.tolist()
         nx, ny, nz = n_W.tolist() if hasattr(n_W, "tolist") else n_W
+        turn = None
         for j in range(3):
             if not touching[j]:
-                self._anchor[j] = None
+                self._anchor[j] = self._rho[j] = None
                 self.travel[j] = 0.0
                 continue
+            rho = self._rho[j]
+            if rho is None:
+                rho = self._rho[j] = R_W_B @ r_feet_B[j]
+            else:
+                if turn is None:  # R (w x r) dt for the three feet at once
+                    turn = np.cross(w_B, r_feet_B) @ R_W_B.T * dt
+                rho += turn[j]
+            rx, ry, rz = rho.tolist()
+            x = (px + rx, py + ry, pz + rz)
             a = self._anchor[j]
             if a is None:
-                self._anchor[j] = x[j]
+                self._anchor[j] = list(x)
                 continue
-            dx, dy, dz = x[j][0] - a[0], x[j][1] - a[1], x[j][2] - a[2]
+            dx, dy, dz = x[0] - a[0], x[1] - a[1], x[2] - a[2]
+            if leak:
+                self._anchor[j] = [a[0] + leak * dx, a[1] + leak * dy, a[2] + leak * dz]
             dn = dx * nx + dy * ny + dz * nz
             dx, dy, dz = dx - dn * nx, dy - dn * ny, dz - dn * nz
-            t = math.sqrt(dx * dx + dy * dy + dz * dz)
-            self.travel[j] = t
-            if t >= self.limit_m and not self.slipped:
+            travel = math.sqrt(dx * dx + dy * dy + dz * dz)
+            self.travel[j] = travel
+            if travel >= self.limit_m and not self.slipped:
                 self.slipped, self.slipped_foot = True, j
         return self.slipped

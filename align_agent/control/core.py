@@ -94,7 +94,7 @@ class ControlCore:
         fc = cfg.feet
         self.feet = FootContactDetector(fc.contact_on_n, fc.contact_off_n, fc.contact_samples)
         self.normal = SurfaceNormal(cfg.contact.surface_normal)
-        self.slip = SlipMonitor(cfg.limits.slip_distance)
+        self.slip = SlipMonitor(cfg.limits.slip_distance, cfg.limits.slip_window)
         self.delta = DeltaWindow(size=int(cfg.control.state_rate_hz))  # the last second
         self.law = HybridController(m.mass, m.J, ee.R_B_E, cfg.control.motion, cfg.force, cfg.limits.max_force)
         self.allocator = make_allocator(m)
@@ -155,7 +155,7 @@ class ControlCore:
             ind.tilt = math.acos(max(-1.0, min(1.0, x * rx + y * ry + z * rz)))
             proxy = -axis_W
         if n:
-            ind.slipped = self.slip.update(state.p_W, R, self.r_feet_B, touching, proxy)
+            ind.slipped = self.slip.update(state.p_W, R, state.w_B, self.r_feet_B, touching, proxy, state.t)
             self.delta.push(feet_n, ind.f_feet)
         else:
             self.slip.reset()

@@ -2,8 +2,12 @@
 
 State: ``p_W`` (m, NED), ``v_W`` (m/s), quaternion ``q`` ([w,x,y,z], B->W),
 ``w_B`` (rad/s, FRD), about the *true* centre of mass.  Semi-implicit
-Euler (velocity first, position from the mean velocity) with an exact
-quaternion exponential for the attitude.
+Euler: velocity first, then position from the mean velocity for the smooth
+forces (exact under a constant force, so free fall keeps its energy) and
+from the new velocity for the stiff contact force (symplectic Euler, so a
+contact spring neither gains nor loses energy over time); the attitude by an
+exact quaternion exponential of the new rate (symplectic for contact
+torques too).
 """
 
 from __future__ import annotations
@@ -86,18 +90,22 @@ class RigidBody:
         self.J = np.array(J, dtype=float)
         self.J_inv = np.linalg.inv(self.J)
 
-    def step(self, s: BodyState, f_W: np.ndarray, tau_B: np.ndarray, dt: float) -> None:
+    def step(self, s: BodyState, f_W: np.ndarray, tau_B: np.ndarray, dt: float, f_stiff_W=None) -> None:
         """Advance ``s`` in place by ``dt`` under world force ``f_W`` (gravity
-        excluded, N) and body torque ``tau_B`` (N m)."""
+        excluded, N), stiff (contact) force ``f_stiff_W`` (N, W) and body torque
+        ``tau_B`` (N m)."""
         # Python floats: for 3-vectors several times cheaper than numpy calls.
-        # Position by the mean of old and new velocity: exact under a constant
-        # force, so free fall keeps its energy.
         fx, fy, fz = f_W.tolist()
         k = dt / self.m
         vx, vy, vz = s.v_W.tolist()
         ux, uy, uz = vx + k * fx, vy + k * fy, vz + k * (fz + self.m * G_W[2])
         px, py, pz = s.p_W.tolist()
         h = 0.5 * dt
+        if f_stiff_W is not None:
+            cx, cy, cz = (k * f_stiff_W).tolist()
+            ux, uy, uz = ux + cx, uy + cy, uz + cz
+            # mean velocity for the smooth part, new velocity for the stiff part
+            px, py, pz = px + h * cx, py + h * cy, pz + h * cz
         s.v_W = np.array((ux, uy, uz))
         s.p_W = np.array((px + h * (vx + ux), py + h * (vy + uy), pz + h * (vz + uz)))
         w = s.w_B

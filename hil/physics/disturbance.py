@@ -1,4 +1,5 @@
-"""A bounded, band-limited disturbance torque (N m), optionally opposing alignment.
+"""Bounded, band-limited disturbances: a torque (N m), optionally opposing
+alignment, and a force (N).
 
 ``random``: each axis a first-order low-pass of white noise (cut-off
 ``bandwidth_hz``), scaled so that the vector magnitude stays within
@@ -6,6 +7,7 @@
 ``1 / bandwidth_hz`` s; each window, with that probability, the torque is
 ``amplitude`` about the axis that turns the end-effector away from the
 surface normal instead (the worst case of the paper's Condition 2).
+The force is the same band-limited process (its own stream), in W.
 """
 
 from __future__ import annotations
@@ -45,3 +47,25 @@ class TorqueDisturbance:
         v = self.x / 3.0  # |x| rarely exceeds 3 sigma; the clip below bounds it anyway
         m = float(np.linalg.norm(v))
         return self.A * (v if m <= 1.0 else v / m)
+
+
+class ForceDisturbance:
+    """A band-limited force in W, magnitude at most ``amplitude`` (N)."""
+
+    def __init__(self, amplitude: float, bandwidth_hz: float, rng: np.random.Generator):
+        self._proc = TorqueDisturbance(amplitude, bandwidth_hz, 0.0, rng)
+
+    @property
+    def rng(self):
+        return self._proc.rng
+
+    @rng.setter
+    def rng(self, r):
+        self._proc.rng = r
+
+    def sample(self, t: float, dt: float) -> np.ndarray:
+        """Force (N, W) at ``t``."""
+        return self._proc.sample(t, dt, _Z, _Z)
+
+
+_Z = np.zeros(3)

@@ -17,7 +17,7 @@ from align_agent.config.model import Config
 
 from ..scenario import draw
 from .body import BodyState, RigidBody, cross3, quat_to_rot, rot_to_quat
-from .disturbance import TorqueDisturbance
+from .disturbance import ForceDisturbance, TorqueDisturbance
 from .feet import FeetContact, Surface
 from .rotors import RotorBank
 
@@ -102,6 +102,7 @@ class Plant:
             v.thrust_curve_k,
             pl.motor_tau,
             pl.thrust_scale,
+            pl.motor_tau_down,
         )
         self.E_B = ee_frame(cfg)
         self.a_B = self.E_B[:, 2]
@@ -127,7 +128,7 @@ class Plant:
         self.hull_B = np.array(hull)
         # Initial state and the surface placed relative to the initial EE tip.
         ini = scn.initial
-        R0 = _rot_about([0, 0, 1], math.radians(ini.yaw_deg))
+        R0 = _rot_about([0, 0, 1], math.radians(draw(self.rng, ini.yaw_deg)))
         p_ref0 = np.asarray(ini.position, dtype=float)  # where the config's CoM is
         p0 = p_ref0 + R0 @ self.com_error_B
         self.state = BodyState(p0, np.zeros(3), rot_to_quat(R0), np.zeros(3))
@@ -137,11 +138,39 @@ class Plant:
         self.disturbance = TorqueDisturbance(d.torque_amplitude, d.bandwidth_hz, d.oppose_fraction, rng)
         # A torque fixed in the body (N m, B): a CoM offset or a steady aerodynamic moment.
         self.tau_const_B = np.asarray(d.constant_torque_body, dtype=float)
+        self.force_disturbance = ForceDisturbance(d.force_amplitude, d.bandwidth_hz, rng)
+        self._draw_rotor_spread(pl, rng)
+        self.ceiling_k = pl.ceiling_k if pl.ceiling_effect and self.surface is not None else 0.0
+        self.prop_radius = pl.prop_radius
         self.substeps = scn.rates.contact_substeps
         self.t = 0.0
         self.crashed = False
         self.crash_reason = ""
         self.last = StepTruth(0.0, np.zeros(3), np.zeros(3), np.zeros(3, bool), np.zeros(3), np.zeros(3), False)
+
+    def _draw_rotor_spread(self, pl, rng: np.random.Generator) -> None:
+        """Per-seed manufacturing spread: thrust within +-thrust_spread, each axis
+        tilted by up to axis_spread_deg about a random perpendicular."""
+        n = self.rotors.n
+        if pl.thrust_spread > 0.0:
+            self.rotors.scale = self.rotors.scale * (1.0 + rng.uniform(-pl.thrust_spread, pl.thrust_spread, n))
+        if pl.axis_spread_deg > 0.0:
+            axes = []
+            for u in self.rotors.u_B:
+                perp = _unit(np.cross(u, rng.normal(size=3)))
+                axes.append(_rot_about(perp, math.radians(rng.uniform(0.0, pl.axis_spread_deg))) @ u)
+            self.rotors.set_axes(axes)
+
+    def _ceiling_gain(self, R: np.ndarray) -> np.ndarray:
+        """Thrust gain per rotor near the surface: ``1 / (1 - k (R_p / z)^2)`` for a rotor
+        whose thrust axis points at the surface from ``z`` along that axis, capped at 2."""
+        n = self.surface.n_W
+        hubs = self.rotors.r_B @ R.T + self.state.p_W
+        dist = (hubs - self.surface.P_W) @ n
+        cos = -(self.rotors.u_B @ R.T) @ n  # thrust axis towards the surface
+        z = np.where(cos > 0.3, dist / np.maximum(cos, 1e-6), np.inf)
+        ratio = np.where(z > 0.0, self.prop_radius / np.maximum(z, 1e-6), 0.0)
+        return 1.0 / np.maximum(0.5, 1.0 - self.ceiling_k * ratio * ratio)
 
     def _make_surface(self, s, R0: np.ndarray, p0: np.ndarray):
         if not s.present:
@@ -153,7 +182,9 @@ class Plant:
         helper = np.array([1.0, 0, 0]) if abs(n_nom[0]) < 0.9 else np.array([0, 1.0, 0])
         u = _unit(np.cross(n_nom, helper))
         w = np.cross(n_nom, u)
-        phi = self.rng.uniform(0, 2 * math.pi)
+        phi = self.rng.uniform(0, 2 * math.pi)  # drawn either way: the seed's stream stays as it was
+        if s.tilt_azimuth_deg is not None:
+            phi = math.radians(s.tilt_azimuth_deg)
         n = _rot_about(math.cos(phi) * u + math.sin(phi) * w, math.radians(tilt_deg)) @ n_nom
         tip0 = p0 + R0 @ self.cc_B
         mu_s = s.mu_s
@@ -164,9 +195,11 @@ class Plant:
             mu_s=mu_s,
             mu_k=min(mu_k, mu_s),
             k_n=s.k_n,
-            c_n=s.c_n,
+            restitution=s.restitution,
+            v_ref=s.v_ref,
             k_t=s.k_t,
-            c_t=s.c_t,
+            # critical damping of the bristle on a third of the vehicle (a foot's share)
+            c_t=s.c_t if s.c_t is not None else 2.0 * math.sqrt(s.k_t * self.mass / 3.0),
         )
         return surf, math.radians(tilt_deg)
 
@@ -184,6 +217,9 @@ class Plant:
         tau_d_W = self.disturbance.sample(self.t, dt * n_steps, R @ self.a_B, n_W)
         if self.tau_const_B.any():
             tau_d_W = tau_d_W + R @ self.tau_const_B
+        f_d_W = self.force_disturbance.sample(self.t, dt * n_steps)
+        if self.ceiling_k > 0.0:
+            self.rotors.gain = self._ceiling_gain(R)
         near = self.surface is not None and float(((self.feet.c_B @ R.T + s.p_W - self.surface.P_W) @ n_W).min()) < 0.02
         k = self.substeps if near else 1
         h = dt / k
@@ -196,10 +232,9 @@ class Plant:
                     R = quat_to_rot(s.q)
                 if near:
                     f_c, tau_c = self.feet.wrench(s.p_W, s.v_W, R, s.w_B)
-                    tau_B = w_rot[3:] + tau_c + R.T @ tau_d_W
+                    self.body.step(s, R @ w_rot[:3] + f_d_W, w_rot[3:] + tau_c + R.T @ tau_d_W, h, f_c)
                 else:
-                    tau_B = w_rot[3:] + R.T @ tau_d_W
-                self.body.step(s, R @ w_rot[:3] + f_c, tau_B, h)
+                    self.body.step(s, R @ w_rot[:3] + f_d_W, w_rot[3:] + R.T @ tau_d_W, h)
         self.t += dt * n_steps
         if self.feet is not None and not near:
             self.feet.reset()

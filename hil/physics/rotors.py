@@ -1,8 +1,11 @@
-"""Rotors: first-order thrust lag, PX4's thrust curve, limits, body wrench.
+"""Rotors: first-order thrust lag (faster up than down), PX4's thrust curve,
+limits, body wrench.
 
 The plant's rotors are the config's rotors with the plant's mismatch:
-positions about the *true* CoM, and thrust scaled by ``thrust_scale``
-(propeller/battery differences the controller does not know).
+positions about the *true* CoM, axes and thrust per rotor as drawn for the
+seed, and thrust scaled by ``thrust_scale`` (propeller/battery differences
+the controller does not know).  ``gain`` multiplies each rotor's thrust on
+top (the ceiling effect), set by the plant per state period.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import numpy as np
 
 
 class RotorBank:
-    def __init__(self, r_B, u_B, spin, c, t_min, t_max, curve_k, tau_s, thrust_scale=1.0):
+    def __init__(self, r_B, u_B, spin, c, t_min, t_max, curve_k, tau_s, thrust_scale=1.0, tau_down_s=None):
         self.r_B = np.array(r_B, dtype=float)
         self.u_B = np.array(u_B, dtype=float)
         self.n = self.r_B.shape[0]
@@ -23,11 +26,18 @@ class RotorBank:
         self.t_max = np.array(t_max, dtype=float)
         self.k = float(curve_k)
         self.tau = float(tau_s)
-        self.scale = float(thrust_scale)
-        # Effectiveness about the true CoM: thrust -> body wrench.
+        self.tau_down = float(tau_s if tau_down_s is None else tau_down_s)
+        self.scale = np.broadcast_to(np.asarray(thrust_scale, dtype=float), (self.n,)).copy()
+        self.gain = np.ones(self.n)
+        self._a = {}
+        self.set_axes(self.u_B)
+        self.thrust = np.zeros(self.n)  # N, current (lagged) thrust
+
+    def set_axes(self, u_B) -> None:
+        """Rotor thrust axes (unit, B); effectiveness about the true CoM: thrust -> body wrench."""
+        self.u_B = np.array(u_B, dtype=float)
         torque = np.cross(self.r_B, self.u_B) + (self.spin * self.c)[:, None] * self.u_B
         self.A = np.vstack((self.u_B.T, torque.T))
-        self.thrust = np.zeros(self.n)  # N, current (lagged) thrust
 
     def target_thrust(self, command: np.ndarray, armed: bool) -> np.ndarray:
         """Thrust (N) the ESCs settle to for normalised ``command``."""
@@ -38,9 +48,16 @@ class RotorBank:
         t = np.copysign(self.t_max * ((1.0 - self.k) * mag + self.k * mag * mag), u)
         return np.clip(t, self.t_min, self.t_max) * self.scale
 
+    def _alpha(self, dt: float) -> tuple[float, float]:
+        a = self._a.get(dt)
+        if a is None:
+            a = self._a[dt] = (1.0 - math.exp(-dt / self.tau), 1.0 - math.exp(-dt / self.tau_down))
+        return a
+
     def step(self, target: np.ndarray, dt: float) -> None:
-        a = 1.0 - math.exp(-dt / self.tau) if self.tau > 0 else 1.0
-        self.thrust += a * (target - self.thrust)
+        up, down = self._alpha(dt)
+        err = target - self.thrust
+        self.thrust += np.where(err > 0.0, up, down) * err
 
     def wrench_B(self) -> np.ndarray:
-        return self.A @ self.thrust
+        return self.A @ (self.gain * self.thrust)

@@ -20,6 +20,7 @@ plant:
   com_error: [0.004, -0.003, 0.006]
   thrust_scale: 0.97
   motor_tau: 0.03
+  ceiling_effect: true  # the paper pushes a ceiling
 noise:
   position: 0.0005
   velocity: 0.005

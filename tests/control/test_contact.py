@@ -90,26 +90,66 @@ def test_delta_window_ignores_tiny_loads_and_rolls_over():
 
 def test_slip_monitor_latches_on_tangential_travel(ee):
     sm = SlipMonitor(limit_m=0.005)
-    R = np.eye(3)
+    R, w = np.eye(3), np.zeros(3)
     p = np.zeros(3)
     touching = [True, False, False]
-    sm.update(p, R, ee.r_feet_B, touching, CEILING_N_W)
-    sm.update(p + [0, 0, 0.004], R, ee.r_feet_B, touching, CEILING_N_W)  # spring compression: normal
+    sm.update(p, R, w, ee.r_feet_B, touching, CEILING_N_W, 0.0)
+    sm.update(p + [0, 0, 0.004], R, w, ee.r_feet_B, touching, CEILING_N_W, 0.1)  # normal: not slip
     assert not sm.slipped
-    sm.update(p + [0.004, 0.0, 0.0], R, ee.r_feet_B, touching, CEILING_N_W)
+    sm.update(p + [0.004, 0.0, 0.0], R, w, ee.r_feet_B, touching, CEILING_N_W, 0.2)
     assert not sm.slipped
-    sm.update(p + [0.004, 0.004, 0.0], R, ee.r_feet_B, touching, CEILING_N_W)
+    sm.update(p + [0.004, 0.004, 0.0], R, w, ee.r_feet_B, touching, CEILING_N_W, 0.3)
     assert sm.slipped and sm.slipped_foot == 0
+
+
+def _pivot(sm, ee, r_f, degs, touching, R_est_error=None, dt=0.01):
+    """The body turning about a foot pinned at P (pitch from degs[0] to degs[-1]),
+    fed with its true rates; ``R_est_error(k)`` tilts the attitude *estimate* only."""
+    P = np.array([0.0, 0.0, -3.0])
+    prev = None
+    for k, deg in enumerate(degs):
+        R = euler_to_rot(0.0, math.radians(deg), 0.0)
+        w_B = np.zeros(3) if prev is None else np.array([0.0, math.radians(deg - prev) / dt, 0.0])
+        prev = deg
+        R_est = R if R_est_error is None else R_est_error(k) @ R
+        sm.update(P - R @ r_f, R_est, w_B, ee.r_feet_B, touching, CEILING_N_W, k * dt)
 
 
 def test_pivoting_about_a_foot_is_not_slip(ee):
     sm = SlipMonitor(limit_m=0.005)
-    r_f = ee.r_feet_B[0]
-    P = np.array([0.0, 0.0, -3.0])
-    for deg in np.linspace(6, 0, 30):
-        R = euler_to_rot(0.0, math.radians(deg), 0.0)
-        sm.update(P - R @ r_f, R, ee.r_feet_B, [True, False, False], CEILING_N_W)
-    assert not sm.slipped and sm.travel[0] < 1e-9
+    _pivot(sm, ee, ee.r_feet_B[0], np.linspace(6, 0, 60), [True, False, False])
+    assert not sm.slipped and sm.travel[0] < 2e-4  # rates integrated by Euler steps
+
+
+def test_attitude_estimate_drift_is_not_slip(ee):
+    """A 2 deg wander of the estimated tilt while pivoting (10 mm at the lever) is not slip:
+    the lever is turned by the body rates, not re-read from the attitude estimate."""
+    sm = SlipMonitor(limit_m=0.005)
+    drift = lambda k: euler_to_rot(math.radians(2.0 * k / 60), 0.0, 0.0)  # noqa: E731
+    _pivot(sm, ee, ee.r_feet_B[0], np.linspace(6, 0, 60), [True, False, False], drift)
+    assert not sm.slipped and sm.travel[0] < 5e-4
+
+
+def test_yaw_slip_with_three_feet_counts(ee):
+    sm = SlipMonitor(limit_m=0.005)
+    p, dt = np.array([0.0, 0.0, -3.0]), 0.01
+    rate = math.radians(30.0)  # turning about the normal: the feet slide on their circle
+    for k in range(40):
+        R = euler_to_rot(0.0, 0.0, rate * k * dt)
+        sm.update(p, R, np.array([0.0, 0.0, rate]), ee.r_feet_B, [True] * 3, CEILING_N_W, k * dt)
+    assert sm.slipped
+
+
+def test_anchor_forgets_slow_drift_but_not_a_slide(ee):
+    R, w = np.eye(3), np.zeros(3)
+    slow = SlipMonitor(limit_m=0.005, window_s=0.5)
+    for k in range(2001):  # 1 mm/s for 20 s: 20 mm in all, 0.5 mm within a window
+        slow.update(np.array([0.001 * k * 0.01, 0, 0]), R, w, ee.r_feet_B, [True] * 3, CEILING_N_W, k * 0.01)
+    assert not slow.slipped and max(slow.travel) < 0.001
+    fast = SlipMonitor(limit_m=0.005, window_s=0.5)
+    for k in range(101):  # 30 mm/s: a slide
+        fast.update(np.array([0.03 * k * 0.01, 0, 0]), R, w, ee.r_feet_B, [True] * 3, CEILING_N_W, k * 0.01)
+    assert fast.slipped
 
 
 def test_surface_normal_learned_at_full_contact(ee):

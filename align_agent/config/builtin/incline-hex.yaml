@@ -90,7 +90,8 @@ feet:
 limits:
   max_force: 28.0                 # N: its forward part (0.71 F) within the 21 N of lateral thrust
   max_tilt_deg: 15.0
-  slip_distance: 0.005            # m
+  slip_distance: 0.005            # m of travel of a touching foot ...
+  slip_window: 0.5                # s: ... from an anchor following it with this time constant
   saturation_time: 0.25           # s
   max_release_rate_deg_s: 60.0    # deg/s about the released axes (roll/pitch about a): abort beyond
 

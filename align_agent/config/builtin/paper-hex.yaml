@@ -88,7 +88,8 @@ feet:
 limits:
   max_force: 40.0                 # N
   max_tilt_deg: 15.0
-  slip_distance: 0.005            # m
+  slip_distance: 0.005            # m of travel of a touching foot ...
+  slip_window: 0.5                # s: ... from an anchor following it with this time constant
   saturation_time: 0.25           # s
   max_release_rate_deg_s: 60.0    # deg/s about the released axes (roll/pitch about a): abort beyond
 
