@@ -81,6 +81,28 @@ def _run(args) -> int:
     return 0
 
 
+def _campaign(args) -> int:
+    from .campaign import SchedulerUnreachableError, load_spec, run_campaign
+
+    spec = load_spec(args.spec)
+    out = Path(args.out) if args.out else Path(f"campaign-{spec.name}")
+    try:
+        summary = run_campaign(
+            spec,
+            out,
+            runs=args.runs,
+            seed=args.seed,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            resume=args.resume,
+        )
+    except SchedulerUnreachableError as e:
+        print(f"align-hil campaign: {e}", file=sys.stderr)
+        return 2
+    print(json.dumps({**summary, "out": str(out)}, default=str))
+    return 0
+
+
 def _list(args) -> int:
     for name in builtin_names():
         scn = load_scenario(name)
@@ -118,6 +140,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="inject a fault T s after the daemon streams (repeatable; implies --realtime; 'list' lists them)",
     )
     s.set_defaults(func=_run)
+    s = sub.add_parser("campaign", help="Monte-Carlo SITL runs on Dask, the paper's conditions against outcomes")
+    s.add_argument("--spec", required=True, help="campaign spec file or built-in name (paper-hex-design)")
+    s.add_argument("--runs", type=int, default=None, help="number of runs (default: the spec's)")
+    s.add_argument("--seed", type=int, default=None, help="campaign seed (default: the spec's)")
+    s.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: cores)")
+    s.add_argument("--scheduler", default=None, help="an existing Dask scheduler, tcp://HOST:PORT")
+    s.add_argument("--out", default=None, help="results directory (default: ./campaign-NAME)")
+    s.add_argument("--resume", action="store_true", help="finish a campaign in --out, skipping finished runs")
+    s.set_defaults(func=_campaign)
     s = sub.add_parser("list", help="built-in scenarios")
     s.set_defaults(func=_list)
     return p
@@ -128,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except ConfigError as e:
-        print(f"align-hil {args.command}: invalid scenario: {e}", file=sys.stderr)
+        what = "invalid campaign" if args.command == "campaign" else "invalid scenario"
+        print(f"align-hil {args.command}: {what}: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
