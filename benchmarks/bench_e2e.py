@@ -3,7 +3,15 @@ ODOMETRY at 500 Hz and at 1 kHz over UDP loopback; latency is the wall time
 from a state going out to the SET_ACTUATOR_CONTROL_TARGET that echoes its
 ``time_usec`` coming back.  DESIGN §7 targets: at 500 Hz p50 <= 0.5 ms,
 p99 <= 2 ms, no missed cycle in 60 s; at 1 kHz sustained, <= 0.1 % missed.
-Also the daemon's CPU and RSS.  Prints one JSON line.
+
+"Unanswered": a state that no setpoint echoed, by cause (``unanswered``):
+``harness-burst`` when the harness sent the next state less than half a
+period later (it fell behind its real-time schedule and caught up, so both
+reached the daemon in one wake-up and it controlled on the newer), and
+``daemon`` otherwise.  ``missed_pct`` counts both; ``daemon_missed_pct`` the
+daemon's alone.  Also the daemon's CPU, RSS, and from its ``daemon.json`` its
+own answer-time and loop-pause histograms and garbage-collector pauses.
+Prints one JSON line.
 """
 
 from __future__ import annotations
@@ -72,30 +80,54 @@ def run_rate(rate_hz: float, seconds: float, work: Path) -> dict:
         d.wait(timeout=20)
         h.close()
     lat = np.array(h.latency) * 1000.0
-    pending = [k for k, t in h._sent.items() if t_end - t > 0.1]  # in flight when the run ended: not missed
-    sent = len(lat) + len(pending) + h.unanswered
-    missed = sent - len(lat)
+    causes = h.unanswered_causes(t_end)
+    sent = causes["sent"]
+    missed = causes["harness-burst"] + causes["daemon"]
+    try:
+        loop = json.loads((work / f"logs-{int(rate_hz)}" / "daemon.json").read_text())["loop"]
+    except (OSError, KeyError, ValueError):
+        loop = None
+
+    def pct(q):
+        return round(float(np.percentile(lat, q)), 3) if len(lat) else None
+
     return {
         "rate_hz": rate_hz,
         "seconds": round(wall, 2),
         "states": int(sent),
-        "p50_ms": round(float(np.percentile(lat, 50)), 3) if len(lat) else None,
-        "p99_ms": round(float(np.percentile(lat, 99)), 3) if len(lat) else None,
+        "p50_ms": pct(50),
+        "p99_ms": pct(99),
+        "p9999_ms": pct(99.99),
         "max_ms": round(float(lat.max()), 3) if len(lat) else None,
         "missed": int(missed),
-        "missed_pct": round(100.0 * missed / max(sent, 1), 3),
+        "missed_pct": round(100.0 * missed / max(sent, 1), 4),
+        "daemon_missed_pct": round(100.0 * causes["daemon"] / max(sent, 1), 4),
+        "unanswered": {k: causes[k] for k in ("harness-burst", "daemon")},
         "daemon_cpu_pct": round(100.0 * (cpu1 - cpu0) / wall, 1),
         "daemon_rss_mb": round(rss, 1),
+        "daemon_loop": None
+        if loop is None
+        else {
+            "answer_p99_ms": loop["answer"]["p99_ms"],
+            "answer_max_ms": loop["answer"]["max_ms"],
+            "busy_max_ms": loop["busy"]["max_ms"],
+            "pauses_over_5ms": loop["pauses_over_warn"],
+            "slowest": loop["slowest"][:3],
+            "gc": loop["gc"],
+        },
     }
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--minutes", type=float, default=None, help="run length per rate (overrides --seconds)")
     ap.add_argument("--rates", type=float, nargs="*", default=[500.0, 1000.0])
     ap.add_argument("--json", action="store_true", help="JSON only (the default output is JSON too)")
     args = ap.parse_args(argv)
     work = Path(tempfile.mkdtemp(prefix="bench-e2e-"))
+    if args.minutes is not None:
+        args.seconds = 60.0 * args.minutes
     out = {
         "benchmark": "e2e",
         "targets": {"500": "p50<=0.5ms p99<=2ms 0 missed", "1000": "<=0.1% missed"},

@@ -18,6 +18,7 @@ import math
 import select
 import selectors
 import time
+from array import array
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -121,6 +122,7 @@ class Harness:
         self.t_ready: float | None = None  # sim time of the companion's first setpoint
         self.latency: list[float] | None = None  # s, state sent -> setpoint echoing it (measure_latency)
         self._sent: dict[int, float] = {}
+        self.send_log = array("d")  # wall time of every state sent while measuring latency
         self.unanswered = 0
         self.daemon_state = -1  # the companion's state number, from its HEARTBEAT
         self.daemon_texts: list[tuple[float, str]] = []
@@ -275,7 +277,9 @@ class Harness:
         # The companion's state first: the rest overlaps with its computation.
         fc.emit(self.t, self.est if self.companion_state is None else self.companion_state(self.est), ("companion",))
         if self.latency is not None and self.links["companion"].peer is not None:
-            self._sent[int(round(self.t * 1e6))] = time.monotonic()
+            now = time.monotonic()
+            self._sent[int(round(self.t * 1e6))] = now
+            self.send_log.append(now)
         fc.emit(self.t, self.est, ("gcs",))
         fc.heartbeat(self.t)
         self._record(armed)
@@ -394,13 +398,18 @@ class Harness:
 
     def measure_latency(self) -> None:
         """Record, for every state sent to the companion, the wall time until the
-        setpoint that echoes its ``time_usec`` arrives (end-to-end latency)."""
+        setpoint that echoes its ``time_usec`` arrives (end-to-end latency), and the
+        wall time of every send (:meth:`unanswered_causes` tells bursts from misses)."""
         self.latency = []
+        self.send_log = array("d")
+        self._answered_at: dict[float, float] = {}
 
         def on_setpoint(t_us: int) -> None:
             sent = self._sent.pop(t_us, None)
             if sent is not None:
-                self.latency.append(time.monotonic() - sent)
+                now = time.monotonic()
+                self.latency.append(now - sent)
+                self._answered_at[sent] = now
             if len(self._sent) > 2000:  # states never answered
                 cutoff = sorted(self._sent)[:-1000]
                 self.unanswered += len(cutoff)
@@ -408,6 +417,30 @@ class Harness:
                     del self._sent[k]
 
         self.fc.on_setpoint = on_setpoint
+
+    def unanswered_causes(self, t_end: float) -> dict:
+        """States sent while measuring and never answered, by cause.
+
+        ``harness-burst``: the next state went out less than half a period after it, so
+        the two reached the daemon in one wake-up and it controlled on the newer one (the
+        harness fell behind its real-time schedule and caught up); ``daemon``: the next
+        state came on schedule and this one still got no setpoint. States sent in the
+        last 0.1 s (still in flight) are not counted.
+        """
+        half = 0.5 / self.state_hz
+        sends = self.send_log
+        out = {"sent": 0, "answered": 0, "harness-burst": 0, "daemon": 0}
+        for k, t in enumerate(sends):
+            if t_end - t <= 0.1:
+                break
+            out["sent"] += 1
+            if t in self._answered_at:
+                out["answered"] += 1
+            elif k + 1 < len(sends) and sends[k + 1] - t < half:
+                out["harness-burst"] += 1
+            else:
+                out["daemon"] += 1
+        return out
 
     # ---------------------------------------------------------------- faults
     def toggle_companion_link(self) -> None:

@@ -163,6 +163,7 @@ class MavlinkConfig:
 class LoggingConfig:
     dir: str
     max_total_mb: float  # tlogs kept in dir, newest first; older ones are deleted at start and rotation
+    pause_warn_ms: float  # a loop wake-up busier than this is reported (STATUSTEXT, rate-limited)
 
 
 @dataclass(frozen=True)
@@ -214,7 +215,9 @@ def parse(raw: object, source: str = "") -> Config:
         logging=_finish(
             top.section("logging"),
             lambda n: LoggingConfig(
-                dir=n.string("dir", "/var/log/align-agent"), max_total_mb=n.number("max_total_mb", 2048.0, gt=0.0)
+                dir=n.string("dir", "/var/log/align-agent"),
+                max_total_mb=n.number("max_total_mb", 2048.0, gt=0.0),
+                pause_warn_ms=n.number("pause_warn_ms", 5.0, gt=0.0),
             ),
         ),
         firmware=_firmware(top.section("firmware")),

@@ -23,6 +23,9 @@ class ConfigError(ValueError):
         self.path = path
         self.reason = reason
 
+    def __reduce__(self):  # picklable, so it crosses process pools and Dask workers intact
+        return (type(self), (self.path, self.reason))
+
 
 def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)

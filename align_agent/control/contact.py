@@ -169,7 +169,7 @@ class SlipMonitor:
 
     def reset(self) -> None:
         self._anchor: list[list[float] | None] = [None, None, None]
-        self._rho: list[np.ndarray | None] = [None, None, None]
+        self._rho: list[list[float] | None] = [None, None, None]
         self.travel = [0.0, 0.0, 0.0]
         self.slipped = False
         self.slipped_foot = -1
@@ -180,23 +180,27 @@ class SlipMonitor:
         dt = 0.0 if self._t is None else max(0.0, t - self._t)
         self._t = t
         leak = 1.0 - math.exp(-dt / self.window_s) if math.isfinite(self.window_s) else 0.0
+        # Python floats throughout: 3 feet x 3 axes is too small for numpy calls.
         px, py, pz = p_W.tolist()
         nx, ny, nz = n_W.tolist() if hasattr(n_W, "tolist") else n_W
-        turn = None
+        R = None
         for j in range(3):
             if not touching[j]:
                 self._anchor[j] = self._rho[j] = None
                 self.travel[j] = 0.0
                 continue
+            if R is None:
+                R = R_W_B.tolist()
+                wx, wy, wz = w_B.tolist()
             rho = self._rho[j]
-            if rho is None:
-                rho = self._rho[j] = R_W_B @ r_feet_B[j]
-            else:
-                if turn is None:  # R (w x r) dt for the three feet at once
-                    turn = np.cross(w_B, r_feet_B) @ R_W_B.T * dt
-                rho += turn[j]
-            rx, ry, rz = rho.tolist()
-            x = (px + rx, py + ry, pz + rz)
+            a0, a1, a2 = r_feet_B[j].tolist()
+            if rho is None:  # the lever from the attitude estimate, at touchdown only
+                rho = [R[i][0] * a0 + R[i][1] * a1 + R[i][2] * a2 for i in range(3)]
+            else:  # turned by the body rates: rho += R (w x r) dt
+                c0, c1, c2 = (wy * a2 - wz * a1) * dt, (wz * a0 - wx * a2) * dt, (wx * a1 - wy * a0) * dt
+                rho = [rho[i] + R[i][0] * c0 + R[i][1] * c1 + R[i][2] * c2 for i in range(3)]
+            self._rho[j] = rho
+            x = (px + rho[0], py + rho[1], pz + rho[2])
             a = self._anchor[j]
             if a is None:
                 self._anchor[j] = list(x)

@@ -10,6 +10,7 @@ their own rates; nothing in the cycle's path waits.
 
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import math
@@ -26,11 +27,13 @@ from ..wire import SEV_ERROR, SEV_INFO, SEV_WARNING, TEMPORARILY_REJECTED, S
 from .commands import CommandGate
 from .feet_link import FeetInput
 from .health import RunMarker, SkipReport
+from .io_worker import IoWorker, log_off_thread
 from .mavlink_io import COMPONENT, FC_COMPONENT, M, StateDecoder, fc_mode, link_fd, open_link
 from .notify import Notifier
 from .params_check import ParamCheck
 from .state_machine import INTERACTION, Inputs, Machine
 from .telemetry import Telemetry
+from .timing import LoopTiming
 from .tlog import TlogWriter
 
 log = logging.getLogger("align_agent")
@@ -43,6 +46,7 @@ class Daemon:
         self.sm = Machine(cfg, self.core.a_B)
         self.sysid = cfg.mavlink.system_id
         self.log_dir = Path(log_dir or cfg.logging.dir)
+        self.io = IoWorker()  # every file the loop writes is written on this thread
         try:
             self.log_dir.mkdir(parents=True, exist_ok=True)
             self.pushes = open(self.log_dir / "pushes.jsonl", "a", buffering=1)
@@ -52,6 +56,7 @@ class Daemon:
         self.tlog = TlogWriter(
             self.log_dir / time.strftime("flight-%Y%m%d-%H%M%S.tlog"),
             keep_bytes=int(cfg.logging.max_total_mb * 2**20),
+            io=self.io,
         )
         if self.tlog.pruned:
             log.info("old tlogs deleted (logging.max_total_mb): %s", ", ".join(self.tlog.pruned))
@@ -95,16 +100,26 @@ class Daemon:
         self.state_period_us = 1e6 / cfg.control.state_rate_hz
         self.skips = SkipReport()
         self.next_skip_report = 0.0
+        self.timing = LoopTiming(cfg.logging.pause_warn_ms)
+        self._t_wake = 0.0  # perf_counter at the current wake-up
+        self._what: list[str] = []  # what the current wake-up did (named in a pause warning)
         self.marker = RunMarker(self.log_dir / "daemon.run")
         self.previous_unclean = self.marker.previous
         self.unclean_reported = self.previous_unclean is None
         self.marker.write("BOOT", time.time())
+        self.next_status_write = 0.0
+        self._log_listener = None
 
     # -------------------------------------------------------------- set-up
     # ---------------------------------------------------------------- run
     def run(self) -> int:
         signal.signal(signal.SIGTERM, self._on_signal)
         signal.signal(signal.SIGINT, self._on_signal)
+        self._log_listener = log_off_thread()  # handlers write from a listener thread
+        # Everything built so far lives as long as the daemon: out of the collector's
+        # sight, so a full collection only walks what the loop allocates.
+        gc.collect()
+        gc.freeze()
         log.info("align-agent up: system %d component %d, fc %s", self.sysid, COMPONENT, self.cfg.links.fc)
         if self.previous_unclean is not None:
             log.warning("%s", self._unclean_text())
@@ -113,20 +128,35 @@ class Daemon:
         self.notifier.stopping()
         self.commands.save()
         if self.pushes is not None:
-            self.pushes.close()
+            self.io.submit(self.pushes.close)  # after the records queued before it
         self.tlog.close()
-        try:
-            (self.log_dir / "daemon.json").write_text(json.dumps(self.status()))
-        except OSError:
-            pass
+        self._write_status()
+        self.io.close()
         self.marker.clear()
         log.info("align-agent stopped after %d cycles (%d state samples skipped)", self.cycles, self.missed)
+        if self._log_listener is not None:
+            self._log_listener.stop()
         return 0
 
+    def _write_status(self) -> None:
+        """``daemon.json``, written on the IO thread (every 5 s and at exit)."""
+        text = json.dumps(self.status())
+        self.io.submit(_write_text, self.log_dir / "daemon.json", text)
+
     def poll(self, timeout: float) -> None:
-        """One wake-up of the loop: timers, then whatever arrived within ``timeout`` s."""
-        self._timers(time.monotonic())
+        """One wake-up of the loop: whatever arrived within ``timeout`` s, then timers."""
         events = self.sel.select(timeout)
+        self._t_wake = time.perf_counter()
+        what = self._what
+        what.clear()
+        self._handle(events)
+        self._timers(time.monotonic())
+        warn = self.timing.wake_done(self._t_wake, time.perf_counter(), ", ".join(what) or "timers")
+        if warn is not None:
+            log.warning("%s", warn)
+            self._statustext(SEV_WARNING, warn)
+
+    def _handle(self, events) -> None:
         latest = None
         # Feet first: a state sample in the same wake-up must see this foot data.
         for key, _ in events:
@@ -242,6 +272,8 @@ class Daemon:
             if res.servo is not None:
                 servo = res.servo.tolist() + [0.0] * (8 - n)
                 self.fc.mav.set_actuator_control_target_send(time_usec, 1, self.sysid, FC_COMPONENT, servo)
+            self.timing.answer.add((time.perf_counter() - self._t_wake) * 1000.0)
+        self._what.append("cycle")
         self.cycles += 1
         self._after_step(out)
         self._debug_array(time_usec, out, feet_n)
@@ -300,8 +332,9 @@ class Daemon:
             log.log(_LOG_LEVEL.get(ev.severity, logging.INFO), "%s", ev.text)
             self.telemetry.statustext(ev.severity, ev.text)
         if out.events:
+            self._what.append("state change")
             self.tlog.sync()  # state changes reach the disk
-            self.marker.write(self.sm.state.name, time.time())
+            self.io.submit(self.marker.write, self.sm.state.name, time.time())
         if out.tare:
             self.feet_in.calib.start_tare()
         if out.bias == "start":
@@ -319,22 +352,23 @@ class Daemon:
         if out.push_record is not None:
             rec = out.push_record.as_dict()
             rec["delta"] = _num(self.core.delta.delta())
-            try:
-                if self.pushes is not None:
-                    self.pushes.write(json.dumps(rec) + "\n")
-            except OSError as e:
-                self.tlog.errors += 1
-                self.tlog.last_error = f"pushes.jsonl: {e}"
+            if self.pushes is not None:
+                self.io.submit(self.pushes.write, json.dumps(rec) + "\n")
         if out.exit:
             self.running = False
 
     # --------------------------------------------------------------- timers
     def _timers(self, now: float) -> None:
         self.tlog.maybe_flush(now)
-        if self.tlog.errors != self.tlog_errors_reported:
-            self.tlog_errors_reported = self.tlog.errors
-            log.error("log write failed (%d so far): %s", self.tlog.errors, self.tlog.last_error)
-            self._statustext(SEV_ERROR, f"log write failed: {self.tlog.last_error}"[:100])
+        errors = self.tlog.errors + self.io.errors
+        if errors != self.tlog_errors_reported:
+            self.tlog_errors_reported = errors
+            why = self.io.last_error if self.io.errors else self.tlog.last_error
+            log.error("log write failed (%d so far): %s", errors, why)
+            self._statustext(SEV_ERROR, f"log write failed: {why}"[:100])
+        if now >= self.next_status_write:
+            self.next_status_write = now + 5.0
+            self._write_status()
         # From the loop itself: a stalled loop stops the pings (and the HEARTBEAT below).
         self.notifier.watchdog(now)
         if not self.notifier.ready_sent and self.sm.state != S.BOOT:
@@ -363,6 +397,8 @@ class Daemon:
                     (b"beta_deg", math.degrees(ind.beta)),
                     (b"dcc_mm", ind.dcc * 1000.0),
                     (b"delta", self.core.delta.delta()),
+                    (b"loop_p99", self.timing.answer.quantile(0.99) or 0.0),
+                    (b"loop_max", self.timing.window_max()),
                 ),
             )
         if now >= self.next_interval_req and now - self.state_last > 1.0:
@@ -421,12 +457,20 @@ class Daemon:
             "tlog": str(self.tlog.path),
             "tlog_messages": self.tlog.messages,
             "tlog_errors": self.tlog.errors,
+            "io_errors": self.io.errors,
             "signing": self.commands.counts(),
+            "loop": self.timing.as_dict(),
         }
 
 
 # MAV_SEVERITY to logging levels: aborts and faults show as warnings and worse in the journal.
 _LOG_LEVEL = {0: logging.CRITICAL, 1: logging.CRITICAL, 2: logging.CRITICAL, 3: logging.ERROR, 4: logging.WARNING}
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
 
 
 def _num(x: float):

@@ -4,11 +4,12 @@ MAVLink frame, as ``mavlogdump.py``, MAVExplorer and QGroundControl read it.
 
 Writes are buffered in memory and flushed at least every 100 ms by the
 caller's :meth:`TlogWriter.maybe_flush`, and synced to disk on state changes
-(:meth:`sync`), so a crash loses at most the last 100 ms.  The fsync itself
-runs in a helper thread (I/O-bound, it releases the GIL): on an SD card or
-eMMC it can take tens of milliseconds, and state changes are the moments the
-control loop must not stall.  A write error is
-counted and reported, never raised into the control loop.  Files rotate at
+(:meth:`sync`), so a crash loses at most the last 100 ms.  The caller's
+thread only hands the buffer over: the write(2), the fsync, rotation and
+pruning run on an :class:`~align_agent.daemon.io_worker.IoWorker` thread (on
+an SD card or eMMC each can take tens of milliseconds, and state changes are
+the moments the control loop must not stall).  A write error is counted and
+reported, never raised into the control loop.  Files rotate at
 ``max_bytes`` (``flight-...-001.tlog`` and on).  As the signing spec asks,
 signatures are stripped (the incompatibility flag cleared, the 13 bytes
 dropped) and SETUP_SIGNING is never written.
@@ -18,12 +19,13 @@ from __future__ import annotations
 
 import os
 import struct
-import threading
 import time
 from pathlib import Path
 
 from pymavlink.dialects.v20 import common as _dialect  # noqa: E402
 from pymavlink.generator.mavcrc import x25crc  # noqa: E402
+
+from .io_worker import IoWorker
 
 _TS = struct.Struct(">Q")
 SETUP_SIGNING_ID = 256
@@ -63,60 +65,14 @@ ALIGN_LAYOUT = (
 )
 
 
-class _Syncer:
-    """fsync in a helper thread: :meth:`request` hands it a duplicate of the file's
-    descriptor (so a rotation or close cannot pull the file away) and returns at once."""
-
-    def __init__(self):
-        self._cv = threading.Condition()
-        self._fds: list[int] = []
-        self._stop = False
-        self.errors = 0
-        self.last_error = ""
-        self.synced = 0
-        self._thread = threading.Thread(target=self._run, name="tlog-fsync", daemon=True)
-        self._thread.start()
-
-    def request(self, fd: int) -> None:
-        try:
-            dup = os.dup(fd)
-        except OSError as e:
-            self.errors += 1
-            self.last_error = str(e)
-            return
-        with self._cv:
-            self._fds.append(dup)
-            self._cv.notify()
-
-    def _run(self) -> None:
-        while True:
-            with self._cv:
-                while not self._fds and not self._stop:
-                    self._cv.wait()
-                if not self._fds and self._stop:
-                    return
-                fds, self._fds = self._fds, []
-            for k, fd in enumerate(fds):
-                try:
-                    if k == len(fds) - 1 or os.fstat(fd).st_ino != os.fstat(fds[-1]).st_ino:
-                        os.fsync(fd)  # one fsync per file covers every request queued for it
-                        self.synced += 1
-                except OSError as e:
-                    self.errors += 1
-                    self.last_error = str(e)
-                finally:
-                    os.close(fd)
-
-    def close(self, timeout: float = 5.0) -> None:
-        with self._cv:
-            self._stop = True
-            self._cv.notify()
-        self._thread.join(timeout)
-
-
 class TlogWriter:
     def __init__(
-        self, path: str | Path, flush_period: float = 0.1, max_bytes: int = 256 << 20, keep_bytes: int | None = None
+        self,
+        path: str | Path,
+        flush_period: float = 0.1,
+        max_bytes: int = 256 << 20,
+        keep_bytes: int | None = None,
+        io: IoWorker | None = None,
     ):
         self.base = Path(path)
         self.keep_bytes = keep_bytes  # all tlogs in the directory, oldest deleted first
@@ -132,8 +88,9 @@ class TlogWriter:
         self._size = 0
         self._next_flush = 0.0
         self.f = None
-        self._syncer = _Syncer()
-        self._sync_seen = 0
+        self.synced = 0  # fsyncs completed (on the worker)
+        self._own_io = io is None
+        self._io = io or IoWorker("tlog-io")
         self._open()
 
     def _prune(self) -> None:
@@ -180,52 +137,58 @@ class TlogWriter:
         self.buf += raw
         self.messages += 1
 
-    def _fold_sync_errors(self) -> None:
-        """The helper thread's failures into :attr:`errors` (read here, on the caller's thread)."""
-        n = self._syncer.errors
-        if n != self._sync_seen:
-            self.errors += n - self._sync_seen
-            self._sync_seen = n
-            self.last_error = f"fsync: {self._syncer.last_error}"
-
     def maybe_flush(self, now: float) -> None:
-        self._fold_sync_errors()
         if now >= self._next_flush:
             self._next_flush = now + self.flush_period
             self.flush()
 
     def flush(self) -> None:
+        """Hand the buffer to the worker thread (returns at once)."""
         if self.f is None or not self.buf:
             return
+        data = bytes(self.buf)
+        self.buf.clear()
+        self._io.submit(self._write, data)
+
+    def _write(self, data: bytes) -> None:  # on the worker
+        if self.f is None:
+            return
         try:
-            n = self.f.write(self.buf)
-            if n is not None and n < len(self.buf):
-                self.f.write(bytes(self.buf[n:]))  # a short write (signal, nearly full disk)
-            self._size += len(self.buf)
+            n = self.f.write(data)
+            if n is not None and n < len(data):
+                self.f.write(data[n:])  # a short write (signal, nearly full disk)
+            self._size += len(data)
         except OSError as e:  # a full disk must never stop control
             self._fail(e)
-        self.buf.clear()
         if self._size >= self.max_bytes:
             self.f.close()
             self.part += 1
             self.path = self.base.with_name(f"{self.base.stem}-{self.part:03d}{self.base.suffix}")
             self._open()
 
-    def sync(self) -> None:
-        """Flush now; fsync in the helper thread (returns at once)."""
-        self.flush()
-        if self.f is not None:
-            self._syncer.request(self.f.fileno())
+    def _fsync(self) -> None:  # on the worker
+        if self.f is None:
+            return
+        try:
+            os.fsync(self.f.fileno())
+            self.synced += 1
+        except OSError as e:
+            self._fail(OSError(f"fsync: {e}"))
 
-    @property
-    def synced(self) -> int:
-        """fsyncs completed by the helper thread."""
-        return self._syncer.synced
+    def sync(self) -> None:
+        """Flush and fsync on the worker thread (returns at once)."""
+        self.flush()
+        self._io.submit(self._fsync)
+
+    def drain(self, timeout: float = 5.0) -> bool:
+        """Wait until what was handed over is written (tests; the loop never waits)."""
+        return self._io.drain(timeout)
 
     def close(self) -> None:
         self.sync()
-        self._syncer.close()  # waits for the last fsync
-        self._fold_sync_errors()
+        self.drain()
+        if self._own_io:
+            self._io.close()
         if self.f is not None:
             self.f.close()
             self.f = None

@@ -53,6 +53,7 @@ def test_unwritable_directory_is_counted_not_raised(tmp_path):
     w = TlogWriter(tmp_path / "missing" / "x.tlog")
     w.write(b"\xfd" + bytes(20))
     w.flush()
+    w.drain()
     assert w.errors == 1 and w.f is None
 
 
@@ -78,20 +79,27 @@ def test_retention_deletes_the_oldest_logs_first(tmp_path):
 
 
 def test_sync_does_not_wait_for_the_disk_and_close_does(tmp_path):
+    import threading
+
     mav = mavlink2.MAVLink(None, 1, 191)
     w = TlogWriter(tmp_path / "s.tlog")
+    gate = threading.Event()
+    w._io.submit(gate.wait, 10.0)  # a disk that does not answer
     for k in range(20):
         w.write(mav.named_value_float_encode(k, b"x", float(k)).pack(mav))
-        w.sync()  # flushed now, fsync handed to the helper thread
-    assert len(_read(tmp_path / "s.tlog")) == 20  # the data is in the file at once
+        w.sync()  # handed to the worker: returns although the disk is stuck
+    assert len(_read(tmp_path / "s.tlog")) == 0 and w.synced == 0
+    gate.set()
+    w.drain()
+    assert len(_read(tmp_path / "s.tlog")) == 20  # written, in order, once the disk answers
     w.close()
-    assert w.synced >= 1 and w.errors == 0
+    assert w.synced >= 20 and w.errors == 0
 
 
-def test_fsync_failure_is_counted_on_the_callers_thread(tmp_path):
+def test_fsync_failure_is_counted_not_raised(tmp_path):
     w = TlogWriter(tmp_path / "e.tlog")
-    fd = os.open(os.devnull, os.O_RDONLY)
-    w._syncer.request(fd)  # fsync of /dev/null fails (EINVAL)
-    os.close(fd)
+    w.f.close()
+    w.f = open(os.devnull, "ab", buffering=0)  # fsync of /dev/null fails (EINVAL)
+    w.write(b"\xfd" + bytes(20))
     w.close()
     assert w.errors >= 1 and "fsync" in w.last_error

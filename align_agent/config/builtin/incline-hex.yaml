@@ -123,6 +123,7 @@ mavlink:
 logging:
   dir: "/var/log/align-agent"
   max_total_mb: 2048              # tlogs kept (newest first); a push day at 500 Hz logs about 0.8 GB/h
+  pause_warn_ms: 5                # a loop wake-up busier than this is reported (STATUSTEXT, at most every 10 s)
 
 firmware:
   params_file: null               # e.g. /opt/align-agent/firmware_params/px4-v1.13-fixed-tilt-hex.params
