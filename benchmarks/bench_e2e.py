@@ -103,6 +103,7 @@ def run_rate(rate_hz: float, seconds: float, work: Path) -> dict:
         "missed_pct": round(100.0 * missed / max(sent, 1), 4),
         "daemon_missed_pct": round(100.0 * causes["daemon"] / max(sent, 1), 4),
         "unanswered": {k: causes[k] for k in ("harness-burst", "daemon")},
+        "harness_skipped_late": h.states_skipped_late,  # not sent at all (the harness behind schedule)
         "daemon_cpu_pct": round(100.0 * (cpu1 - cpu0) / wall, 1),
         "daemon_rss_mb": round(rss, 1),
         "daemon_loop": None

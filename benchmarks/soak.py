@@ -1,6 +1,8 @@
 """Soak (not in CI): repeated push cycles in real time for ``--minutes`` (30 by default)
 with the real daemon; every ``--every`` s a sample of the daemon's RSS and CPU, the
-missed-cycle rate and latency over the interval, and the size of its log directory.
+missed-cycle rate and latency over the interval, the largest loop pause (the
+daemon's busiest wake-up, from its daemon.json histogram, written every 5 s) in
+the interval, and the size of its log directory.
 
 A cycle: enable, push (20 N), wait ALIGNED, hold 3 s, release, wait FREE_FLIGHT.
 After a failsafe (the FC holding, the daemon IDLE for 2 s) it re-enters OFFBOARD,
@@ -77,7 +79,28 @@ def main(argv=None) -> int:
     mission = Mission(parse_mission(_mission(int(seconds / 4) + 10)), h)  # more cycles than fit (one takes about 7.7 s)
     h.measure_latency()
     samples = []
-    mark = {"wall": time.monotonic(), "ticks": 0, "sp": 0, "cpu": 0.0, "aligned": 0}
+    mark = {"wall": time.monotonic(), "ticks": 0, "sp": 0, "cpu": 0.0, "aligned": 0, "busy": None, "busy_max": 0.0}
+
+    def interval_pause() -> float | None:
+        """Largest loop busy time (ms) since the last sample: exact when it set a new
+        maximum, else the upper edge of the highest histogram bin that grew."""
+        try:
+            busy = json.loads((log_dir / "daemon.json").read_text())["loop"]["busy"]
+        except (OSError, KeyError, ValueError):
+            return None
+        prev, mark["busy"] = mark["busy"], busy
+        if prev is None:
+            mark["busy_max"] = busy["max_ms"]
+            return busy["max_ms"]
+        if busy["max_ms"] > mark["busy_max"]:
+            mark["busy_max"] = busy["max_ms"]
+            return busy["max_ms"]
+        grew = [i for i, (a, b) in enumerate(zip(busy["counts"], prev["counts"])) if a > b]
+        if not grew:
+            return None
+        i = grew[-1]
+        edges = busy["edges_ms"]
+        return edges[i] if i < len(edges) else busy["max_ms"]
     t_start = time.monotonic()
 
     def sample(hh) -> None:
@@ -97,6 +120,7 @@ def main(argv=None) -> int:
                 "missed_pct": round(100.0 * max(0, states - answered) / max(states, 1), 3),
                 "p50_ms": round(float(np.percentile(lat, 50)), 3) if len(lat) else None,
                 "p99_ms": round(float(np.percentile(lat, 99)), 3) if len(lat) else None,
+                "loop_pause_max_ms": interval_pause(),
                 "log_mb": round(_dir_bytes(log_dir) / 2**20, 1),
                 "pushes_aligned": aligned - mark["aligned"],
             }
@@ -161,6 +185,7 @@ def main(argv=None) -> int:
             / max(1, sum(s["states"] for s in samples)),
             4,
         ),
+        "loop_pause_max_ms": max((s["loop_pause_max_ms"] or 0.0 for s in samples), default=None),
         "log_mb_final": samples[-1]["log_mb"] if samples else None,
         "log_mb_per_h": round(samples[-1]["log_mb"] / (samples[-1]["t_min"] / 60.0), 1) if samples else None,
         "daemon_status": status,

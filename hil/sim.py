@@ -124,6 +124,7 @@ class Harness:
         self._sent: dict[int, float] = {}
         self.send_log = array("d")  # wall time of every state sent while measuring latency
         self.unanswered = 0
+        self.states_skipped_late = 0  # real time: companion states not sent, the harness being late
         self.daemon_state = -1  # the companion's state number, from its HEARTBEAT
         self.daemon_texts: list[tuple[float, str]] = []
         self._chunks: dict[int, list[str]] = {}
@@ -242,8 +243,12 @@ class Harness:
     def lockstep(self) -> bool:
         return not self.realtime and time.monotonic() - self.last_sp_wall < 1.0
 
-    def tick(self) -> None:
-        """One state period: physics, feet frames, state streams, truth."""
+    def tick(self, send_state: bool = True) -> None:
+        """One state period: physics, feet frames, state streams, truth.
+
+        ``send_state`` False: the companion's state of this period is not sent (a
+        real-time harness that fell behind skips it, as PX4's stream scheduler sends
+        a stream at most once per pass instead of bursting to catch up)."""
         fc, plant = self.fc, self.plant
         if fc.hold_engage_requested:
             p, _, q, _ = plant.reference_pose()
@@ -275,8 +280,11 @@ class Harness:
         self.est = self.estimator.sample(self.t, *plant.reference_pose())
         fc.check_failsafe(self.t)
         # The companion's state first: the rest overlaps with its computation.
-        fc.emit(self.t, self.est if self.companion_state is None else self.companion_state(self.est), ("companion",))
-        if self.latency is not None and self.links["companion"].peer is not None:
+        if send_state:
+            fc.emit(self.t, self.est if self.companion_state is None else self.companion_state(self.est), ("companion",))
+        else:
+            self.states_skipped_late += 1
+        if send_state and self.latency is not None and self.links["companion"].peer is not None:
             now = time.monotonic()
             self._sent[int(round(self.t * 1e6))] = now
             self.send_log.append(now)
@@ -380,7 +388,10 @@ class Harness:
                 self.service(0.0)  # ground station, feet input; lockstep polls the companion itself
             if self.autostart:
                 self._autostart()
-            self.tick()
+            # Real time: a state whose slot is already half a period gone is skipped, not
+            # sent back-to-back with the next (which the daemon would see as two at once).
+            late = not lockstep and (time.monotonic() - wall_t0) - (self.t - sim_t0) > 0.5 * self.dt_state
+            self.tick(send_state=not late)
             if on_tick is not None:
                 on_tick(self)
             if lockstep:

@@ -36,6 +36,9 @@ class FixedTiltAllocator:
         self.n_motors = rs.n
         self._tol = 1e-9 * float(self.hi.max())
         self._warm: np.ndarray | None = None
+        # The box as Python floats, tolerance included: the feasibility test of every
+        # cycle is then a few float comparisons, not two numpy reductions.
+        self._box = list(zip((self.lo - self._tol).tolist(), (self.hi + self._tol).tolist()))
 
     def wrench(self, thrust_n: np.ndarray, tilt_rad: np.ndarray | None = None) -> np.ndarray:
         return self.A @ thrust_n
@@ -43,8 +46,8 @@ class FixedTiltAllocator:
     def allocate(self, w_B: np.ndarray, up_B: np.ndarray | None = None) -> AllocationResult:
         T = self.A_pinv @ w_B
         lo, hi = self.lo, self.hi
-        if np.all(lo - self._tol <= T) and np.all(hi + self._tol >= T):
-            T = np.minimum(np.maximum(T, lo), hi)
+        if all(a <= t <= b for t, (a, b) in zip(T.tolist(), self._box)):
+            np.clip(T, lo, hi, out=T)
             saturated = False
             self._warm = None
         else:

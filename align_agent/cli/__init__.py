@@ -8,13 +8,14 @@ import sys
 
 from ..conditions import DomainError
 from ..config import ConfigError
-from . import allocate, check, demo, design, gcs, report, run
+from . import allocate, check, demo, design, gcs, px4_params, report, run
 from .cli_errors import UsageError
 
 SUBCOMMANDS = {
     "design": design,
     "check": check,
     "allocate": allocate,
+    "px4-params": px4_params,
     "run": run,
     "gcs": gcs,
     "report": report,

@@ -120,6 +120,7 @@ class Daemon:
         # sight, so a full collection only walks what the loop allocates.
         gc.collect()
         gc.freeze()
+        self.timing.gc.reset()  # that collection was start-up, not the loop
         log.info("align-agent up: system %d component %d, fc %s", self.sysid, COMPONENT, self.cfg.links.fc)
         if self.previous_unclean is not None:
             log.warning("%s", self._unclean_text())

@@ -84,6 +84,12 @@ class GcPauses:
         self.total_ms += ms
         self.last_ms += ms
 
+    def reset(self) -> None:
+        """Forget what was counted (the start-up collection before ``gc.freeze``)."""
+        self.count = [0, 0, 0]
+        self.max_ms = [0.0, 0.0, 0.0]
+        self.total_ms = self.last_ms = 0.0
+
     def close(self) -> None:
         if self._cb in gc.callbacks:
             gc.callbacks.remove(self._cb)

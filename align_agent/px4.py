@@ -1,0 +1,127 @@
+"""PX4 parameter sets generated from the vehicle config (``align-agent px4-params``).
+
+PX4 ≥ 1.14 allocates with its own control allocator. It builds the
+effectiveness from ``CA_ROTORn_*`` (``ActuatorEffectivenessRotors.cpp``), one
+column per rotor and rows ``[moment; thrust]``::
+
+    thrust = CT * axis
+    moment = CT * (position x axis) - CT * KM * axis
+
+``position`` is relative to the centre of mass, in FRD (m). ``axis`` is the
+thrust direction (normalised by PX4). ``CT`` is the thrust at full output.
+PX4's allocation is linear in its normalised motor output, and the output
+stage maps that through the ``THR_MDL_FAC`` thrust curve, so ``CT`` is
+``thrust_max`` (N). ``KM`` is the reaction-torque ratio, positive for a
+counter-clockwise rotor.
+
+The daemon's column per newton of thrust is ``[u; r x u + s c u]``
+(DESIGN §4). Matching the two gives ``KM = -s c``. So the config's
+``spin: -1`` (torque reaction along +u) is PX4's CCW, ``KM > 0``.
+:func:`px4_effectiveness` rebuilds PX4's matrix from a parameter set, and
+the tests compare it with the daemon's model.
+
+PX4 ≤ 1.13 flies per-motor commands with ``SYS_CTRL_ALLOC 0`` and a
+pass-through mixer (``firmware_params/mixers/align-hex-passthrough.main.mix``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .config.model import Config
+from .params import INT32, REAL32
+
+VERSIONS = ("1.13", "1.14", "1.15", "1.16")
+MAX_ROTORS = 8  # PX4's CA_ROTORn_* instances
+
+# The companion link and the offboard-loss failsafe, common to every version.
+_LINK = (
+    ("COM_OF_LOSS_T", 0.5, REAL32),  # s the FC flies on the last setpoint after the stream stops
+    ("COM_OBL_RC_ACT", 5, INT32),  # offboard lost with RC: Hold
+    ("COM_RCL_EXCEPT", 4, INT32),  # RC loss alone does not end an offboard push
+    ("MAV_1_CONFIG", 102, INT32),  # TELEM 2
+    ("MAV_1_MODE", 2, INT32),  # Onboard stream set
+    ("MAV_1_FORWARD", 1, INT32),
+    ("SER_TEL2_BAUD", 921600, INT32),
+)
+
+
+def _link(rate_bytes_s: int) -> list[tuple[str, float, int]]:
+    # MAV_1_RATE is a cap in B/s; 0 means baud/20 (46,080 B/s at 921600), not unlimited.
+    return [*_LINK, ("MAV_1_RATE", rate_bytes_s, INT32)]
+
+
+def km_of(spin: float, torque_ratio: float) -> float:
+    """PX4's ``CA_ROTORn_KM`` for the config's spin sign and torque-to-thrust ratio (m)."""
+    return -float(spin) * float(torque_ratio)
+
+
+def px4_params(cfg: Config, version: str = "1.15") -> list[tuple[str, float, int]]:
+    """``(name, value, type)`` for ``version``, sorted by name."""
+    if version not in VERSIONS:
+        raise ValueError(f"PX4 version must be one of {', '.join(VERSIONS)}, got {version!r}")
+    v = cfg.vehicle
+    if version == "1.13":
+        out = [*_link(0), ("COM_OBL_ACT", 1, INT32), ("SYS_CTRL_ALLOC", 0, INT32)]
+        return sorted(out)
+    if len(v.rotors) > MAX_ROTORS:
+        raise ValueError(f"PX4 allocates at most {MAX_ROTORS} rotors, the config has {len(v.rotors)}")
+    if v.allocator != "fixed_tilt":
+        raise ValueError("PX4's CA_ROTOR geometry describes fixed rotors; tiltable arms are not generated")
+    com = np.asarray(v.com_offset, dtype=float)
+    out = [
+        *_link(0),
+        ("CA_AIRFRAME", 0, INT32),  # Multirotor
+        ("CA_ROTOR_COUNT", len(v.rotors), INT32),
+        ("THR_MDL_FAC", float(v.thrust_curve_k), REAL32),
+    ]
+    for i, r in enumerate(v.rotors):
+        p = np.asarray(r.position, dtype=float) - com
+        a = np.asarray(r.axis, dtype=float)
+        a = a / np.linalg.norm(a)
+        for k, c in zip("XYZ", p):
+            out.append((f"CA_ROTOR{i}_P{k}", float(c), REAL32))
+        for k, c in zip("XYZ", a):
+            out.append((f"CA_ROTOR{i}_A{k}", float(c), REAL32))
+        out.append((f"CA_ROTOR{i}_CT", float(r.thrust_max), REAL32))
+        out.append((f"CA_ROTOR{i}_KM", km_of(r.spin, r.torque_ratio), REAL32))
+    return sorted(out)
+
+
+def px4_effectiveness(params: dict[str, float]) -> np.ndarray:
+    """PX4's effectiveness (6 x n, rows ``[moment; thrust]``) from ``CA_*`` values, by
+    ``ActuatorEffectivenessRotors::computeEffectivenessMatrix``'s formula."""
+    n = int(params["CA_ROTOR_COUNT"])
+    E = np.zeros((6, n))
+    for i in range(n):
+        pos = np.array([params[f"CA_ROTOR{i}_P{k}"] for k in "XYZ"])
+        axis = np.array([params[f"CA_ROTOR{i}_A{k}"] for k in "XYZ"])
+        axis = axis / np.linalg.norm(axis)
+        ct, km = params[f"CA_ROTOR{i}_CT"], params[f"CA_ROTOR{i}_KM"]
+        E[:3, i] = ct * np.cross(pos, axis) - ct * km * axis
+        E[3:, i] = ct * axis
+    return E
+
+
+def write_params(rows: list[tuple[str, float, int]], path: str | Path | None, version: str, vehicle: str) -> str:
+    """QGroundControl's ``.params`` text (header comment, tab-separated rows); written to
+    ``path`` when given."""
+    lines = [
+        "# Onboard parameters for Vehicle 1",
+        "#",
+        "# Stack: PX4 Pro",
+        f"# Vehicle: {vehicle}",
+        f"# Version: {version}",
+        "# Generated by align-agent px4-params from the vehicle config",
+        "#",
+        "# Vehicle-Id Component-Id Name Value Type",
+    ]
+    for name, value, ptype in rows:
+        text = str(int(value)) if ptype == INT32 else f"{float(value):.18f}"
+        lines.append(f"1\t1\t{name}\t{text}\t{ptype}")
+    text = "\n".join(lines) + "\n"
+    if path is not None:
+        Path(path).write_text(text)
+    return text
