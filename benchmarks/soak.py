@@ -101,6 +101,7 @@ def main(argv=None) -> int:
         i = grew[-1]
         edges = busy["edges_ms"]
         return edges[i] if i < len(edges) else busy["max_ms"]
+
     t_start = time.monotonic()
 
     def sample(hh) -> None:

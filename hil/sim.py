@@ -281,7 +281,8 @@ class Harness:
         fc.check_failsafe(self.t)
         # The companion's state first: the rest overlaps with its computation.
         if send_state:
-            fc.emit(self.t, self.est if self.companion_state is None else self.companion_state(self.est), ("companion",))
+            told = self.est if self.companion_state is None else self.companion_state(self.est)
+            fc.emit(self.t, told, ("companion",))
         else:
             self.states_skipped_late += 1
         if send_state and self.latency is not None and self.links["companion"].peer is not None:
