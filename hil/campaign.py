@@ -521,6 +521,9 @@ def summarise(rows: list[dict]) -> dict:
         out[f"{pred}_aligned_rate"] = good / total if total else None
         out[f"{pred}_aligned_wilson95"] = wilson(good, total) if total else None
     out["failed_runs"] = sum(1 for r in rows if r["class"] == "failed")
+    # The daemon's own claim beside ground truth: runs it reported ALIGNED whose feet
+    # did not stay loaded for 1 s (one of them dipping under 0.5 N).
+    out["daemon_aligned_not_truth"] = sum(1 for r in rows if r.get("aligned") and r["class"] == "not-aligned")
     return out
 
 
@@ -551,6 +554,11 @@ def write_summary(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path
         cells = " | ".join(str(t[pred][c]) for c in CLASSES)
         rate_s = "-" if rate is None else f"{rate:.2f} [{ci[0]:.2f}, {ci[1]:.2f}]"
         lines.append(f"| {pred} | {n} | {cells} | {rate_s} |")
+    lines += [
+        "",
+        f"`not-aligned` runs the daemon reported ALIGNED (a foot dipped under 0.5 N within every second of "
+        f"the hold): {summary['daemon_aligned_not_truth']}.",
+    ]
     lines += ["", *[f"![{f.stem}]({f.name})" for f in figs], ""]
     by_class_reason: dict[str, int] = {}
     for r in rows:
