@@ -34,10 +34,11 @@ class HoldController:
         self.i_W[:] = 0.0
         self.yaw_ref = math.atan2(R_W_B[1, 0], R_W_B[0, 0])
 
-    def command(self, p_W, v_W, R_W_B, w_B) -> np.ndarray:
+    def command(self, p_W, v_W, R_W_B, w_B, integrate: bool = True) -> np.ndarray:
         # Called once per 2 ms state period; the integral removes the sag a mass or
         # thrust mismatch would leave (limited to 3 m/s^2).
-        self.i_W = np.clip(self.i_W + 0.002 * 2.0 * (self.p_ref - p_W), -3.0, 3.0)
+        if integrate:
+            self.i_W = np.clip(self.i_W + 0.002 * 2.0 * (self.p_ref - p_W), -3.0, 3.0)
         f_W = self.m * (4.0 * (self.p_ref - p_W) - 4.0 * v_W + self.i_W - np.array([0.0, 0.0, G]))
         c, s = math.cos(self.yaw_ref), math.sin(self.yaw_ref)
         Rr = np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))

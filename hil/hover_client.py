@@ -56,6 +56,10 @@ class HoverClient:
         if feet_port:
             self.feet_fd = os.open(feet_port, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
         self.messages: list = []  # non-state messages seen (for tests)
+        # The hold's integral runs only once the flight controller reports armed: on the
+        # stand it would sum however many states the wall clock let through before the
+        # harness went lockstep, and a seed's run would depend on that count.
+        self.armed = False
         self._send(
             self.mav.heartbeat_encode(mavlink2.MAV_TYPE_ONBOARD_CONTROLLER, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         )
@@ -87,6 +91,10 @@ class HoverClient:
                 if m.get_type() == "ODOMETRY":
                     self._on_state(m)
                     handled += 1
+                elif m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1:
+                    self.armed = bool(m.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+                    if len(self.messages) < 1000:
+                        self.messages.append(m)
                 elif m.get_type() != "BAD_DATA" and len(self.messages) < 1000:
                     self.messages.append(m)
         return handled
@@ -100,7 +108,7 @@ class HoverClient:
         if not self.engaged:
             self.hold.engage(p, R)
             self.engaged = True
-        controls = self.hold.command(p, v, R, w).tolist() + [0.0] * (8 - self.n)
+        controls = self.hold.command(p, v, R, w, integrate=self.armed).tolist() + [0.0] * (8 - self.n)
         self._send(self.mav.set_actuator_control_target_encode(m.time_usec, 0, 1, 1, controls))
         self.states += 1
         self.last_time_usec = m.time_usec

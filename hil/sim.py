@@ -224,6 +224,9 @@ class Harness:
         self.plant.disturbance.window_end = self.t
         self.estimator.rng_reset(r_est)
         self.pressure.rng_reset(r_feet)
+        # The 1 Hz HEARTBEAT (armed, mode) from here on too: the companion learns of the
+        # arming at the same sim time, run after run.
+        self.fc.next_heartbeat = self.t
         self.fc._event(self.t, "companion streaming")
 
     def _autostart(self) -> None:
