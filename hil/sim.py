@@ -125,6 +125,7 @@ class Harness:
         self.send_log = array("d")  # wall time of every state sent while measuring latency
         self.unanswered = 0
         self.states_skipped_late = 0  # real time: companion states not sent, the harness being late
+        self._last_state_wall = -math.inf
         self.daemon_state = -1  # the companion's state number, from its HEARTBEAT
         self.daemon_texts: list[tuple[float, str]] = []
         self._chunks: dict[int, list[str]] = {}
@@ -246,12 +247,14 @@ class Harness:
     def lockstep(self) -> bool:
         return not self.realtime and time.monotonic() - self.last_sp_wall < 1.0
 
-    def tick(self, send_state: bool = True) -> None:
+    def tick(self, spaced: bool = False) -> None:
         """One state period: physics, feet frames, state streams, truth.
 
-        ``send_state`` False: the companion's state of this period is not sent (a
-        real-time harness that fell behind skips it, as PX4's stream scheduler sends
-        a stream at most once per pass instead of bursting to catch up)."""
+        ``spaced`` (real time): the companion's state is skipped when the previous one
+        went out less than half a period ago (wall clock). A harness that fell behind
+        then catches up without sending states back to back, as PX4's stream
+        scheduler sends a stream at most once per interval; the daemon would see two
+        at once and control on the newer only."""
         fc, plant = self.fc, self.plant
         if fc.hold_engage_requested:
             p, _, q, _ = plant.reference_pose()
@@ -283,13 +286,15 @@ class Harness:
         self.est = self.estimator.sample(self.t, *plant.reference_pose())
         fc.check_failsafe(self.t)
         # The companion's state first: the rest overlaps with its computation.
+        now = time.monotonic()
+        send_state = not spaced or now - self._last_state_wall >= 0.5 * self.dt_state
         if send_state:
+            self._last_state_wall = now
             told = self.est if self.companion_state is None else self.companion_state(self.est)
             fc.emit(self.t, told, ("companion",))
         else:
             self.states_skipped_late += 1
         if send_state and self.latency is not None and self.links["companion"].peer is not None:
-            now = time.monotonic()
             self._sent[int(round(self.t * 1e6))] = now
             self.send_log.append(now)
         fc.emit(self.t, self.est, ("gcs",))
@@ -392,10 +397,7 @@ class Harness:
                 self.service(0.0)  # ground station, feet input; lockstep polls the companion itself
             if self.autostart:
                 self._autostart()
-            # Real time: a state whose slot is already half a period gone is skipped, not
-            # sent back-to-back with the next (which the daemon would see as two at once).
-            late = not lockstep and (time.monotonic() - wall_t0) - (self.t - sim_t0) > 0.5 * self.dt_state
-            self.tick(send_state=not late)
+            self.tick(spaced=not lockstep)
             if on_tick is not None:
                 on_tick(self)
             if lockstep:

@@ -224,7 +224,9 @@ def _write(results: dict, path: Path, seeds: int) -> None:
         "",
         "Condition 2 near its boundary (margins 1.05 to 1.6 at tilts 2 to 8.5°, the daemon's law against the "
         "paper's x/y hold, before and after the fix of a stalled pivot) is in "
-        "[margin_sweep.md](margin_sweep.md) (`python -m hil.margin_sweep`).",
+        "[margin_sweep.md](margin_sweep.md) (`python -m hil.margin_sweep`); it was flown on the round-1 plant "
+        "(6000 N/m feet, white estimate noise) and not re-flown on this one. The Monte-Carlo campaign of "
+        "[campaign.md](campaign.md) tests both conditions on this plant.",
     ]
     lines += [
         "",

@@ -229,3 +229,41 @@ def test_lockstep_same_seed_same_trajectory(serve, cfg):
     n = min(len(a), len(b))
     assert n > 1000
     np.testing.assert_array_equal(a[:n], b[:n])
+
+
+def test_a_late_real_time_harness_skips_states_instead_of_bursting(monkeypatch):
+    """A harness that falls behind its real-time schedule does what PX4's stream
+    scheduler does: it skips the states whose slot has passed rather than sending
+    them back to back (which the daemon would count as unanswered)."""
+    import socket
+    import time as _time
+
+    from hil.sim import Harness
+
+    scn = load_scenario("no-surface")
+    h = Harness(scn, realtime=True)
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.connect((h.links["companion"].host, h.links["companion"].port))
+    peer.send(b"\xfd\x09\x00\x00\x00\xff\xbe\x00\x00\x00" + bytes(11))  # any datagram makes it a peer
+    h.service(0.05)
+    step = h.plant.step
+    calls = [0]
+
+    def slow_step(*a, **k):
+        calls[0] += 1
+        if calls[0] % 50 == 0:
+            _time.sleep(5 * h.dt_state)  # a stall of 5 periods every 50
+        return step(*a, **k)
+
+    monkeypatch.setattr(h.plant, "step", slow_step)
+    h.fc.armed = True
+    h.measure_latency()
+    try:
+        h.run(duration=h.t + 0.6)
+    finally:
+        h.close()
+        peer.close()
+    sends = list(h.send_log)
+    assert len(sends) > 100 and h.states_skipped_late >= 10
+    gaps = [b - a for a, b in zip(sends, sends[1:])]
+    assert min(gaps) > 0.3 * h.dt_state, sorted(gaps)[:5]
