@@ -602,15 +602,13 @@ def _figures(rows: list[dict], out: Path) -> list[Path]:
         if xs and all(y is not None for y in ys):
             ax.scatter(xs, ys, marker=m, color=col, label=c, s=18)
     b = np.linspace(0.0, max([r["beta_max_deg"] for r in rows] + [12.0]), 200)
-    ax.plot(b, [conditions.mu_lim(math.radians(x)) / eta for x in b], "k--", label="mu_lim/eta (Condition 1)")
-    ax.set_xlabel("beta_max (deg)")
-    ax.set_ylabel("mu_S")
-    ax.legend(fontsize=7)
-    ax.set_title("Outcomes over (beta_max, mu_S)")
-    fig.tight_layout()
-    paths.append(out / "condition1.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    ax.plot(
+        b, [conditions.mu_lim(math.radians(x)) / eta for x in b], "k--", label=f"mu_lim/eta, eta {eta:g} (Condition 1)"
+    )
+    ax.plot(b, [conditions.mu_lim(math.radians(x)) for x in b], "k:", label="mu_lim (eta 1)")
+    paths.append(
+        _finish(plt, fig, ax, ("beta_max (deg)", "mu_S", "Outcomes over (beta_max, mu_S)"), out / "condition1.png")
+    )
     fig, ax = plt.subplots(figsize=(6, 4))
     for c, (m, col) in _STYLE.items():
         sel = [r for r in rows if r["class"] == c and r.get("tau_d") is not None and r.get("f_ref") is not None]
@@ -622,12 +620,19 @@ def _figures(rows: list[dict], out: Path) -> list[Path]:
         tau = np.linspace(0.0, max(r["tau_d"] for r in sel), 50)
         ax.fill_between(tau, k[0] * tau, k[-1] * tau, color="k", alpha=0.12, label="Condition 2 boundary (range)")
         ax.plot(tau, k[len(k) // 2] * tau, "k--", label="Condition 2 boundary (median)")
-    ax.set_xlabel("|tau_d| (N m)")
-    ax.set_ylabel("f_ref (N)")
-    ax.legend(fontsize=7)
-    ax.set_title("Outcomes over (|tau_d|, f_ref)")
-    fig.tight_layout()
-    paths.append(out / "condition2.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(
+        _finish(plt, fig, ax, ("|tau_d| (N m)", "f_ref (N)", "Outcomes over (|tau_d|, f_ref)"), out / "condition2.png")
+    )
     return paths
+
+
+def _finish(plt, fig, ax, labels: tuple[str, str, str], path: Path) -> Path:
+    """Axis labels, legend and title; the figure saved to ``path`` and closed."""
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    ax.legend(fontsize=7)
+    ax.set_title(labels[2])
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
