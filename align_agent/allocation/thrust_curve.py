@@ -6,17 +6,22 @@ same curve mirrored, ``u`` in [-1, 1].
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
 def thrust_to_command(thrust_n: np.ndarray, thrust_max_n: np.ndarray, k: float) -> np.ndarray:
     """Normalised command for each thrust (N); the inverse of :func:`command_to_thrust`."""
-    t = np.abs(thrust_n) / thrust_max_n
-    if k > 1e-9:
-        a = 1.0 - k
-        t = (np.sqrt(a * a + 4.0 * k * t) - a) / (2.0 * k)
-    np.minimum(t, 1.0, out=t)
-    return np.copysign(t, thrust_n, out=t)
+    # Python floats: for 6-12 rotors cheaper than five numpy calls (it runs every cycle).
+    a = 1.0 - k
+    out = []
+    for t, m in zip(thrust_n.tolist(), thrust_max_n.tolist()):
+        x = abs(t) / m
+        if k > 1e-9:
+            x = (math.sqrt(a * a + 4.0 * k * x) - a) / (2.0 * k)
+        out.append(math.copysign(x if x < 1.0 else 1.0, t))
+    return np.array(out)
 
 
 def command_to_thrust(command: np.ndarray, thrust_max_n: np.ndarray, k: float) -> np.ndarray:

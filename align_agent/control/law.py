@@ -16,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..config.model import ForceConfig, MotionGains
-from ..geometry import vee
 from .dynamics import bias_wrench
 from .state import MotionReference, VehicleState
 
@@ -37,7 +36,10 @@ def pose_errors(state: VehicleState, ref: MotionReference) -> tuple[np.ndarray, 
     e_p = np.empty(6)
     e_v = np.empty(6)
     e_p[:3] = Rt @ (state.p_W - ref.p_W)
-    e_p[3:] = 0.5 * vee(E - E.T)
+    (_, e01, e02), (e10, _, e12), (e20, e21, _) = E.tolist()  # vee of the skew part, in floats
+    e_p[3] = 0.5 * (e21 - e12)
+    e_p[4] = 0.5 * (e02 - e20)
+    e_p[5] = 0.5 * (e10 - e01)
     if ref.moving:
         e_v[:3] = state.v_B - Rt @ ref.v_W
         e_v[3:] = state.w_B - E.T @ ref.w_B
