@@ -57,12 +57,14 @@ def rate_scenario(work: Path, rate_hz: float, name: str) -> Path:
     return path
 
 
-def run_rate(rate_hz: float, seconds: float, work: Path) -> dict:
+def run_rate(rate_hz: float, seconds: float, work: Path, fifo: int | None = None) -> dict:
     scn = load_scenario(str(rate_scenario(work, rate_hz, "e2e")))
     h = Harness(scn, realtime=True, autostart=True, out_dir=work)
     cfg = h.write_daemon_config(work / f"daemon-{int(rate_hz)}.yaml", log_dir=str(work / f"logs-{int(rate_hz)}"))
+    # --fifo: the daemon at SCHED_FIFO, as systemd/align-agent.service runs it on the vehicle.
+    prio = ["chrt", "-f", str(fifo)] if fifo else []
     d = subprocess.Popen(
-        [sys.executable, "-m", "align_agent.cli", "run", "--config", str(cfg)],
+        [*prio, sys.executable, "-m", "align_agent.cli", "run", "--config", str(cfg)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -93,6 +95,7 @@ def run_rate(rate_hz: float, seconds: float, work: Path) -> dict:
 
     return {
         "rate_hz": rate_hz,
+        "daemon_sched_fifo": fifo,
         "seconds": round(wall, 2),
         "states": int(sent),
         "p50_ms": pct(50),
@@ -123,6 +126,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--minutes", type=float, default=None, help="run length per rate (overrides --seconds)")
+    ap.add_argument("--fifo", type=int, default=None, help="run the daemon at SCHED_FIFO with this priority (root)")
     ap.add_argument("--rates", type=float, nargs="*", default=[500.0, 1000.0])
     ap.add_argument("--json", action="store_true", help="JSON only (the default output is JSON too)")
     args = ap.parse_args(argv)
@@ -132,7 +136,7 @@ def main(argv=None) -> int:
     out = {
         "benchmark": "e2e",
         "targets": {"500": "p50<=0.5ms p99<=2ms 0 missed", "1000": "<=0.1% missed"},
-        "runs": [run_rate(r, args.seconds, work) for r in args.rates],
+        "runs": [run_rate(r, args.seconds, work, args.fifo) for r in args.rates],
     }
     print(json.dumps(out))
     return 0

@@ -42,6 +42,7 @@ class Allocator(Protocol):
 
     n_motors: int
     n_servos: int
+    attitude_first: bool  # when saturated, roll/pitch torques before the axial force
 
     def allocate(self, w_B: np.ndarray, up_B: np.ndarray | None = None) -> AllocationResult:
         """Set-points for ``w_B``; ``up_B`` is the unit vector against gravity in B

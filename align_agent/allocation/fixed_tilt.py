@@ -34,6 +34,7 @@ class FixedTiltAllocator:
         self.k = model.thrust_curve_k
         self.R_B_E = np.array(model.ee.R_B_E)
         self.n_motors = rs.n
+        self.attitude_first = False  # set per cycle from the Command (priority.weighted_basis)
         self._tol = 1e-9 * float(self.hi.max())
         self._warm: np.ndarray | None = None
         # The box as Python floats, tolerance included: the feasibility test of every
@@ -51,7 +52,7 @@ class FixedTiltAllocator:
             saturated = False
             self._warm = None
         else:
-            WQ = weighted_basis(self.R_B_E, _UP_DEFAULT if up_B is None else up_B)
+            WQ = weighted_basis(self.R_B_E, _UP_DEFAULT if up_B is None else up_B, self.attitude_first)
             x0 = self._warm if self._warm is not None else T
             T = bvls(WQ @ self.A, WQ @ w_B, lo, hi, x0=x0)
             self._warm = T

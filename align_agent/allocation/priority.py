@@ -28,12 +28,17 @@ WEIGHTS = (LEVEL_RATIO**3, LEVEL_RATIO**2, LEVEL_RATIO, 1.0)
 _GRAVITY_BLEND_SIN = math.sin(math.radians(10.0))
 
 
-def weighted_basis(R_B_E: np.ndarray, up_B: np.ndarray) -> np.ndarray:
+def weighted_basis(R_B_E: np.ndarray, up_B: np.ndarray, attitude_first: bool = False) -> np.ndarray:
     """6x6 matrix ``W Q``: rows are priority-weighted wrench directions in B.
 
-    Runs on saturated control cycles, so it works on Python floats.
+    ``attitude_first``: the torques about x_E, y_E take level 1 and the force
+    along the EE axis level 2 (an exit tilted beyond what the rotors can hold:
+    turning back level is what gives the weight support back; sinking a little
+    meanwhile is the lesser risk). Runs on saturated control cycles, so it works
+    on Python floats.
     """
     w1, w2, w3, w4 = WEIGHTS
+    wa, wt = (w2, w1) if attitude_first else (w1, w2)  # axial force, passive-axis torques
     (xx, yx, ax), (xy, yy, ay), (xz, yz, az) = R_B_E.tolist()
     ux, uy, uz = up_B.tolist()
     d = ux * ax + uy * ay + uz * az
@@ -48,11 +53,11 @@ def weighted_basis(R_B_E: np.ndarray, up_B: np.ndarray) -> np.ndarray:
     z = 0.0
     return np.array(
         (
-            (w1 * ax, w1 * ay, w1 * az, z, z, z),
+            (wa * ax, wa * ay, wa * az, z, z, z),
             (k2 * e2[0], k2 * e2[1], k2 * e2[2], z, z, z),
             (w3 * e3[0], w3 * e3[1], w3 * e3[2], z, z, z),
-            (z, z, z, w2 * xx, w2 * xy, w2 * xz),
-            (z, z, z, w2 * yx, w2 * yy, w2 * yz),
+            (z, z, z, wt * xx, wt * xy, wt * xz),
+            (z, z, z, wt * yx, wt * yy, wt * yz),
             (z, z, z, w4 * ax, w4 * ay, w4 * az),
         )
     )

@@ -46,6 +46,7 @@ class TiltableArmAllocator:
         self.k = model.thrust_curve_k
         self.R_B_E = np.array(model.ee.R_B_E)
         self.n_motors = self.n_servos = rs.n
+        self.attitude_first = False  # set per cycle from the Command (priority.weighted_basis)
 
     def wrench(self, thrust_n: np.ndarray, tilt_rad: np.ndarray | None = None) -> np.ndarray:
         a = np.zeros(self.n_motors) if tilt_rad is None else tilt_rad
@@ -103,7 +104,7 @@ class TiltableArmAllocator:
         served, often the top one (the push along the EE axis).
         """
         n = self.n_motors
-        WQ = weighted_basis(self.R_B_E, up_B)
+        WQ = weighted_basis(self.R_B_E, up_B, self.attitude_first)
         weights = np.linalg.norm(WQ, axis=1)
         Q = WQ / weights[:, None]  # orthonormal rows
         order = np.argsort(-weights, kind="stable")

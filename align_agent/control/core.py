@@ -34,7 +34,9 @@ class Command:
     """What the control law should do this cycle (chosen by the state machine).
 
     ``s_lin``/``s_ang``: selection blend in [0, 1]; ``f_ref``: N along a;
-    ``approach_speed``: m/s speed limit while no foot touches (None = off).
+    ``approach_speed``: m/s speed limit while no foot touches (None = off);
+    ``attitude_first``: when the allocation saturates, roll/pitch torques come
+    before the force along the EE axis (an exit that must turn back level).
     """
 
     ref: MotionReference
@@ -42,6 +44,7 @@ class Command:
     s_ang: float = 0.0
     f_ref: float = 0.0
     approach_speed: float | None = None
+    attitude_first: bool = False
 
 
 @dataclass
@@ -182,6 +185,7 @@ class ControlCore:
             f_valid=self.ind.observer_valid,
         )
         up_B = -state.R_W_B[2, :]
+        self.allocator.attitude_first = cmd.attitude_first
         res = self.allocator.allocate(w_a, up_B)
         self.applied = res.achieved_wrench
         self.last = res

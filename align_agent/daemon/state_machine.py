@@ -85,6 +85,13 @@ BACKOFF_FRACTION = 0.8  # of sequence.backoff: the tip's distance from the surfa
 # The machine measures the retreat along -a (the normal may be unknown), so it asks for more:
 # with the EE axis up to 27 deg off the normal, 0.9 along -a is still 0.8 along the normal.
 RETREAT_FRACTION = 0.9
+# An exit tilted this much beyond the free-flight attitude puts attitude before position: the
+# lateral reference follows the vehicle while the retreat along -a goes on, and the attitude
+# is restored as soon as no foot touches. Holding a 15-20 deg tilt in free air asked the
+# rotors for 11-37 N of body-lateral force (gravity support at that tilt, then the position
+# hold), four rotors sat at their minimum, no torque was left, and the vehicle capsized in
+# ABORTING (SITL, paper-fref10 seed 4, 1e5 N/m feet).
+EXIT_ATTITUDE_FIRST_DEG = 8.0
 
 
 class RequestKind(Enum):
@@ -552,6 +559,12 @@ class Machine:
         elif self.hold > 0 and self.t_aligned is not None and t - self.t_aligned >= self.hold:
             self._start_release(out, inp, "hold-complete", "hold time elapsed")
 
+    def _tilt_beyond_free(self, R_W_B: np.ndarray) -> float:
+        """Degrees the body's z axis is tilted beyond the free-flight attitude's."""
+        free = self.R_free[2, 2] if self.R_free is not None else 1.0
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(R_W_B[2, 2])))))
+        return tilt - math.degrees(math.acos(max(-1.0, min(1.0, float(free)))))
+
     def _feet_off(self, inp: Inputs) -> bool:
         """No foot has touched for ``contact_lost_time`` (with stale foot data: assumed,
         the retreat distance then decides alone)."""
@@ -663,6 +676,7 @@ class Machine:
         restore = 1.0 / q.restore_time
         axes = 1.0 / q.release_axes_time
         approach_speed = None
+        attitude_first = False
         if st in FREE:
             # Free flight: full pose control (a disengage blends back quickly).
             self.s_lin = _ramp(self.s_lin, 0.0, restore, dt)
@@ -690,6 +704,23 @@ class Machine:
             self.f_ref = _ramp(self.f_ref, self.f_target, self.ramp, dt)
         elif st in EXITS:
             aborting = st == S.ABORTING
+            if (
+                self.exit_a_W is not None
+                and self.R_free is not None
+                and self._tilt_beyond_free(inp.state.R_W_B) > EXIT_ATTITUDE_FIRST_DEG
+            ):
+                # Attitude first: the lateral reference follows the vehicle (the retreat's
+                # target along -a stays), and the free-flight attitude comes back now rather
+                # than once the feet have been off for contact_lost_time.
+                attitude_first = True
+                p = np.asarray(inp.state.p_W, dtype=float)
+                a = self.exit_a_W
+                along = float(a @ (self.ref.p_W - p))
+                self.ref = MotionReference(p_W=p + along * a, R_W_B=self.ref.R_W_B)
+                if self.exit_phase != "restore" and inp.ind.n_contact == 0:
+                    self.exit_phase = "restore"
+                    self.R_hold = np.array(self.ref.R_W_B)
+                    self.restore_s = 0.0
             self.f_ref = _ramp(self.f_ref, 0.0, q.abort_force_rate if aborting else self.ramp, dt)
             if aborting or self.exit_phase != "unload":
                 self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
@@ -705,7 +736,14 @@ class Machine:
         # Roll/pitch are never left released in free air: re-engaged within release_axes_time.
         if inp.ind.n_contact == 0:
             self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
-        out.cmd = Command(self.ref, s_lin=self.s_lin, s_ang=self.s_ang, f_ref=self.f_ref, approach_speed=approach_speed)
+        out.cmd = Command(
+            self.ref,
+            s_lin=self.s_lin,
+            s_ang=self.s_ang,
+            f_ref=self.f_ref,
+            approach_speed=approach_speed,
+            attitude_first=attitude_first,
+        )
         out.stream = st != S.FAULT
 
 

@@ -123,6 +123,47 @@ def test_retreat_holds_the_attitude_then_restores_after_clear(cfg):
     np.testing.assert_allclose(d.outs[-1].cmd.ref.R_W_B, np.eye(3), atol=1e-9)
 
 
+def test_an_abort_tilted_beyond_free_flight_puts_attitude_first(cfg):
+    """Tilted 18 deg when the push aborts: once no foot touches, the free-flight attitude
+    comes back at once (not after contact_lost_time), the lateral reference follows the
+    vehicle, and the allocator is told to keep roll/pitch torques before the axial force.
+    A 5-deg tilt (inside EXIT_ATTITUDE_FIRST_DEG) keeps the ordinary exit."""
+    from align_agent.daemon.state_machine import EXIT_ATTITUDE_FIRST_DEG
+
+    for deg, first in ((18.0, True), (5.0, False)):
+        d = Drive(cfg)
+        d.to_aligned()
+        d.R = euler_to_rot(math.radians(deg), 0.0, 0.0)
+        d.contact(3, slipped=True)
+        d.step()
+        assert d.state == S.ABORTING
+        d.contact(0, slipped=False)
+        out = d.step()
+        assert out.cmd.attitude_first is first and (deg > EXIT_ATTITUDE_FIRST_DEG) is first
+        assert (d.m.exit_phase == "restore") is first
+        if first:
+            lateral = out.cmd.ref.p_W - d.p
+            a = d.m.exit_a_W
+            np.testing.assert_allclose(lateral - (lateral @ a) * a, 0.0, atol=1e-12)  # follows across a
+
+
+def test_attitude_first_allocation_keeps_the_torque_when_saturated(cfg):
+    """An infeasible wrench (weight held sideways at a 20-deg tilt plus a righting
+    torque): with attitude first the torque is met better, the axial force worse."""
+    core = ControlCore(cfg)
+    alloc = core.allocator
+    up = np.array([0.0, math.sin(math.radians(20)), -math.cos(math.radians(20))])
+    w = np.array([0.0, 30.0, -40.0, 4.0, 0.0, 0.0])
+    out = {}
+    for first in (False, True):
+        alloc.attitude_first = first
+        r = alloc.allocate(w, up)
+        assert r.saturated
+        out[first] = r.achieved_wrench
+    assert abs(out[True][3] - 4.0) < abs(out[False][3] - 4.0)
+    assert abs(out[True][2] + 40.0) >= abs(out[False][2] + 40.0)
+
+
 # ---------------------------------------------------------- 3. any end-effector axis
 
 
