@@ -80,6 +80,7 @@ def main(argv=None) -> int:
     h.measure_latency()
     samples = []
     mark = {"wall": time.monotonic(), "ticks": 0, "sp": 0, "cpu": 0.0, "aligned": 0, "busy": None, "busy_max": 0.0}
+    mark["skipped"] = 0
 
     def interval_pause() -> float | None:
         """Largest loop busy time (ms) since the last sample: exact when it set a new
@@ -109,7 +110,10 @@ def main(argv=None) -> int:
         cpu, rss = _proc(d.pid)
         lat = np.array(hh.latency) * 1e3
         hh.latency.clear()
-        states = hh.ticks - mark["ticks"]
+        # States sent: a real-time harness that fell behind skips a state rather than
+        # bursting (Harness.tick), and a state never sent cannot be missed by the daemon.
+        skipped = hh.states_skipped_late - mark["skipped"]
+        states = hh.ticks - mark["ticks"] - skipped
         answered = hh.fc.sp_count - mark["sp"]
         aligned = sum(1 for line in mission.log if line.endswith("reached ALIGNED"))
         samples.append(
@@ -119,6 +123,7 @@ def main(argv=None) -> int:
                 "cpu_pct": round(100.0 * (cpu - mark["cpu"]) / (now - mark["wall"]), 1),
                 "states": states,
                 "missed_pct": round(100.0 * max(0, states - answered) / max(states, 1), 3),
+                "harness_skipped": skipped,
                 "p50_ms": round(float(np.percentile(lat, 50)), 3) if len(lat) else None,
                 "p99_ms": round(float(np.percentile(lat, 99)), 3) if len(lat) else None,
                 "loop_pause_max_ms": interval_pause(),
@@ -126,7 +131,9 @@ def main(argv=None) -> int:
                 "pushes_aligned": aligned - mark["aligned"],
             }
         )
-        mark.update(wall=now, ticks=hh.ticks, sp=hh.fc.sp_count, cpu=cpu, aligned=aligned)
+        mark.update(
+            wall=now, ticks=hh.ticks, sp=hh.fc.sp_count, cpu=cpu, aligned=aligned, skipped=hh.states_skipped_late
+        )
 
     next_sample = [time.monotonic() + args.every]
 

@@ -318,8 +318,9 @@ def run_task(task: dict) -> dict:
         out = work / "out"
         argv = [sys.executable, "-m", "hil.cli", "run", "--scenario", str(scn), "--seed", str(task["seed"])]
         argv += ["--out", str(out), "--json"]
+        env = dict(os.environ, ALIGN_HIL_SPIN_S=str(task.get("spin_s", 0.002)))
         try:
-            p = subprocess.run(argv, capture_output=True, text=True, timeout=task["timeout"])
+            p = subprocess.run(argv, capture_output=True, text=True, timeout=task["timeout"], env=env)
         except subprocess.TimeoutExpired:
             row.update(status="timeout", reason=f"no outcome within {task['timeout']:g} s")
             return row
@@ -427,7 +428,11 @@ def run_campaign(
     meta_path.write_text(json.dumps({"digest": spec.digest(), "spec": asdict(spec)}, indent=1, default=str))
     rows = read_rows(rows_path) if resume else {}
     todo = [i for i in range(n) if i not in rows]
-    client, cluster = _client(scheduler, workers or os.cpu_count() or 1)
+    n_workers = workers or os.cpu_count() or 1
+    client, cluster = _client(scheduler, n_workers)
+    # One run alone may spin its harness while it waits for the daemon (faster); several
+    # runs on a machine must not, or each harness holds a core the other run's daemon needs.
+    spin_s = 0.002 if scheduler is None and n_workers == 1 else 0.0
     prog = Progress(len(todo), progress_stream)
     t0 = time.monotonic()
     try:
@@ -437,6 +442,7 @@ def run_campaign(
             with tempfile.TemporaryDirectory() as d:
                 text = write_scenario(spec, i, params, Path(d)).read_text()
             task = {"index": i, "seed": spec.seed * 100_000 + i, "scenario": text, "timeout": spec.timeout}
+            task["spin_s"] = spin_s
             fut = client.submit(run_task, task, key=f"align-run-{spec.digest()}-{i}", retries=1, pure=False)
             futures[fut] = (i, params, task)
         with rows_path.open("a") as f:

@@ -15,6 +15,7 @@ floor.
 from __future__ import annotations
 
 import math
+import os
 import select
 import selectors
 import time
@@ -118,7 +119,10 @@ class Harness:
         self.lockstep_ticks = 0
         self.lockstep_misses = 0
         self.wait_wall = 0.0  # s spent waiting for the companion in lockstep
-        self.spin_s = 0.002  # lockstep: busy-poll this long before blocking
+        # Lockstep: busy-poll this long before blocking (wake-up latency dominates a single
+        # run's speed). Campaigns running several runs per machine set ALIGN_HIL_SPIN_S=0:
+        # a spinning harness holds a core its neighbour's daemon needs.
+        self.spin_s = float(os.environ.get("ALIGN_HIL_SPIN_S", "0.002"))
         self.t_ready: float | None = None  # sim time of the companion's first setpoint
         self.latency: list[float] | None = None  # s, state sent -> setpoint echoing it (measure_latency)
         self._sent: dict[int, float] = {}
