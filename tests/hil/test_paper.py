@@ -15,15 +15,20 @@ pytestmark = pytest.mark.sitl
 SEEDS = (1, 2)
 
 
-_BY_SEED: dict[int, dict] = {}
-
-
-@pytest.fixture(scope="module", params=SEEDS, ids=[f"seed{s}" for s in SEEDS])
-def outcomes(request, tmp_path_factory):
-    root = tmp_path_factory.mktemp(f"paper{request.param}")
+@pytest.fixture(scope="module")
+def by_seed(tmp_path_factory):
+    """Every seed's outcomes, flown once for the module."""
     names = ("paper-group2", "paper-fref5", "paper-fref20")
-    _BY_SEED[request.param] = out = {name: run(name, request.param, root / name) for name in names}
+    out = {}
+    for seed in SEEDS:
+        root = tmp_path_factory.mktemp(f"paper{seed}")
+        out[seed] = {name: run(name, seed, root / name) for name in names}
     return out
+
+
+@pytest.fixture(params=SEEDS, ids=[f"seed{s}" for s in SEEDS])
+def outcomes(request, by_seed):
+    return by_seed[request.param]
 
 
 def test_group2_aligns_safely(outcomes):
@@ -40,15 +45,13 @@ def test_5_newton_never_aligns_and_exits_safely(outcomes):
     assert o["final_state"] == "FREE_FLIGHT" and o["feet_touching_at_free_flight"] == 0
 
 
-def test_20_newton_gives_a_lower_delta_than_5(outcomes):
+def test_20_newton_gives_a_lower_delta_than_5(by_seed):
     """Over the seeds, as the paper's figure: on the stiff round-2 plant one seed alone
     need not show it (seed 2: 20 N realigns on two feet and its delta rises), the mean
     does (docs/validation.md, five seeds: 1.3 at 5 N, 1.06 at 20 N)."""
-    assert not outcomes["paper-fref20"]["crashed"]
-    if len(_BY_SEED) < len(SEEDS):
-        pytest.skip("judged once every seed has run")
-    hi = sum(o["paper-fref20"]["delta"] for o in _BY_SEED.values()) / len(_BY_SEED)
-    lo = sum(o["paper-fref5"]["delta"] for o in _BY_SEED.values()) / len(_BY_SEED)
+    assert not any(o["paper-fref20"]["crashed"] for o in by_seed.values())
+    hi = sum(o["paper-fref20"]["delta"] for o in by_seed.values()) / len(by_seed)
+    lo = sum(o["paper-fref5"]["delta"] for o in by_seed.values()) / len(by_seed)
     assert hi < lo, (hi, lo)
 
 
