@@ -54,6 +54,13 @@ class SkipReport:
         return ", ".join(parts)
 
 
+def write_replacing(path: Path, text: str) -> None:
+    """Write ``text`` beside ``path`` and rename it over: a reader sees the old file or the new."""
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 class RunMarker:
     """``daemon.run`` in the log directory while the daemon runs: its pid and state.
 
@@ -73,9 +80,7 @@ class RunMarker:
 
     def write(self, state: str, t_wall: float) -> None:
         try:
-            tmp = self.path.with_suffix(".tmp")
-            tmp.write_text(json.dumps({"pid": os.getpid(), "state": state, "t": round(t_wall, 3)}))
-            os.replace(tmp, self.path)
+            write_replacing(self.path, json.dumps({"pid": os.getpid(), "state": state, "t": round(t_wall, 3)}))
         except OSError:
             pass  # a marker is a courtesy to the next run, never a reason to stop
 

@@ -26,7 +26,7 @@ from ..control.core import ControlCore
 from ..wire import SEV_ERROR, SEV_INFO, SEV_WARNING, TEMPORARILY_REJECTED, S
 from .commands import CommandGate
 from .feet_link import FeetInput
-from .health import RunMarker, SkipReport
+from .health import RunMarker, SkipReport, write_replacing
 from .io_worker import IoWorker, log_off_thread
 from .mavlink_io import COMPONENT, FC_COMPONENT, M, StateDecoder, fc_mode, link_fd, open_link
 from .notify import Notifier
@@ -142,7 +142,7 @@ class Daemon:
     def _write_status(self) -> None:
         """``daemon.json``, written on the IO thread (every 5 s and at exit)."""
         text = json.dumps(self.status())
-        self.io.submit(_write_text, self.log_dir / "daemon.json", text)
+        self.io.submit(write_replacing, self.log_dir / "daemon.json", text)
 
     def poll(self, timeout: float) -> None:
         """One wake-up of the loop: whatever arrived within ``timeout`` s, then timers."""
@@ -466,12 +466,6 @@ class Daemon:
 
 # MAV_SEVERITY to logging levels: aborts and faults show as warnings and worse in the journal.
 _LOG_LEVEL = {0: logging.CRITICAL, 1: logging.CRITICAL, 2: logging.CRITICAL, 3: logging.ERROR, 4: logging.WARNING}
-
-
-def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
 
 
 def _num(x: float):
