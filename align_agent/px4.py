@@ -26,6 +26,7 @@ pass-through mixer (``firmware_params/mixers/align-hex-passthrough.main.mix``).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,43 @@ _LINK = (
     ("MAV_1_MODE", 2, INT32),  # Onboard stream set
     ("MAV_1_FORWARD", 1, INT32),
     ("SER_TEL2_BAUD", 921600, INT32),
+)
+
+
+# PX4's multicopter attitude and rate loops and its allocator, at PX4's defaults
+# (mc_att_control_params.c, mc_rate_control_params.c, ControlAllocator params).
+# Written into the >= 1.14 file so the gains the setpoints assume are stated (DESIGN
+# §9: one unit of roll torque is ~18.8 N m on paper-hex), and read back by the
+# harness's PX4 emulation, which falls back to these same values.
+MC_DEFAULTS = (
+    ("CA_METHOD", 2, INT32),  # automatic: sequential desaturation for a multirotor
+    ("MC_AIRMODE", 0, INT32),
+    ("MC_BAT_SCALE_EN", 0, INT32),  # no battery scaling of thrust (DESIGN §9)
+    ("MC_ROLL_P", 6.5, REAL32),  # 1/s
+    ("MC_PITCH_P", 6.5, REAL32),
+    ("MC_YAW_P", 2.8, REAL32),
+    ("MC_YAW_WEIGHT", 0.4, REAL32),
+    ("MC_ROLLRATE_MAX", 220.0, REAL32),  # deg/s
+    ("MC_PITCHRATE_MAX", 220.0, REAL32),
+    ("MC_YAWRATE_MAX", 200.0, REAL32),
+    ("MC_ROLLRATE_P", 0.15, REAL32),  # normalised torque per rad/s
+    ("MC_ROLLRATE_I", 0.2, REAL32),
+    ("MC_ROLLRATE_D", 0.003, REAL32),
+    ("MC_ROLLRATE_FF", 0.0, REAL32),
+    ("MC_ROLLRATE_K", 1.0, REAL32),
+    ("MC_RR_INT_LIM", 0.3, REAL32),
+    ("MC_PITCHRATE_P", 0.15, REAL32),
+    ("MC_PITCHRATE_I", 0.2, REAL32),
+    ("MC_PITCHRATE_D", 0.003, REAL32),
+    ("MC_PITCHRATE_FF", 0.0, REAL32),
+    ("MC_PITCHRATE_K", 1.0, REAL32),
+    ("MC_PR_INT_LIM", 0.3, REAL32),
+    ("MC_YAWRATE_P", 0.2, REAL32),
+    ("MC_YAWRATE_I", 0.1, REAL32),
+    ("MC_YAWRATE_D", 0.0, REAL32),
+    ("MC_YAWRATE_FF", 0.0, REAL32),
+    ("MC_YAWRATE_K", 1.0, REAL32),
+    ("MC_YR_INT_LIM", 0.3, REAL32),
 )
 
 
@@ -76,6 +114,7 @@ def px4_params(cfg: Config, version: str = "1.15") -> list[tuple[str, float, int
         ("CA_AIRFRAME", 0, INT32),  # Multirotor
         ("CA_ROTOR_COUNT", len(v.rotors), INT32),
         ("THR_MDL_FAC", float(v.thrust_curve_k), REAL32),
+        *MC_DEFAULTS,
     ]
     for i, r in enumerate(v.rotors):
         p = np.asarray(r.position, dtype=float) - com
@@ -103,6 +142,37 @@ def px4_effectiveness(params: dict[str, float]) -> np.ndarray:
         E[:3, i] = ct * np.cross(pos, axis) - ct * km * axis
         E[3:, i] = ct * axis
     return E
+
+
+def allocation_scales(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """PX4's normalised mix and its per-axis scale for effectiveness ``E`` (6 x n).
+
+    As ``ControlAllocationPseudoInverse`` with ``normalize_rpy`` (a multirotor):
+    ``mix = pinv(E)``; roll and pitch share ``sqrt(max(|mix_r|^2, |mix_p|^2) / (n/2))``,
+    yaw is scaled by its largest entry, and the three thrust axes by the mean row
+    norm of the thrust columns; the mix's columns are divided by their scale and
+    entries below 1e-3 are set to 0.  Returns ``(mix_normalised (n x 6), scale (6,))``.
+    """
+    n = E.shape[1]
+    mix = np.linalg.pinv(E)
+    scale = np.ones(6)
+    scale[0] = scale[1] = math.sqrt(max(mix[:, 0] @ mix[:, 0], mix[:, 1] @ mix[:, 1]) / (n / 2.0))
+    scale[2] = float(mix[:, 2].max())
+    norms = np.linalg.norm(mix[:, 3:6], axis=1)
+    nz = norms > np.finfo(np.float32).eps
+    scale[3:] = norms[nz].mean() if nz.any() else 1.0
+    out = mix.copy()
+    for j in range(6):
+        if scale[j] > np.finfo(np.float32).eps:
+            out[:, j] /= scale[j]
+    out[np.abs(out) < 1e-3] = 0.0
+    return out, scale
+
+
+def thrust_scale(params: dict[str, float]) -> float:
+    """PX4's thrust normalisation (1/N) for a ``CA_*`` parameter set: a body force ``F``
+    (N) is ``thrust_body = F * thrust_scale`` in SET_ATTITUDE_TARGET (docs/px4.md)."""
+    return float(allocation_scales(px4_effectiveness(params))[1][3])
 
 
 def write_params(rows: list[tuple[str, float, int]], path: str | Path | None, version: str, vehicle: str) -> str:

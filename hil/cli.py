@@ -11,13 +11,14 @@ from pathlib import Path
 
 from align_agent.config import ConfigError
 
-from .scenario import builtin_names, load_scenario
+from .fc import FIRMWARES
+from .scenario import builtin_names, load_scenario, with_firmware
 
 
 def _serve(args) -> int:
     from .sim import Harness
 
-    scn = load_scenario(args.scenario, args.seed)
+    scn = with_firmware(load_scenario(args.scenario, args.seed), args.fc)
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f"align-hil-{scn.name}-"))
     out.mkdir(parents=True, exist_ok=True)
     h = Harness(scn, transport=args.transport, realtime=args.realtime, out_dir=out, autostart=args.autostart)
@@ -72,7 +73,16 @@ def _run(args) -> int:
         return 2
     scn_name = args.scenario
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="align-hil-run-"))
-    outcome = run(scn_name, args.seed, out, realtime=args.realtime, progress=progress_to_terminal(), faults=faults)
+    outcome = run(
+        scn_name,
+        args.seed,
+        out,
+        realtime=args.realtime,
+        progress=progress_to_terminal(),
+        faults=faults,
+        fc=args.fc,
+        transport=args.transport,
+    )
     if args.json:
         skip = ("state_changes", "mission_log", "fc_events", "daemon_texts_after_fault", "daemon_acks_after_fault")
         print(json.dumps({k: v for k, v in outcome.items() if k not in skip}))
@@ -118,6 +128,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=None)
     s.add_argument("--realtime", action="store_true", help="pace by the wall clock (default: lockstep)")
     s.add_argument("--transport", choices=("udp", "pty"), default="udp", help="companion link transport")
+    s.add_argument(
+        "--fc",
+        choices=FIRMWARES,
+        default=None,
+        help="fake flight controller: px4-1.13 (actuator controls) or px4-1.15 (attitude + thrust_body); "
+        "default: the scenario's fc.firmware",
+    )
     s.add_argument("--out", help="directory for the daemon config and the ground-truth log")
     s.add_argument("--duration", type=float, default=None, help="stop after this much sim time (s)")
     s.add_argument(
@@ -132,6 +149,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="directory for logs, ground truth and outcome.json")
     s.add_argument("--json", action="store_true", help="one compact JSON line")
     s.add_argument("--realtime", action="store_true", help="pace by the wall clock (default: lockstep)")
+    s.add_argument("--transport", choices=("udp", "pty"), default="udp", help="companion link transport")
+    s.add_argument(
+        "--fc",
+        choices=FIRMWARES,
+        default=None,
+        help="fake flight controller: px4-1.13 (actuator controls) or px4-1.15 (attitude + thrust_body); "
+        "default: the scenario's fc.firmware",
+    )
     s.add_argument(
         "--fault",
         action="append",

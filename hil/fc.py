@@ -11,9 +11,15 @@
   GLOBAL_POSITION_INT, SYS_STATUS, EXTENDED_SYS_STATE...
 - Parameter protocol over the values of a ``firmware_params/`` file; INT32
   values are byte-wise encoded in the float field, as PX4 does.
-- SET_ACTUATOR_CONTROL_TARGET group 0 is a pass-through mixer: controls[i] is
-  rotor i's normalised command, used while armed in OFFBOARD; group 1 (tilt
-  servos) is ignored, as the plant has fixed-tilt rotors only.
+- ``firmware`` ``px4-1.13``: SET_ACTUATOR_CONTROL_TARGET group 0 is a
+  pass-through mixer: controls[i] is rotor i's normalised command, used while
+  armed in OFFBOARD; group 1 (tilt servos) is ignored, as the plant has
+  fixed-tilt rotors only.  SET_ATTITUDE_TARGET is not handled.
+- ``firmware`` ``px4-1.15``: no SET_ACTUATOR_CONTROL_TARGET handler (PX4 removed
+  it in 1.14: counted, otherwise ignored); SET_ATTITUDE_TARGET with attitude and
+  ``thrust_body`` (type_mask bit 32) is flown through PX4's attitude P, rate PID
+  and allocator (:mod:`hil.px4_control`) from the served parameters' CA_* and MC_*
+  values.  A SET_ATTITUDE_TARGET without thrust_body does not refresh offboard.
 - Offboard-loss failsafe: in OFFBOARD with no setpoint for COM_OF_LOSS_T s,
   switch to AUTO LOITER with the harness's own hold controller.
 - Forwarding between the ground-station and companion links, as PX4 does
@@ -32,10 +38,18 @@ import numpy as np
 from .links import mavlink2 as mav
 from .params import INT32, Param
 from .physics.body import quat_to_rot
+from .px4_control import Px4Multicopter
 
 PX4_MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6, "STABILIZED": 7}
 PX4_AUTO_LOITER = 3
 FC_COMPONENT = 1
+FIRMWARES = ("px4-1.13", "px4-1.15")
+# What the companion must stream to each (the daemon's links.fc_output).
+FC_OUTPUT = {"px4-1.13": "actuator_controls", "px4-1.15": "attitude_thrust"}
+# AUTOPILOT_VERSION.flight_sw_version per firmware (major << 24 | minor << 16 | patch << 8 | type)
+_SW_VERSION = {"px4-1.13": (1 << 24) | (13 << 16) | (3 << 8) | 255, "px4-1.15": (1 << 24) | (15 << 16) | (4 << 8) | 255}
+THRUST_BODY_SET = 32  # ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET
+ATTITUDE_IGNORE = 128
 NAN21 = [math.nan] + [0.0] * 20
 
 STREAM_IDS = {
@@ -80,7 +94,11 @@ class FakeFlightController:
         state_hz: float,
         sysid: int = 1,
         velocity_frame: int = mav.MAV_FRAME_BODY_FRD,
+        firmware: str = "px4-1.13",
     ):
+        if firmware not in FIRMWARES:
+            raise ValueError(f"firmware must be one of {', '.join(FIRMWARES)}, got {firmware!r}")
+        self.firmware = firmware
         self.params = dict(params)
         self.param_names = sorted(self.params)
         self.links = links  # {"companion": link, "gcs": link}
@@ -112,6 +130,11 @@ class FakeFlightController:
         self.next_heartbeat = 0.0
         self.pending_once: list[tuple[str, int]] = []  # REQUEST_MESSAGE answers due
         self.on_setpoint = None  # callback(time_usec) for latency measurement
+        self.ignored_setpoints = 0  # setpoints this firmware has no handler for
+        # px4-1.15: the attitude setpoint and the chain below it
+        self.px4 = Px4Multicopter({k: p.value for k, p in self.params.items()}) if firmware == "px4-1.15" else None
+        self.q_sp = (1.0, 0.0, 0.0, 0.0)
+        self.thrust_body = np.zeros(3)
 
     # ------------------------------------------------------------------ state
     @property
@@ -140,9 +163,13 @@ class FakeFlightController:
         typ = msg.get_type()
         other = "gcs" if link_name == "companion" else "companion"
         to_me = self._addressed_to_me(msg)
-        if typ == "SET_ACTUATOR_CONTROL_TARGET":
+        if typ in ("SET_ACTUATOR_CONTROL_TARGET", "SET_ATTITUDE_TARGET"):
             if msg.target_system in (0, self.sysid):
-                self._setpoint(msg, t)
+                handler = self._SETPOINT_HANDLERS[self.firmware].get(typ)
+                if handler is None:
+                    self.ignored_setpoints += 1
+                else:
+                    handler(self, msg, t)
             return
         if typ == "COMMAND_LONG" and msg.target_system in (0, self.sysid):
             if msg.target_component == FC_COMPONENT or (msg.target_component == 0 and self._knows(msg.command)):
@@ -161,6 +188,40 @@ class FakeFlightController:
         tc = getattr(msg, "target_component", None)
         return ts in (0, self.sysid) and tc in (0, FC_COMPONENT)
 
+    def _accepted(self, time_usec: int, t: float) -> None:
+        if self.sp_count == 0:
+            self.sp_first_t = t
+        self.sp_time_usec = time_usec
+        self.sp_sim_t = t
+        self.sp_count += 1
+        if self.on_setpoint is not None:
+            self.on_setpoint(time_usec)
+
+    def _attitude_target(self, msg, t: float) -> None:
+        """PX4 >= 1.14's handler: attitude + thrust_body; no thrust, no offboard refresh."""
+        if msg.type_mask & ATTITUDE_IGNORE or not msg.type_mask & THRUST_BODY_SET:
+            self.ignored_setpoints += 1
+            return
+        q = np.array(msg.q, dtype=float)
+        tb = np.array(msg.thrust_body, dtype=float)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(tb))) or np.linalg.norm(q) < 0.5:
+            self._event(t, "attitude setpoint with non-finite values ignored")
+            return
+        self.q_sp = tuple(q / np.linalg.norm(q))
+        self.thrust_body = tb
+        self._accepted(int(msg.time_boot_ms) * 1000, t)
+
+    def control(self, est, dt: float) -> np.ndarray:
+        """The motor commands to apply this state period while in OFFBOARD: the last per-rotor
+        setpoint (px4-1.13), or PX4's chain flying the attitude setpoint on ``est`` (px4-1.15)."""
+        if self.px4 is None:
+            return self.motor_cmd
+        if est is None:
+            return self.motor_cmd
+        _, _, _, q, w = est
+        self.motor_cmd = self.px4.step(q, w, self.q_sp, self.thrust_body, dt)
+        return self.motor_cmd
+
     def _setpoint(self, msg, t: float) -> None:
         n = self.motor_cmd.shape[0]
         controls = np.array(msg.controls[:n], dtype=float)
@@ -168,14 +229,13 @@ class FakeFlightController:
             self._event(t, "setpoint with non-finite controls ignored")
             return
         if msg.group_mlx == 0:
-            if self.sp_count == 0:
-                self.sp_first_t = t
             self.motor_cmd = controls
-            self.sp_time_usec = msg.time_usec
-            self.sp_sim_t = t
-            self.sp_count += 1
-            if self.on_setpoint is not None:
-                self.on_setpoint(msg.time_usec)
+            self._accepted(msg.time_usec, t)
+
+    _SETPOINT_HANDLERS = {
+        "px4-1.13": {"SET_ACTUATOR_CONTROL_TARGET": _setpoint},
+        "px4-1.15": {"SET_ATTITUDE_TARGET": _attitude_target},
+    }
 
     @staticmethod
     def _knows(cmd: int) -> bool:
@@ -255,7 +315,7 @@ class FakeFlightController:
             | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
             | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT
         )
-        version = (1 << 24) | (13 << 16) | (3 << 8) | 255  # 1.13.3 release
+        version = _SW_VERSION[self.firmware]
         link.send(link.mav.autopilot_version_encode(caps, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 1))
 
     # -------------------------------------------------------------- parameters

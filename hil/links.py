@@ -15,6 +15,8 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
+from align_agent import mavlink_ext  # noqa: E402,F401  (SET_ATTITUDE_TARGET with thrust_body)
+
 from .pty_port import close_fds, open_pty  # noqa: E402
 
 

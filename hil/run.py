@@ -36,9 +36,9 @@ from align_agent.wire import COMPONENT, FC_COMPONENT, PX4_OFFBOARD, Cmd
 from .faults import Fault, Injector
 from .gcs import ScriptedGcs
 from .links import mavlink2 as mav
-from .scenario import load_scenario
+from .scenario import load_scenario, with_firmware
 from .sim import DAEMON_STATES, Harness
-from .truth import IDX, dcc_final, delta_over, exits_to_free_flight, phase_figures, pivot_figures
+from .truth import IDX, dcc_final, delta_over, exits_to_free_flight, force_tracking, phase_figures, pivot_figures
 
 STATE_NAMES = {v: k for k, v in DAEMON_STATES.items()}
 # The scripted ground station's commands: (target component, command id).
@@ -243,18 +243,22 @@ def run(
     realtime: bool = False,
     progress=None,
     faults: list[Fault] | None = None,
+    fc: str | None = None,
+    transport: str = "udp",
 ) -> dict:
     """One run; returns the outcome (also written to ``out_dir/outcome.json``).
 
-    ``faults`` (see :mod:`hil.faults`) force real-time pacing.
+    ``faults`` (see :mod:`hil.faults`) force real-time pacing.  ``fc``: the fake firmware
+    (``px4-1.13`` | ``px4-1.15``; None: the scenario's); ``transport``: the companion link
+    (``udp`` | ``pty``).
     """
     faults = list(faults or [])
-    scn = load_scenario(scenario, seed)
+    scn = with_firmware(load_scenario(scenario, seed), fc)
     if any(f.name == "no-surface" for f in faults):
         scn = dataclasses.replace(scn, surface=dataclasses.replace(scn.surface, present=False))
     realtime = realtime or bool(faults)
     out_dir.mkdir(parents=True, exist_ok=True)
-    h = Harness(scn, realtime=realtime, out_dir=out_dir)
+    h = Harness(scn, transport=transport, realtime=realtime, out_dir=out_dir)
     log_dir = out_dir / "daemon"
     cfg_path = h.write_daemon_config(out_dir / "daemon.yaml", log_dir=str(log_dir))
     key = None
@@ -319,6 +323,10 @@ def run(
     outcome = {
         "scenario": scn.name,
         "seed": scn.seed,
+        "fc": scn.fc.firmware,
+        "transport": transport,
+        "setpoints_received": fig["setpoints_received"],
+        "setpoints_ignored": fig["setpoints_ignored"],
         "aligned": push.get("time_to_aligned_s") is not None,
         "time_to_aligned_s": push.get("time_to_aligned_s"),
         "slip_detected": any(p.get("end_reason") == "slip" for p in pushes),
@@ -347,6 +355,9 @@ def run(
         "control_cycles": daemon.get("cycles"),
         "missed_cycles": (daemon.get("missed") or 0) + fig["lockstep_misses"],
         "target_force_n": push.get("target_force_n"),
+        **force_tracking(
+            d, h.plant.surface.n_W if h.plant.surface is not None else None, DAEMON_STATES, push.get("target_force_n")
+        ),
         "aligned_truth": piv["aligned_truth"],
         "pivot_s": piv["pivot_s"],
         "final_gap_m": final_gap,

@@ -9,6 +9,7 @@ uniformly per seed.
 from __future__ import annotations
 
 import copy
+import dataclasses
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -20,6 +21,8 @@ import yaml
 from align_agent.config import ConfigError, load_mapping, read_yaml, resolve
 from align_agent.config.model import Config
 from align_agent.config.reader import Node, number_list
+
+from .fc import FIRMWARES
 
 DEFAULTS: dict[str, Any] = {
     "description": "",
@@ -84,7 +87,13 @@ DEFAULTS: dict[str, Any] = {
         "feet_jitter": 0.002,
     },
     "initial": {"position": [0.0, 0.0, -2.0], "yaw_deg": 0.0},
-    "fc": {"params_file": "px4-v1.13-fixed-tilt-hex.params", "param_overrides": {}, "velocity_frame": "body"},
+    "fc": {
+        "firmware": "px4-1.13",
+        "params_file": "px4-v1.13-fixed-tilt-hex.params",
+        "param_overrides": {},
+        "velocity_frame": "body",
+        "link": {"kind": "udp", "baud": 921600},
+    },
     "mission": [],
 }
 
@@ -174,9 +183,12 @@ class InitialSpec:
 
 @dataclass(frozen=True)
 class FcSpec:
-    params_file: str  # in firmware_params/
+    params_file: str  # in firmware_params/ (px4-1.15: a file without CA_* is replaced by one generated)
     param_overrides: tuple[tuple[str, float], ...]
     velocity_frame: str  # body | local
+    firmware: str = "px4-1.13"  # px4-1.13 (actuator controls) | px4-1.15 (attitude + thrust_body)
+    link_kind: str = "udp"  # the companion link the fake budgets its streams for: udp | serial
+    link_baud: int = 921600  # bit/s, serial only
 
 
 MISSION_STEPS = ("arm", "offboard", "enable", "disable", "push", "release", "abort", "wait_state", "hold")
@@ -349,11 +361,16 @@ def _parse(m: dict) -> dict:
     if not isinstance(overrides, dict):
         raise ConfigError(f.key_path("param_overrides"), "expected a mapping of parameter names to numbers")
     ov = Node(overrides, f.key_path("param_overrides"))
+    lk = f.section("link")
     fc = FcSpec(
         f.string("params_file"),
         tuple((k, ov.number(k)) for k in overrides),
         f.string("velocity_frame", choices=("body", "local")),
+        f.string("firmware", choices=FIRMWARES),
+        lk.string("kind", choices=("udp", "serial")),
+        lk.integer("baud", ge=9600),
     )
+    lk.finish()
     f.finish()
     return {
         "description": str(m.get("description", "")),
@@ -395,6 +412,15 @@ def _check_keys(raw: dict, ref: dict, path: str) -> None:
             raise ConfigError(f"{path}{k}", "unknown scenario key")
         if isinstance(v, dict) and isinstance(ref.get(k), dict) and ref[k] and k not in ("param_overrides",):
             _check_keys(v, ref[k], f"{path}{k}.")
+
+
+def with_firmware(scn: Scenario, firmware: str | None) -> Scenario:
+    """``scn`` flown against another fake firmware (``align-hil --fc``); None keeps its own."""
+    if firmware is None or firmware == scn.fc.firmware:
+        return scn
+    if firmware not in FIRMWARES:
+        raise ConfigError("fc.firmware", f"expected one of {', '.join(FIRMWARES)}, got {firmware!r}")
+    return dataclasses.replace(scn, fc=dataclasses.replace(scn.fc, firmware=firmware))
 
 
 def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario:

@@ -18,6 +18,7 @@ import math
 import os
 import select
 import selectors
+import tempfile
 import time
 from array import array
 from collections import deque
@@ -26,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .fc import PX4_MAIN, FakeFlightController
+from align_agent.px4 import px4_params, write_params
+
+from .fc import FC_OUTPUT, PX4_MAIN, FakeFlightController
 from .feet_mcu import FootMcu
 from .hold import HoldController
 from .links import PtyLink, UdpServerLink
@@ -98,12 +101,14 @@ class Harness:
         gcs = UdpServerLink("gcs", sysid, 1)
         self.links = {"companion": companion, "gcs": gcs}
         self.feet = FootMcu()
-        self.params_file = default_params_dir() / scn.fc.params_file
+        self.params_file = self._params_file(scn, out_dir)
         params = read_params(self.params_file)
         for name, value in scn.fc.param_overrides:
             params[name].value = value
         vframe = mav.MAV_FRAME_LOCAL_NED if scn.fc.velocity_frame == "local" else mav.MAV_FRAME_BODY_FRD
-        self.fc = FakeFlightController(params, self.links, len(cfg.vehicle.rotors), self.state_hz, sysid, vframe)
+        self.fc = FakeFlightController(
+            params, self.links, len(cfg.vehicle.rotors), self.state_hz, sysid, vframe, firmware=scn.fc.firmware
+        )
         self.hold = HoldController(cfg)
         self.truth = TruthLog()
         self.sel = selectors.DefaultSelector()
@@ -145,12 +150,32 @@ class Harness:
         self.cmd_steps: deque[tuple[float, float]] = deque(maxlen=200_000)  # the last 400 s at 500 Hz
 
     # ---------------------------------------------------------------- set-up
+    @staticmethod
+    def _params_file(scn: Scenario, out_dir: Path | None) -> Path:
+        """The file the fake serves: the scenario's, or for ``px4-1.15`` a file without the
+        allocator's geometry replaced by ``align-agent px4-params`` output for the config (as
+        an integrator would load it), written beside the run's other files."""
+        path = default_params_dir() / scn.fc.params_file
+        if scn.fc.firmware != "px4-1.15" or "CA_ROTOR_COUNT" in read_params(path):
+            return path
+        rows = px4_params(scn.config, "1.15")
+        where = Path(out_dir) if out_dir else Path(tempfile.mkdtemp(prefix="align-hil-params-"))
+        where.mkdir(parents=True, exist_ok=True)
+        out = where / "px4-v1.15-generated.params"
+        write_params(rows, out, "1.15", f"{len(scn.config.vehicle.rotors)}-rotor vehicle ({scn.name})")
+        return out
+
     def endpoints(self) -> Endpoints:
         return Endpoints(self.links["companion"].url, self.links["gcs"].url, self.feet.port)
 
     def write_daemon_config(self, path: Path, log_dir: str | None = None) -> Path:
         ep = self.endpoints()
-        links = {"fc": ep.daemon_url, "feet_port": ep.feet_pty, "feet_baud": self.cfg.links.feet_baud}
+        links = {
+            "fc": ep.daemon_url,
+            "feet_port": ep.feet_pty,
+            "feet_baud": self.cfg.links.feet_baud,
+            "fc_output": FC_OUTPUT[self.scn.fc.firmware],
+        }
         extra = None
         if not self.realtime:
             # Lockstep: the daemon's staleness limits run on its wall clock, which in lockstep
@@ -274,13 +299,15 @@ class Harness:
             plant.state.v_W[:] = 0.0
             plant.state.w_B[:] = 0.0
         else:
-            applied = fc.motor_cmd if fc.offboard else self.hold_cmd
+            applied = fc.control(self.est, self.dt_state) if fc.offboard else self.hold_cmd
             plant.step(dt, applied, True, self.n_phys)
             if self.applied_prev is not None:
                 self.cmd_steps.append((plant.t, float(np.max(np.abs(applied - self.applied_prev)))))
             self.applied_prev = np.array(applied, dtype=float)
         if not armed:
             self.applied_prev = None
+        if fc.px4 is not None and not (armed and fc.offboard):
+            fc.px4.reset()  # PX4 resets the rate integrator while disarmed; the hold flies its own
         self.t = plant.t
         while self.next_feet_t <= self.t + 1e-12:
             self.pressure.sample(self.next_feet_t, plant.foot_axis_forces())
@@ -496,6 +523,8 @@ class Harness:
             attitude_bias_deg=self.estimator.bias_deg,
             fc_events=list(self.fc.events),
             setpoints_received=self.fc.sp_count,
+            setpoints_ignored=self.fc.ignored_setpoints,
+            fc_firmware=self.fc.firmware,
             setpoint_span_s=round(self.fc.sp_sim_t - self.fc.sp_first_t, 4) if self.fc.sp_count else 0.0,
             bad_frames={k: link.bad_frames for k, link in self.links.items()},
         )

@@ -292,6 +292,22 @@ def phase_figures(d: np.ndarray, n_W: np.ndarray | None, states: dict, normal_mi
     return {"slip_by_phase_m": slip, "mu_max_by_phase": mu}
 
 
+def force_tracking(d: np.ndarray, n_W: np.ndarray | None, states: dict, f_ref: float | None) -> dict:
+    """Ground-truth contact force along the surface normal over the ``aligned`` phase:
+    ``force_aligned_mean_n`` and ``force_aligned_rms_err_n`` against ``f_ref`` (N); None
+    without that phase, a surface or a target."""
+    out = {"force_aligned_mean_n": None, "force_aligned_rms_err_n": None}
+    if not len(d) or n_W is None or f_ref is None:
+        return out
+    m = phase_masks(d, states)["aligned"]
+    if not m.any():
+        return out
+    f_n = d[m][:, [IDX["fcx"], IDX["fcy"], IDX["fcz"]]] @ n_W
+    out["force_aligned_mean_n"] = float(f_n.mean())
+    out["force_aligned_rms_err_n"] = float(np.sqrt(np.mean((f_n - f_ref) ** 2)))
+    return out
+
+
 def delta_over(d: np.ndarray, mask: np.ndarray, min_axis_n: float = 1.0) -> float | None:
     """The paper's delta over the rows in ``mask``: per-foot load cells against
     ``S_ref = |f_axis| / 3``, ``f_axis`` from the F/T sensor (rows below ``min_axis_n`` skipped)."""

@@ -19,6 +19,11 @@ from ..geometry import GRAVITY_M_S2
 from ._output import fmt, print_json
 from .design import evaluate
 
+_FC_OUTPUT_TEXT = {
+    "actuator_controls": "SET_ACTUATOR_CONTROL_TARGET per rotor, PX4 <= 1.13",
+    "attitude_thrust": "SET_ATTITUDE_TARGET attitude + thrust_body, PX4 >= 1.14",
+}
+
 
 def add_parser(sub) -> None:
     p = sub.add_parser("check", help="validate a config and report the design conditions")
@@ -61,6 +66,7 @@ def report(cfg) -> dict:
         "tilt_limit_deg": math.degrees(tilt),
         "tilt_limit_source": tilt_source,
         "allocator": cfg.vehicle.allocator,
+        "fc_output": cfg.links.fc_output,
         "hover_thrust_n": hover.thrust_n,
         "hover_command": hover.command,
         "rotors": [dataclasses.asdict(r) for r in cfg.vehicle.rotors],
@@ -93,6 +99,7 @@ def run(args) -> int:
         print_json(out)
     else:
         print(f"config {out['config']}: valid ({len(out['rotors'])} rotors, {out['allocator']} allocation)")
+        print(f"  flight-controller output  {out['fc_output']} ({_FC_OUTPUT_TEXT[out['fc_output']]})")
         print(f"  hover thrust per rotor  {' '.join(f'{t:.2f}' for t in out['hover_thrust_n'])} N")
         print(
             f"  Condition 1 (friction): mu_lim = {fmt(out['mu_lim'])}, needs mu_S >= {fmt(out['min_mu_s'])}, "

@@ -10,7 +10,8 @@ re-expresses everything about the CoM (DESIGN §2: B has its origin at the CoM).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 from .layouts import expand_layout
 from .reader import REQUIRED, ConfigError, Node
@@ -150,6 +151,14 @@ class LinksConfig:
     feet_port: str
     feet_baud: int
     fc_stale_after: float  # s without a state sample: FAULT
+    # What the daemon streams to the flight controller (DESIGN §10):
+    # actuator_controls = SET_ACTUATOR_CONTROL_TARGET per rotor (PX4 <= 1.13);
+    # attitude_thrust = SET_ATTITUDE_TARGET, attitude + 3-D thrust_body (PX4 >= 1.14).
+    # Unset: follows firmware.params_file (default_fc_output).
+    fc_output: str = "actuator_controls"
+
+
+FC_OUTPUTS = ("actuator_controls", "attitude_thrust")
 
 
 @dataclass(frozen=True)
@@ -227,7 +236,22 @@ def parse(raw: object, source: str = "") -> Config:
         source=source,
     )
     top.finish()
+    if cfg.links.fc_output is None:
+        cfg = replace(cfg, links=replace(cfg.links, fc_output=default_fc_output(cfg.firmware.params_file)))
     return cfg
+
+
+def default_fc_output(params_file: str | None) -> str:
+    """``links.fc_output`` when the config does not say: ``attitude_thrust`` when
+    ``firmware.params_file`` is a PX4 >= 1.14 set (it has the allocator's ``CA_ROTOR_COUNT``),
+    else ``actuator_controls``.  An unreadable file is left to the daemon's parameter check."""
+    if params_file:
+        try:
+            if "CA_ROTOR_COUNT" in Path(params_file).read_text():
+                return "attitude_thrust"
+        except OSError:
+            pass
+    return "actuator_controls"
 
 
 def _finish(node: Node, read):
@@ -467,6 +491,7 @@ def _links(n: Node) -> LinksConfig:
         feet_port=n.string("feet_port", "/dev/ttyUSB0"),
         feet_baud=n.integer("feet_baud", 460800, ge=1200),
         fc_stale_after=n.number("fc_stale_after", 0.1, gt=0.0, le=5.0),
+        fc_output=n.string("fc_output", None, choices=FC_OUTPUTS, allow_none=True),
     )
     n.finish()
     return link

@@ -2,8 +2,8 @@
 
 Each new flight-controller state sample runs one control cycle:
 observer and contact indicators -> state machine -> hybrid law ->
-allocation -> one SET_ACTUATOR_CONTROL_TARGET echoing the sample's
-``time_usec``.  Foot frames are read before the state in the same wake-up.
+allocation -> one setpoint echoing the sample's time (SET_ACTUATOR_CONTROL_TARGET
+or SET_ATTITUDE_TARGET, ``links.fc_output``).  Foot frames are read before the state in the same wake-up.
 Telemetry, heartbeats and staleness checks run on the monotonic clock at
 their own rates; nothing in the cycle's path waits.
 """
@@ -22,7 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from ..config.model import Config
+from ..control.attitude_thrust import TYPE_MASK as ATTITUDE_TARGET_MASK
+from ..control.attitude_thrust import AttitudeThrustOutput
 from ..control.core import ControlCore
+from ..mavlink_ext import send_set_attitude_target
 from ..wire import SEV_ERROR, SEV_INFO, SEV_WARNING, TEMPORARILY_REJECTED, S
 from .commands import CommandGate
 from .feet_link import FeetInput
@@ -89,6 +92,12 @@ class Daemon:
         self.next_interval_req = 0.0
         self.out = None
         self.controls = [0.0] * 8
+        # What goes to the flight controller each cycle (links.fc_output), by name.
+        self.attitude_out = AttitudeThrustOutput(cfg) if cfg.links.fc_output == "attitude_thrust" else None
+        self._send = {
+            "actuator_controls": self._send_actuator_controls,
+            "attitude_thrust": self._send_attitude_thrust,
+        }[cfg.links.fc_output]
         self.params = ParamCheck(cfg)
         self.notifier = Notifier()
         self.tlog_errors_reported = 0
@@ -266,18 +275,31 @@ class Daemon:
         out = self.sm.step(inp)
         if out.stream:
             res = core.act(st, out.cmd)
-            controls = self.controls
-            n = res.command.shape[0]
-            controls[:n] = res.command.tolist()
-            self.fc.mav.set_actuator_control_target_send(time_usec, 0, self.sysid, FC_COMPONENT, controls)
-            if res.servo is not None:
-                servo = res.servo.tolist() + [0.0] * (8 - n)
-                self.fc.mav.set_actuator_control_target_send(time_usec, 1, self.sysid, FC_COMPONENT, servo)
+            self._send(time_usec, st, out.cmd, res)
             self.timing.answer.add((time.perf_counter() - self._t_wake) * 1000.0)
         self._what.append("cycle")
         self.cycles += 1
         self._after_step(out)
         self._debug_array(time_usec, out, feet_n)
+
+    def _send_actuator_controls(self, time_usec: int, st, cmd, res) -> None:
+        """PX4 <= 1.13: per-rotor commands (group 0) and tilt servos (group 1)."""
+        controls = self.controls
+        n = res.command.shape[0]
+        controls[:n] = res.command.tolist()
+        self.fc.mav.set_actuator_control_target_send(time_usec, 0, self.sysid, FC_COMPONENT, controls)
+        if res.servo is not None:
+            servo = res.servo.tolist() + [0.0] * (8 - n)
+            self.fc.mav.set_actuator_control_target_send(time_usec, 1, self.sysid, FC_COMPONENT, servo)
+
+    def _send_attitude_thrust(self, time_usec: int, st, cmd, res) -> None:
+        """PX4 >= 1.14: attitude + normalised 3-D thrust; ``time_boot_ms`` echoes the state's time."""
+        q, thrust = self.attitude_out.setpoint(
+            st.R_W_B, cmd.ref.R_W_B, self.core.a_B, cmd.s_ang, res.achieved_wrench[:3]
+        )
+        send_set_attitude_target(
+            self.fc.mav, (time_usec // 1000) & 0xFFFFFFFF, self.sysid, FC_COMPONENT, ATTITUDE_TARGET_MASK, q, thrust
+        )
 
     def _debug_array(self, time_usec: int, out, feet_n) -> None:
         """Controller internals, one DEBUG_FLOAT_ARRAY "align" per cycle, in the tlog only

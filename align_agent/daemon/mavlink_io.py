@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402,F401  (re-exported)
 
+from .. import mavlink_ext  # noqa: E402,F401  (SET_ATTITUDE_TARGET with thrust_body)
 from ..control.state import VehicleState  # noqa: E402
 from ..geometry import quat_to_rot  # noqa: E402
 from ..wire import COMPONENT, FC_COMPONENT, PX4_OFFBOARD, Cmd  # noqa: E402,F401  (re-exported)

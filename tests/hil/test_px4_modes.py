@@ -1,0 +1,81 @@
+"""Both output modes flown end to end: the daemon as a process, the fake as the PX4
+it claims to be, over UDP and over a pty serial link; scored from ground truth."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.sitl
+
+
+def _run(tmp_path, fc, transport, scenario="paper-group2"):
+    out = tmp_path / f"{fc}-{transport}"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hil.cli",
+            "run",
+            "--scenario",
+            scenario,
+            "--fc",
+            fc,
+            "--transport",
+            transport,
+            "--out",
+            str(out),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    return json.loads(r.stdout.strip().splitlines()[-1]), out
+
+
+@pytest.mark.parametrize("transport", ["udp", "pty"])
+def test_attitude_thrust_on_px4_115_aligns_and_exits_clear(tmp_path, transport):
+    o, out = _run(tmp_path, "px4-1.15", transport)
+    assert o["fc"] == "px4-1.15" and o["transport"] == transport
+    assert o["setpoints_received"] > 1000 and o["setpoints_ignored"] == 0
+    assert not o["crashed"], o["crash_reason"]
+    assert o["aligned_truth"] and o["slipped"] is False
+    assert o["force_aligned_rms_err_n"] < 2.0
+    assert o["gap_at_free_flight_m"] >= 0.8 * o["backoff_m"] and o["feet_touching_at_free_flight"] == 0
+    # the daemon chose the mode from the parameter file it verifies
+    assert "fc_output: attitude_thrust" in (out / "daemon.yaml").read_text()
+
+
+def test_actuator_controls_reach_nothing_on_px4_115(tmp_path):
+    """A daemon told to stream actuator controls to a current PX4: every setpoint is
+    ignored (no handler), OFFBOARD is never entered, and nothing crashes."""
+    import yaml
+
+    from hil.scenario import load_scenario, with_firmware
+    from hil.sim import Harness
+
+    scn = with_firmware(load_scenario("paper-group2"), "px4-1.15")
+    h = Harness(scn, out_dir=tmp_path)
+    try:
+        cfg_path = h.write_daemon_config(tmp_path / "daemon.yaml", log_dir=str(tmp_path / "logs"))
+        raw = yaml.safe_load(cfg_path.read_text())
+        raw["links"]["fc_output"] = "actuator_controls"
+        cfg_path.write_text(yaml.safe_dump(raw))
+        d = subprocess.Popen(
+            [sys.executable, "-m", "align_agent.cli", "run", "--config", str(cfg_path), "--log-dir", str(tmp_path / "logs")],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        try:
+            h.run(duration=3.0, stop=lambda: False)
+        finally:
+            d.terminate()
+            d.wait(timeout=20)
+        fig = h.figures()
+        assert fig["setpoints_ignored"] > 100 and fig["setpoints_received"] == 0
+        assert not fig["crashed"]
+    finally:
+        h.close()
