@@ -72,7 +72,9 @@ def test_allocator_desaturates_into_the_motor_range_and_keeps_roll_pitch_first()
 
 def test_output_stage_inverts_the_plants_thrust_curve():
     k = _values()["THR_MDL_FAC"]
-    bank = RotorBank(np.zeros((3, 3)), np.tile((0, 0, -1.0), (3, 1)), [1, -1, 1], [0.0] * 3, [0.0] * 3, [22.0] * 3, k, 0.02)
+    bank = RotorBank(
+        np.zeros((3, 3)), np.tile((0, 0, -1.0), (3, 1)), [1, -1, 1], [0.0] * 3, [0.0] * 3, [22.0] * 3, k, 0.02
+    )
     rel = np.array((0.1, 0.36, 0.9))
     assert np.allclose(bank.target_thrust(motor_command(rel, k), True), 22.0 * rel)
 

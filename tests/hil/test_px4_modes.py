@@ -65,7 +65,16 @@ def test_actuator_controls_reach_nothing_on_px4_115(tmp_path):
         raw["links"]["fc_output"] = "actuator_controls"
         cfg_path.write_text(yaml.safe_dump(raw))
         d = subprocess.Popen(
-            [sys.executable, "-m", "align_agent.cli", "run", "--config", str(cfg_path), "--log-dir", str(tmp_path / "logs")],
+            [
+                sys.executable,
+                "-m",
+                "align_agent.cli",
+                "run",
+                "--config",
+                str(cfg_path),
+                "--log-dir",
+                str(tmp_path / "logs"),
+            ],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
