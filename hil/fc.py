@@ -65,6 +65,11 @@ STREAM_IDS = {
 }
 
 
+# The messages that carry a state sample to the companion (ATTITUDE_QUATERNION pairs with
+# the last LOCAL_POSITION_NED).
+STATE_IDS = frozenset({mav.MAVLINK_MSG_ID_ODOMETRY, mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION})
+
+
 def encode_param(p: Param) -> float:
     if p.type == INT32:
         return struct.unpack("<f", struct.pack("<i", int(round(p.value))))[0]
@@ -95,6 +100,7 @@ class FakeFlightController:
         sysid: int = 1,
         velocity_frame: int = mav.MAV_FRAME_BODY_FRD,
         firmware: str = "px4-1.13",
+        budgets: dict | None = None,
     ):
         if firmware not in FIRMWARES:
             raise ValueError(f"firmware must be one of {', '.join(FIRMWARES)}, got {firmware!r}")
@@ -127,6 +133,11 @@ class FakeFlightController:
                 mav.MAVLINK_MSG_ID_BATTERY_STATUS: Stream(1.0),
             },
         }
+        # PX4's per-instance byte budget ({link: LinkBudget}; a link without one is not limited)
+        self.budgets = dict(budgets or {})
+        self.rate_mult = {name: 1.0 for name in self.streams}
+        for name in self.streams:
+            self._rebudget(name)
         self.next_heartbeat = 0.0
         self.pending_once: list[tuple[str, int]] = []  # REQUEST_MESSAGE answers due
         self.on_setpoint = None  # callback(time_usec) for latency measurement
@@ -293,6 +304,7 @@ class FakeFlightController:
                 streams.setdefault(mid, Stream(1.0 / 30))
             else:
                 streams[mid] = Stream(us * 1e-6)
+            self._rebudget(link_name, t)
             self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
         elif c in (R.MAV_CMD_REQUEST_MESSAGE, R.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
             mid = 148 if c == R.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES else int(msg.param1)
@@ -306,6 +318,25 @@ class FakeFlightController:
                 self._ack(link_name, msg, R.MAV_RESULT_UNSUPPORTED)
         else:
             self._ack(link_name, msg, R.MAV_RESULT_UNSUPPORTED)
+
+    def _rebudget(self, link_name: str, t: float = 0.0) -> None:
+        """PX4's rate multiplier for ``link_name`` after its streams changed."""
+        budget = self.budgets.get(link_name)
+        if budget is None:
+            return
+        intervals = {mid: st.interval for mid, st in self.streams[link_name].items()}
+        intervals[mav.MAVLINK_MSG_ID_HEARTBEAT] = 1.0
+        mult = budget.rate_mult(intervals)
+        if mult != self.rate_mult[link_name]:
+            self._event(t, f"{link_name} streams x{mult:.3f} (link budget)")
+        self.rate_mult[link_name] = mult
+
+    def stream_hz(self, link_name: str, mid: int) -> float:
+        """The rate (Hz) ``mid`` is actually sent at on ``link_name`` (0: off)."""
+        st = self.streams[link_name].get(mid)
+        if st is None or st.interval <= 0:
+            return 0.0
+        return self.rate_mult[link_name] / st.interval
 
     def _autopilot_version(self, link_name: str) -> None:
         link = self.links[link_name]
@@ -372,18 +403,26 @@ class FakeFlightController:
                 link.mav.heartbeat_encode(mav.MAV_TYPE_HEXAROTOR, mav.MAV_AUTOPILOT_PX4, base, self.custom_mode, state)
             )
 
-    def emit(self, t: float, est, links=("companion", "gcs")) -> None:
-        """Send every stream of ``links`` that is due at sim time ``t`` (s); ``est`` = (t, p, v, R, w)."""
+    def emit(self, t: float, est, links=("companion", "gcs")) -> int:
+        """Send every stream of ``links`` that is due at sim time ``t`` (s); ``est`` = (t, p, v, R, w).
+        Intervals are stretched by the link's budget (:mod:`hil.link_budget`).  Returns how
+        many state samples (ODOMETRY or ATTITUDE_QUATERNION) went to the companion."""
         if self.pending_once:
             for link_name, mid in self.pending_once:
                 self._send_one(link_name, mid, t, est)
             self.pending_once.clear()
+        states = 0
         for link_name in links:
             streams = self.streams[link_name]
+            mult = self.rate_mult[link_name]
             for mid, st in streams.items():
                 if st.interval > 0 and t + 1e-9 >= st.next:
-                    st.next = max(st.next + st.interval, t) if st.next > 0 else t + st.interval
+                    interval = st.interval / mult
+                    st.next = max(st.next + interval, t) if st.next > 0 else t + interval
                     self._send_one(link_name, mid, t, est)
+                    if link_name == "companion" and mid in STATE_IDS:
+                        states += 1
+        return states
 
     def _send_one(self, link_name: str, mid: int, t: float, est) -> None:
         link = self.links[link_name]

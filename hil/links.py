@@ -50,6 +50,11 @@ class _Link:
 
     def send(self, msg) -> None:
         self.write(msg.pack(self.mav))
+        # One sequence per channel, as PX4 numbers its frames (a receiver counts gaps as loss).
+        self.mav.seq = (self.mav.seq + 1) % 256
+
+    def flush(self) -> None:
+        """Write anything queued (a datagram link queues nothing)."""
 
     def forward(self, msg) -> None:
         """Send another link's message unchanged (its ids and signature kept)."""
@@ -128,6 +133,9 @@ class UdpServerLink(_Link):
         self.sock.close()
 
 
+PTY_TX_BUFFER = 8192  # bytes queued for a pty at most (a flight controller's serial TX buffer)
+
+
 class PtyLink(_Link):
     """The flight controller's end of a pty; the other side opens :attr:`url` (a path,baud)."""
 
@@ -135,6 +143,8 @@ class PtyLink(_Link):
         super().__init__(name, sysid, compid)
         self.master, self._slave, self.path = open_pty()
         self.url = f"{self.path},{baud}"
+        self._pending = bytearray()
+        self.tx_dropped_frames = 0  # frames that did not fit the TX buffer (the reader was late)
 
     def fileno(self) -> int:
         return self.master
@@ -154,15 +164,32 @@ class PtyLink(_Link):
                 out += self._parse(data)
 
     def write(self, data: bytes) -> None:
+        """Queue one frame for the pty, as a UART driver's TX buffer: whole frames only
+        (PX4 skips a message that does not fit its TX buffer rather than send part of it)."""
         if not self.enabled:
             return
         if self.mangle is not None and (data := self.mangle(data)) is None:
             return
+        self.flush()
+        if len(self._pending) + len(data) > PTY_TX_BUFFER:
+            self.tx_dropped_frames += 1
+            return
+        self._pending += data
+        self.flush()
+
+    def flush(self) -> None:
+        """Write what the pty takes now; the rest stays queued."""
+        if not self._pending:
+            return
         try:
-            os.write(self.master, data)
-            self.tx_bytes += len(data)
-        except (BlockingIOError, OSError):
-            pass
+            n = os.write(self.master, self._pending)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError:
+            self._pending.clear()  # the other end is gone
+            return
+        self.tx_bytes += n
+        del self._pending[:n]
 
     def close(self) -> None:
         close_fds(self.master, self._slave)

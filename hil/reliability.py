@@ -45,7 +45,7 @@ def _evidence(o: dict) -> str:
     if name == "mavlink-corrupt":
         return f"{(st.get('bad_mavlink') or {}).get('fc')} bad frames at the daemon, {o['fc_bad_frames']} at the FC"
     if name == "mavlink-loss":
-        return f"{st.get('state_lost')} state samples lost"
+        return f"{st.get('state_lost')} FC frames lost"
     if name == "state-nan":
         return f"{st.get('bad_state')} invalid samples rejected"
     if name == "cmd-flood":

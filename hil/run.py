@@ -327,6 +327,7 @@ def run(
         "transport": transport,
         "setpoints_received": fig["setpoints_received"],
         "setpoints_ignored": fig["setpoints_ignored"],
+        "link": {**fig["link"], "tx_dropped_frames": fig["tx_dropped_frames"]["companion"]},
         "aligned": push.get("time_to_aligned_s") is not None,
         "time_to_aligned_s": push.get("time_to_aligned_s"),
         "slip_detected": any(p.get("end_reason") == "slip" for p in pushes),

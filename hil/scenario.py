@@ -23,6 +23,7 @@ from align_agent.config.model import Config
 from align_agent.config.reader import Node, number_list
 
 from .fc import FIRMWARES
+from .link_budget import LINK_KINDS
 
 DEFAULTS: dict[str, Any] = {
     "description": "",
@@ -92,7 +93,7 @@ DEFAULTS: dict[str, Any] = {
         "params_file": "px4-v1.13-fixed-tilt-hex.params",
         "param_overrides": {},
         "velocity_frame": "body",
-        "link": {"kind": "udp", "baud": 921600},
+        "link": "auto",
     },
     "mission": [],
 }
@@ -187,8 +188,9 @@ class FcSpec:
     param_overrides: tuple[tuple[str, float], ...]
     velocity_frame: str  # body | local
     firmware: str = "px4-1.13"  # px4-1.13 (actuator controls) | px4-1.15 (attitude + thrust_body)
-    link_kind: str = "udp"  # the companion link the fake budgets its streams for: udp | serial
-    link_baud: int = 921600  # bit/s, serial only
+    # The companion link whose byte budget the fake keeps (hil.link_budget): udp | serial,
+    # auto = serial over a pty, udp over UDP.  Baud and cap: the served SER_TEL2_BAUD, MAV_1_RATE.
+    link: str = "auto"
 
 
 MISSION_STEPS = ("arm", "offboard", "enable", "disable", "push", "release", "abort", "wait_state", "hold")
@@ -361,16 +363,13 @@ def _parse(m: dict) -> dict:
     if not isinstance(overrides, dict):
         raise ConfigError(f.key_path("param_overrides"), "expected a mapping of parameter names to numbers")
     ov = Node(overrides, f.key_path("param_overrides"))
-    lk = f.section("link")
     fc = FcSpec(
         f.string("params_file"),
         tuple((k, ov.number(k)) for k in overrides),
         f.string("velocity_frame", choices=("body", "local")),
         f.string("firmware", choices=FIRMWARES),
-        lk.string("kind", choices=("udp", "serial")),
-        lk.integer("baud", ge=9600),
+        f.string("link", choices=("auto", *LINK_KINDS)),
     )
-    lk.finish()
     f.finish()
     return {
         "description": str(m.get("description", "")),

@@ -32,6 +32,7 @@ from align_agent.px4 import px4_params, write_params
 from .fc import FC_OUTPUT, PX4_MAIN, FakeFlightController
 from .feet_mcu import FootMcu
 from .hold import HoldController
+from .link_budget import LinkBudget
 from .links import PtyLink, UdpServerLink
 from .links import mavlink2 as mav
 from .params import default_params_dir, read_params
@@ -51,6 +52,8 @@ DAEMON_STATES = {
 
 
 _NAN9 = [math.nan] * 9
+# The MAVLink instance a companion link is on: TELEM2 serial (MAV_1) or Ethernet (MAV_2).
+RATE_PARAM = {"serial": "MAV_1_RATE", "udp": "MAV_2_RATE"}
 LOCKSTEP_STALE_S = 1.0  # s: staleness limits written for the daemon in lockstep runs
 
 
@@ -106,9 +109,23 @@ class Harness:
         for name, value in scn.fc.param_overrides:
             params[name].value = value
         vframe = mav.MAV_FRAME_LOCAL_NED if scn.fc.velocity_frame == "local" else mav.MAV_FRAME_BODY_FRD
-        self.fc = FakeFlightController(
-            params, self.links, len(cfg.vehicle.rotors), self.state_hz, sysid, vframe, firmware=scn.fc.firmware
+        kind = scn.fc.link if scn.fc.link != "auto" else ("serial" if transport == "pty" else "udp")
+        self.link_budget = LinkBudget(
+            kind,
+            int(params["SER_TEL2_BAUD"].value) if "SER_TEL2_BAUD" in params else 921600,
+            int(params[RATE_PARAM[kind]].value) if RATE_PARAM[kind] in params else 0,
         )
+        self.fc = FakeFlightController(
+            params,
+            self.links,
+            len(cfg.vehicle.rotors),
+            self.state_hz,
+            sysid,
+            vframe,
+            firmware=scn.fc.firmware,
+            budgets={"companion": self.link_budget},
+        )
+        self.state_sent = False  # a state sample went to the companion this tick
         self.hold = HoldController(cfg)
         self.truth = TruthLog()
         self.sel = selectors.DefaultSelector()
@@ -176,6 +193,10 @@ class Harness:
             "feet_baud": self.cfg.links.feet_baud,
             "fc_output": FC_OUTPUT[self.scn.fc.firmware],
         }
+        if self.link_budget.kind == "serial" and "fc_state" not in (self.scn.config_raw.get("links") or {}):
+            # What the README tells an integrator on a serial link: ODOMETRY at 500 Hz does not
+            # fit 921600 baud (122 kB/s against PX4's 46 kB/s), the compact pair does.
+            links["fc_state"] = "quaternion_position"
         extra = None
         if not self.realtime:
             # Lockstep: the daemon's staleness limits run on its wall clock, which in lockstep
@@ -190,6 +211,8 @@ class Harness:
     # ------------------------------------------------------------------ loop
     def service(self, timeout: float = 0.0) -> None:
         """Handle whatever arrived on the links (waiting up to ``timeout`` s)."""
+        for link in self.links.values():
+            link.flush()
         for key, _ in self.sel.select(timeout):
             name = key.data
             if name == "feet":
@@ -322,8 +345,10 @@ class Harness:
         if send_state:
             self._last_state_wall = now
             told = self.est if self.companion_state is None else self.companion_state(self.est)
-            fc.emit(self.t, told, ("companion",))
+            self.state_sent = fc.emit(self.t, told, ("companion",)) > 0
+            self.links["companion"].flush()
         else:
+            self.state_sent = False
             self.states_skipped_late += 1
         if send_state and self.latency is not None and self.links["companion"].peer is not None:
             self._sent[int(round(self.t * 1e6))] = now
@@ -431,7 +456,7 @@ class Harness:
             self.tick(spaced=not lockstep)
             if on_tick is not None:
                 on_tick(self)
-            if lockstep:
+            if lockstep and self.state_sent:  # a tick the link budget left without a state: nothing to answer
                 self.lockstep_ticks += 1
                 if not self.wait_for_setpoint():
                     self.lockstep_misses += 1
@@ -524,9 +549,22 @@ class Harness:
             fc_events=list(self.fc.events),
             setpoints_received=self.fc.sp_count,
             setpoints_ignored=self.fc.ignored_setpoints,
+            link={
+                "kind": self.link_budget.kind,
+                "datarate_bytes_s": self.link_budget.datarate,
+                "rate_mult": round(self.fc.rate_mult["companion"], 4),
+                "state_hz": round(
+                    max(
+                        self.fc.stream_hz("companion", m)
+                        for m in (mav.MAVLINK_MSG_ID_ODOMETRY, mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION)
+                    ),
+                    2,
+                ),
+            },
             fc_firmware=self.fc.firmware,
             setpoint_span_s=round(self.fc.sp_sim_t - self.fc.sp_first_t, 4) if self.fc.sp_count else 0.0,
             bad_frames={k: link.bad_frames for k, link in self.links.items()},
+            tx_dropped_frames={k: getattr(link, "tx_dropped_frames", 0) for k, link in self.links.items()},
         )
         return out
 

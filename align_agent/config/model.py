@@ -156,9 +156,13 @@ class LinksConfig:
     # attitude_thrust = SET_ATTITUDE_TARGET, attitude + 3-D thrust_body (PX4 >= 1.14).
     # Unset: follows firmware.params_file (default_fc_output).
     fc_output: str = "actuator_controls"
+    # The state stream asked for at control.state_rate_hz: ODOMETRY (245 B) or the
+    # ATTITUDE_QUATERNION + LOCAL_POSITION_NED pair (100 B, for a serial link's budget).
+    fc_state: str = "odometry"
 
 
 FC_OUTPUTS = ("actuator_controls", "attitude_thrust")
+FC_STATES = ("odometry", "quaternion_position")
 
 
 @dataclass(frozen=True)
@@ -492,6 +496,7 @@ def _links(n: Node) -> LinksConfig:
         feet_baud=n.integer("feet_baud", 460800, ge=1200),
         fc_stale_after=n.number("fc_stale_after", 0.1, gt=0.0, le=5.0),
         fc_output=n.string("fc_output", None, choices=FC_OUTPUTS, allow_none=True),
+        fc_state=n.string("fc_state", "odometry", choices=FC_STATES),
     )
     n.finish()
     return link

@@ -104,9 +104,12 @@ class Daemon:
         self.params_reported = False
         self.bad_mavlink = {"fc": 0, "gcs": 0}  # BAD_DATA (CRC, framing) per link, skipped
         self.state_rejected_last = -math.inf  # monotonic time of the last rejected state sample
-        self.state_lost = 0  # samples missing by their time_usec (lost on the link)
-        self._missed_prev = 0
-        self.state_period_us = 1e6 / cfg.control.state_rate_hz
+        self.state_period_us = 1e6 / cfg.control.state_rate_hz  # until measured (_observe_period)
+        self._dts: list[int] = []
+        self.state_lost = 0  # frames from the FC lost on the link, by MAVLink sequence number
+        self._fc_seq: int | None = None
+        self.state_source: str | None = None  # the message the last state sample came in
+        self._slow_state_reported = False
         self.skips = SkipReport()
         self.next_skip_report = 0.0
         self.timing = LoopTiming(cfg.logging.pause_warn_ms)
@@ -222,6 +225,10 @@ class Daemon:
                 continue
             self.tlog.write(bytes(msg.get_msgbuf()))
             if conn is self.fc and msg.get_srcComponent() == FC_COMPONENT:
+                seq = msg.get_seq()
+                if self._fc_seq is not None:
+                    self.state_lost += (seq - self._fc_seq - 1) & 0xFF  # the FC's frames lost on the link
+                self._fc_seq = seq
                 if typ == "PARAM_VALUE":
                     self.params.on_value(msg)
                     continue
@@ -236,6 +243,7 @@ class Daemon:
                     if latest is not None:
                         self.missed += 1
                     latest = s
+                    self.state_source = typ
                     continue
             if typ == "COMMAND_LONG":
                 self.commands.on_command(conn, msg)
@@ -244,11 +252,8 @@ class Daemon:
     # --------------------------------------------------------------- cycle
     def _cycle(self, time_usec: int, st) -> None:
         now = time.monotonic()
-        skipped, self._missed_prev = self.missed - self._missed_prev, self.missed  # received, not controlled on
         if self.last_state is not None:
-            gap = (time_usec - self.last_state[0]) / self.state_period_us
-            if 1.5 < gap < 1e4:  # a restart of the FC's clock is not a loss
-                self.state_lost += max(0, int(round(gap)) - 1 - skipped)
+            self._observe_period(time_usec - self.last_state[0])
         self.state_last = now
         self.last_state = (time_usec, st)
         core = self.core
@@ -281,6 +286,28 @@ class Daemon:
         self.cycles += 1
         self._after_step(out)
         self._debug_array(time_usec, out, feet_n)
+
+    def _observe_period(self, dt_us: int) -> None:
+        """The state stream's real period: the mean of the last 64 ordinary sample intervals
+        (the FC's link budget may stream slower than ``control.state_rate_hz``).  Losses
+        are the FC's frames missing by MAVLink sequence number, whatever the rate.  Said once
+        when the rate is below 90 % of the configured one."""
+        if 0 < dt_us < 1e6:
+            self._dts.append(dt_us)
+        if len(self._dts) < 64:
+            return
+        dts = np.array(self._dts, dtype=float)
+        self._dts.clear()
+        med = float(np.median(dts))
+        # the mean of the ordinary intervals: a budget-stretched stream alternates ticks (2 and 4 ms)
+        self.state_period_us = float(dts[(dts > 0.5 * med) & (dts < 3.0 * med)].mean())
+        hz = 1e6 / self.state_period_us
+        want = self.cfg.control.state_rate_hz
+        if hz < 0.9 * want and not self._slow_state_reported:
+            self._slow_state_reported = True
+            text = f"state stream at {hz:.0f} Hz, configured {want:.0f} Hz (FC link budget?)"
+            log.warning("%s", text)
+            self._statustext(SEV_WARNING, text)
 
     def _send_actuator_controls(self, time_usec: int, st, cmd, res) -> None:
         """PX4 <= 1.13: per-rotor commands (group 0) and tilt servos (group 1)."""
@@ -424,22 +451,25 @@ class Daemon:
                     (b"loop_max", self.timing.window_max()),
                 ),
             )
-        if now >= self.next_interval_req and now - self.state_last > 1.0:
-            # Ask for the state stream until it flows (and again if it stops).
+        wrong = self.state_source is not None and self.state_source != STATE_SOURCE[self.cfg.links.fc_state]
+        if now >= self.next_interval_req and (now - self.state_last > 1.0 or wrong):
+            # Ask for the configured state streams until they flow (and again if they stop).
             self.next_interval_req = now + 2.0
-            self.fc.mav.command_long_send(
-                self.sysid,
-                FC_COMPONENT,
-                M.MAV_CMD_SET_MESSAGE_INTERVAL,
-                0,
-                M.MAVLINK_MSG_ID_ODOMETRY,
-                1e6 / self.cfg.control.state_rate_hz,
-                0,
-                0,
-                0,
-                0,
-                0,
-            )
+            period_us = 1e6 / self.cfg.control.state_rate_hz
+            for msg_id, on in STATE_STREAMS[self.cfg.links.fc_state]:
+                self.fc.mav.command_long_send(
+                    self.sysid,
+                    FC_COMPONENT,
+                    M.MAV_CMD_SET_MESSAGE_INTERVAL,
+                    0,
+                    msg_id,
+                    period_us if on else -1,
+                    0,
+                    0,
+                    0,
+                    0,
+                    0,
+                )
         self.feet_in.maybe_reopen(now)
 
     def _skip_counters(self) -> dict:
@@ -448,7 +478,7 @@ class Daemon:
             "bad MAVLink frames (fc)": self.bad_mavlink["fc"],
             "bad MAVLink frames (gcs)": self.bad_mavlink["gcs"],
             "invalid state samples": self.decoder.bad,
-            "state samples lost": self.state_lost,
+            "FC frames lost": self.state_lost,
             "ignored commands": self.commands.ignored,
             "bad foot frames": feet.bad_crc + feet.bad_version,
             "foot bytes skipped": feet.skipped_bytes,
@@ -472,7 +502,8 @@ class Daemon:
             "missed": self.missed,
             "feet": self.feet_in.parser.counters(),
             "bad_state": self.decoder.bad,
-            "state_lost": self.state_lost,
+            "state_lost": self.state_lost,  # FC frames lost on the link (MAVLink sequence gaps)
+            "state_rate_hz": round(1e6 / self.state_period_us, 1),
             "bad_commands": self.commands.ignored,
             "bad_mavlink": dict(self.bad_mavlink),
             "messages_not_logged": self.commands.log_limit.suppressed,
@@ -485,6 +516,24 @@ class Daemon:
             "loop": self.timing.as_dict(),
         }
 
+
+# The state streams asked for per ``links.fc_state`` (message, on): in this order, so that the
+# position of a pair arrives before the attitude that completes the sample; the other set is
+# switched off (it would only take the link's budget).
+STATE_STREAMS = {
+    "odometry": (
+        (M.MAVLINK_MSG_ID_ODOMETRY, True),
+        (M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, False),
+        (M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, False),
+    ),
+    "quaternion_position": (
+        (M.MAVLINK_MSG_ID_ODOMETRY, False),
+        (M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, True),
+        (M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, True),
+    ),
+}
+
+STATE_SOURCE = {"odometry": "ODOMETRY", "quaternion_position": "ATTITUDE_QUATERNION"}
 
 # MAV_SEVERITY to logging levels: aborts and faults show as warnings and worse in the journal.
 _LOG_LEVEL = {0: logging.CRITICAL, 1: logging.CRITICAL, 2: logging.CRITICAL, 3: logging.ERROR, 4: logging.WARNING}

@@ -145,7 +145,7 @@ def test_mavlink_corrupt(tmp_path):
 def test_mavlink_loss(tmp_path):
     o, log = _run(tmp_path, "mavlink-loss@9:0.2")
     assert o["daemon_status"]["state_lost"] > 100  # 20 % of 1500 samples
-    assert "state samples lost +" in log
+    assert "FC frames lost +" in log
     assert o["abort_reason"] is None and o["final_state"] == "FREE_FLIGHT"
 
 

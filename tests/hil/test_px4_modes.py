@@ -88,3 +88,24 @@ def test_actuator_controls_reach_nothing_on_px4_115(tmp_path):
         assert not fig["crashed"]
     finally:
         h.close()
+
+
+def test_odometry_over_a_serial_link_gets_the_budgets_rate_and_the_daemon_says_so(tmp_path):
+    """ODOMETRY asked for at 500 Hz on 921600 baud: PX4's budget streams it at 188 Hz; the
+    daemon controls at that rate, measures it, warns once, and counts no frame as lost."""
+    import yaml
+
+    from hil.scenario import builtin_dir
+
+    raw = yaml.safe_load((builtin_dir() / "paper-group2.yaml").read_text())
+    raw["name"] = "paper-group2-odometry"
+    raw.setdefault("config_overrides", {}).setdefault("links", {})["fc_state"] = "odometry"
+    scn = tmp_path / "scn.yaml"
+    scn.write_text(yaml.safe_dump(raw))
+    o, out = _run(tmp_path, "px4-1.15", "pty", scenario=str(scn))
+    assert o["link"]["kind"] == "serial" and o["link"]["state_hz"] == pytest.approx(188.0, abs=0.5)
+    status = json.loads((out / "daemon" / "daemon.json").read_text())
+    assert status["state_rate_hz"] == pytest.approx(188.0, rel=0.05)
+    assert status["state_lost"] == 0
+    assert "state stream at 18" in (out / "daemon.stderr").read_text()
+    assert not o["crashed"] and o["gap_at_free_flight_m"] >= 0.8 * o["backoff_m"]

@@ -113,6 +113,7 @@ links:
   feet_baud: 460800
   fc_stale_after: 0.1             # s without flight-controller state: FAULT
   fc_output: null                 # actuator_controls (PX4 <= 1.13) | attitude_thrust (PX4 >= 1.14); null: from firmware.params_file
+  fc_state: odometry              # odometry (245 B) | quaternion_position (100 B): README "Link budget"
 
 mavlink:
   system_id: 1
