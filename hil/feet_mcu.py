@@ -7,8 +7,10 @@ bytes 2..21.  This encoder is written independently of the daemon's parser.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import struct
+import termios
 
 from .pty_port import close_fds, open_pty
 
@@ -67,6 +69,13 @@ class FootMcu:
             self.bytes_dropped += len(data)  # reader not keeping up: a real UART drops too
         except OSError:
             self.bytes_dropped += len(data)
+
+    def unread(self) -> int:
+        """Bytes written that the daemon has not read yet (the slave's input queue)."""
+        try:
+            return struct.unpack("i", fcntl.ioctl(self._slave, termios.FIONREAD, b"\0\0\0\0"))[0]
+        except OSError:
+            return 0
 
     def drain_input(self) -> None:
         try:

@@ -126,6 +126,7 @@ class Harness:
             budgets={"companion": self.link_budget},
         )
         self.state_sent = False  # a state sample went to the companion this tick
+        self.feet_barrier_misses = 0  # lockstep ticks whose foot frames the daemon had not read in time
         self.hold = HoldController(cfg)
         self.truth = TruthLog()
         self.sel = selectors.DefaultSelector()
@@ -335,8 +336,12 @@ class Harness:
         while self.next_feet_t <= self.t + 1e-12:
             self.pressure.sample(self.next_feet_t, plant.foot_axis_forces())
             self.next_feet_t += self.feet_period
+        sent_feet = False
         for t_sample, raw, status in self.pressure.due(self.t):
             self.feet.send(int(round(t_sample * 1e6)), raw, status)
+            sent_feet = True
+        if sent_feet and not spaced and self.lockstep:
+            self._feet_barrier()
         self.est = self.estimator.sample(self.t, *plant.reference_pose())
         fc.check_failsafe(self.t)
         # The companion's state first: the rest overlaps with its computation.
@@ -408,6 +413,16 @@ class Harness:
                 float(self.daemon_state),
             ]
         )
+
+    def _feet_barrier(self, timeout: float = 0.02) -> None:
+        """Lockstep: let the daemon read this period's foot frames before the state goes out.
+        Two fds (pty, UDP) race otherwise, and which one the daemon's wake-up saw first
+        decided whether a cycle had the newest foot data: runs of the same seed differed."""
+        end = time.monotonic() + timeout
+        while self.feet.unread() > 0 and time.monotonic() < end:
+            time.sleep(0)
+        if self.feet.unread() > 0:
+            self.feet_barrier_misses += 1
 
     def wait_for_setpoint(self) -> bool:
         """Lockstep: wait (servicing links) for the setpoint that echoes the last state."""
@@ -543,6 +558,7 @@ class Harness:
             realtime_factor=round(self.t / wall, 2) if wall > 0 else None,
             lockstep_ticks=self.lockstep_ticks,
             lockstep_misses=self.lockstep_misses,
+            feet_barrier_misses=self.feet_barrier_misses,
             lockstep_wait_s=round(self.wait_wall, 3),
             surface_tilt_deg=math.degrees(self.plant.surface_tilt_rad),
             attitude_bias_deg=self.estimator.bias_deg,
