@@ -39,7 +39,6 @@ MAX_ROTORS = 8  # PX4's CA_ROTORn_* instances
 
 # The companion link and the offboard-loss failsafe, common to every version.
 _LINK = (
-    ("COM_OF_LOSS_T", 0.5, REAL32),  # s the FC flies on the last setpoint after the stream stops
     ("COM_OBL_RC_ACT", 5, INT32),  # offboard lost with RC: Hold
     ("COM_RCL_EXCEPT", 4, INT32),  # RC loss alone does not end an offboard push
     ("MAV_1_CONFIG", 102, INT32),  # TELEM 2
@@ -86,9 +85,23 @@ MC_DEFAULTS = (
 )
 
 
-def _link(rate_bytes_s: int) -> list[tuple[str, float, int]]:
-    # MAV_1_RATE is a cap in B/s; 0 means baud/20 (46,080 B/s at 921600), not unlimited.
-    return [*_LINK, ("MAV_1_RATE", rate_bytes_s, INT32)]
+# MAV_1_RATE is PX4's cap in B/s for the companion instance; 0 means baud/20 (46,080 B/s at
+# 921600), not unlimited.  80 % of the 8N1 line rate (92,160 B/s) fits the state pair at
+# 500 Hz (50 kB/s) with room for the rest; ODOMETRY at 500 Hz (122 kB/s) fits no 921600
+# link (docs/px4.md, "Link budget").
+COMPANION_RATE_B_S = 73728
+
+
+# COM_OF_LOSS_T: s the FC flies on the last setpoint after the stream stops.  On PX4 <= 1.13
+# the last setpoint is six rotor commands held open loop: a companion killed mid-abort left
+# a turning command for 0.5 s, the vehicle reached 25 deg before the failsafe's hold, and the
+# hold could not catch it (SITL, sigkill-restart under load).  0.1 s is 50 state periods.
+# On >= 1.14 the last setpoint is an attitude PX4 keeps closed loop: 0.5 s.
+OFFBOARD_LOSS_S = {"1.13": 0.1, "1.14": 0.5, "1.15": 0.5, "1.16": 0.5}
+
+
+def _link(version: str, rate_bytes_s: int = COMPANION_RATE_B_S) -> list[tuple[str, float, int]]:
+    return [*_LINK, ("COM_OF_LOSS_T", OFFBOARD_LOSS_S[version], REAL32), ("MAV_1_RATE", rate_bytes_s, INT32)]
 
 
 def km_of(spin: float, torque_ratio: float) -> float:
@@ -102,7 +115,7 @@ def px4_params(cfg: Config, version: str = "1.15") -> list[tuple[str, float, int
         raise ValueError(f"PX4 version must be one of {', '.join(VERSIONS)}, got {version!r}")
     v = cfg.vehicle
     if version == "1.13":
-        out = [*_link(0), ("COM_OBL_ACT", 1, INT32), ("SYS_CTRL_ALLOC", 0, INT32)]
+        out = [*_link(version), ("COM_OBL_ACT", 1, INT32), ("SYS_CTRL_ALLOC", 0, INT32)]
         return sorted(out)
     if len(v.rotors) > MAX_ROTORS:
         raise ValueError(f"PX4 allocates at most {MAX_ROTORS} rotors, the config has {len(v.rotors)}")
@@ -110,7 +123,7 @@ def px4_params(cfg: Config, version: str = "1.15") -> list[tuple[str, float, int
         raise ValueError("PX4's CA_ROTOR geometry describes fixed rotors; tiltable arms are not generated")
     com = np.asarray(v.com_offset, dtype=float)
     out = [
-        *_link(0),
+        *_link(version),
         ("CA_AIRFRAME", 0, INT32),  # Multirotor
         ("CA_ROTOR_COUNT", len(v.rotors), INT32),
         ("THR_MDL_FAC", float(v.thrust_curve_k), REAL32),

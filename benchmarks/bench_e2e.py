@@ -11,7 +11,10 @@ reached the daemon in one wake-up and it controlled on the newer), and
 ``daemon`` otherwise.  ``missed_pct`` counts both; ``daemon_missed_pct`` the
 daemon's alone.  Also the daemon's CPU, RSS, and from its ``daemon.json`` its
 own answer-time and loop-pause histograms and garbage-collector pauses.
-Prints one JSON line.
+``--modes FC/TRANSPORT...`` runs each output mode (``px4-1.13`` actuator controls,
+``px4-1.15`` attitude + thrust_body) over UDP or a pty serial link; over a pty the
+fake keeps PX4's stream budget, so a run's ``link.state_hz`` is the rate the link
+allows and the latency is measured on what was sent.  Prints one JSON line.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from hil.scenario import builtin_dir, load_scenario
+from hil.scenario import builtin_dir, load_scenario, with_firmware
 from hil.sim import Harness
 
 
@@ -57,10 +60,14 @@ def rate_scenario(work: Path, rate_hz: float, name: str) -> Path:
     return path
 
 
-def run_rate(rate_hz: float, seconds: float, work: Path, fifo: int | None = None) -> dict:
-    scn = load_scenario(str(rate_scenario(work, rate_hz, "e2e")))
-    h = Harness(scn, realtime=True, autostart=True, out_dir=work)
-    cfg = h.write_daemon_config(work / f"daemon-{int(rate_hz)}.yaml", log_dir=str(work / f"logs-{int(rate_hz)}"))
+def run_rate(
+    rate_hz: float, seconds: float, work: Path, fifo: int | None = None, fc: str = "px4-1.13", transport: str = "udp"
+) -> dict:
+    scn = with_firmware(load_scenario(str(rate_scenario(work, rate_hz, "e2e"))), fc)
+    tag = f"{int(rate_hz)}-{fc}-{transport}"
+    h = Harness(scn, transport=transport, realtime=True, autostart=True, out_dir=work / tag)
+    logs = work / f"logs-{tag}"
+    cfg = h.write_daemon_config(work / f"daemon-{tag}.yaml", log_dir=str(logs))
     # --fifo: the daemon at SCHED_FIFO, as systemd/align-agent.service runs it on the vehicle.
     prio = ["chrt", "-f", str(fifo)] if fifo else []
     d = subprocess.Popen(
@@ -77,6 +84,7 @@ def run_rate(rate_hz: float, seconds: float, work: Path, fifo: int | None = None
         t_end = time.monotonic()
         wall = t_end - t0
         cpu1, rss = _proc_stats(d.pid)
+        link = h.figures()["link"]
     finally:
         d.terminate()
         d.wait(timeout=20)
@@ -86,7 +94,7 @@ def run_rate(rate_hz: float, seconds: float, work: Path, fifo: int | None = None
     sent = causes["sent"]
     missed = causes["harness-burst"] + causes["daemon"]
     try:
-        loop = json.loads((work / f"logs-{int(rate_hz)}" / "daemon.json").read_text())["loop"]
+        loop = json.loads((logs / "daemon.json").read_text())["loop"]
     except (OSError, KeyError, ValueError):
         loop = None
 
@@ -95,6 +103,9 @@ def run_rate(rate_hz: float, seconds: float, work: Path, fifo: int | None = None
 
     return {
         "rate_hz": rate_hz,
+        "fc": fc,
+        "transport": transport,
+        "link": link,
         "daemon_sched_fifo": fifo,
         "seconds": round(wall, 2),
         "states": int(sent),
@@ -128,6 +139,12 @@ def main(argv=None) -> int:
     ap.add_argument("--minutes", type=float, default=None, help="run length per rate (overrides --seconds)")
     ap.add_argument("--fifo", type=int, default=None, help="run the daemon at SCHED_FIFO with this priority (root)")
     ap.add_argument("--rates", type=float, nargs="*", default=[500.0, 1000.0])
+    ap.add_argument(
+        "--modes",
+        nargs="*",
+        default=["px4-1.13/udp"],
+        help="FC/TRANSPORT pairs: px4-1.13|px4-1.15 / udp|pty (default px4-1.13/udp)",
+    )
     ap.add_argument("--json", action="store_true", help="JSON only (the default output is JSON too)")
     args = ap.parse_args(argv)
     work = Path(tempfile.mkdtemp(prefix="bench-e2e-"))
@@ -136,7 +153,7 @@ def main(argv=None) -> int:
     out = {
         "benchmark": "e2e",
         "targets": {"500": "p50<=0.5ms p99<=2ms 0 missed", "1000": "<=0.1% missed"},
-        "runs": [run_rate(r, args.seconds, work, args.fifo) for r in args.rates],
+        "runs": [run_rate(r, args.seconds, work, args.fifo, *m.split("/", 1)) for m in args.modes for r in args.rates],
     }
     print(json.dumps(out))
     return 0

@@ -123,7 +123,7 @@ def main(argv=None) -> int:
         "- *reason named*: the push record's `end_reason` when the fault ended the push,",
         "  `daemon-killed` for a SIGKILL (the killed daemon cannot say), otherwise `tolerated`.",
         "  The same text is in the daemon's log (journal) and in a STATUSTEXT.",
-        "- *FC failsafe*: the fake PX4 saw no setpoint for `COM_OF_LOSS_T` (0.5 s) and held",
+        "- *FC failsafe*: the fake PX4 saw no setpoint for `COM_OF_LOSS_T` (0.1 s in the PX4 1.13 file) and held",
         "  position by itself, which is what must happen when the daemon stops streaming.",
         "- *jump*: the largest per-tick change of a rotor command the plant applied (normalised",
         "  units) in the 2 s after OFFBOARD is re-entered, against the largest in normal flight.",

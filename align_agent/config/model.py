@@ -186,6 +186,28 @@ class FirmwareConfig:
     timeout: float  # s to wait for the flight controller's answers
 
 
+MEASURE_TRIGGERS = ("none", "command", "mavlink")
+MAVLINK_TRIGGERS = ("digicam", "relay")
+
+
+@dataclass(frozen=True)
+class MeasureConfig:
+    """The measurement window of a PUSH with the measure flag (docs/inspection.md)."""
+
+    settle_time: float = 0.3  # s the contact must stay settled before the window opens
+    force_tol: float = 0.05  # fraction of the target: the feet's sum within +-force_tol
+    max_delta: float = 0.5  # the paper's delta over the last second, at most
+    max_slip_speed: float = 0.005  # m/s, touching feet's contact-point speed along the surface
+    max_rate: float = 0.05  # rad/s, body angular rate norm
+    duration: float = 1.0  # s the window stays open (the push held) at most
+    settle_timeout: float = 3.0  # s after ALIGNED to settle, else the measurement fails
+    trigger: str = "none"  # none | command | mavlink
+    command: tuple[str, ...] = ()  # trigger command: argv, no shell; the record as JSON on stdin
+    command_timeout: float = 5.0  # s; also bounded by the window
+    mavlink: str = "digicam"  # digicam (MAV_CMD_DO_DIGICAM_CONTROL) | relay (MAV_CMD_DO_SET_RELAY)
+    relay: int = 0  # relay instance for mavlink: relay
+
+
 @dataclass(frozen=True)
 class InterlocksConfig:
     allow_unsafe: bool
@@ -207,6 +229,7 @@ class Config:
     logging: LoggingConfig
     firmware: FirmwareConfig
     interlocks: InterlocksConfig
+    measure: MeasureConfig = field(default_factory=MeasureConfig)
     source: str = field(default="", compare=False)
 
 
@@ -237,6 +260,7 @@ def parse(raw: object, source: str = "") -> Config:
         interlocks=InterlocksConfig(
             allow_unsafe=_finish(top.section("interlocks"), lambda n: n.boolean("allow_unsafe", False))
         ),
+        measure=_measure(top.section("measure")),
         source=source,
     )
     top.finish()
@@ -510,6 +534,34 @@ def _firmware(n: Node) -> FirmwareConfig:
     )
     n.finish()
     return f
+
+
+def _measure(n: Node) -> MeasureConfig:
+    cmd = n.raw_value("command", [])
+    if cmd is None:
+        cmd = []
+    if not isinstance(cmd, list) or not all(isinstance(c, str) and c for c in cmd):
+        raise ConfigError(n.key_path("command"), "expected a list of strings (argv, no shell)")
+    m = MeasureConfig(
+        settle_time=n.number("settle_time", 0.3, gt=0.0, le=10.0),
+        force_tol=n.number("force_tol", 0.05, gt=0.0, le=1.0),
+        max_delta=n.number("max_delta", 0.5, gt=0.0),
+        max_slip_speed=n.number("max_slip_speed", 0.005, gt=0.0),
+        max_rate=n.number("max_rate", 0.05, gt=0.0),
+        duration=n.number("duration", 1.0, gt=0.0, le=600.0),
+        settle_timeout=n.number("settle_timeout", 3.0, gt=0.0, le=600.0),
+        trigger=n.string("trigger", "none", choices=MEASURE_TRIGGERS),
+        command=tuple(cmd),
+        command_timeout=n.number("command_timeout", 5.0, gt=0.0, le=600.0),
+        mavlink=n.string("mavlink", "digicam", choices=MAVLINK_TRIGGERS),
+        relay=n.integer("relay", 0, ge=0, le=255),
+    )
+    n.finish()
+    if m.trigger == "command" and not m.command:
+        raise ConfigError(n.key_path("command"), "measure.trigger is command: give the argv to run")
+    if m.settle_time >= m.settle_timeout:
+        raise ConfigError(n.key_path("settle_timeout"), "must be longer than measure.settle_time")
+    return m
 
 
 def _mavlink(n: Node) -> MavlinkConfig:

@@ -25,16 +25,20 @@ from ..config.model import Config
 from ..control.attitude_thrust import TYPE_MASK as ATTITUDE_TARGET_MASK
 from ..control.attitude_thrust import AttitudeThrustOutput
 from ..control.core import ControlCore
+from ..geometry import rot_to_quat
 from ..mavlink_ext import send_set_attitude_target
 from ..wire import SEV_ERROR, SEV_INFO, SEV_WARNING, TEMPORARILY_REJECTED, S
 from .commands import CommandGate
 from .feet_link import FeetInput
 from .health import RunMarker, SkipReport, write_replacing
+from .instrument import make_trigger
 from .io_worker import IoWorker, log_off_thread
 from .mavlink_io import COMPONENT, FC_COMPONENT, M, StateDecoder, fc_mode, link_fd, open_link
+from .measure import MeasureWindow
+from .measure import Sample as MeasureSample
 from .notify import Notifier
 from .params_check import ParamCheck
-from .state_machine import INTERACTION, Inputs, Machine
+from .state_machine import INTERACTION, PUSHING, Inputs, Machine, Request
 from .telemetry import Telemetry
 from .timing import LoopTiming
 from .tlog import TlogWriter
@@ -113,6 +117,15 @@ class Daemon:
         self.skips = SkipReport()
         self.next_skip_report = 0.0
         self.timing = LoopTiming(cfg.logging.pause_warn_ms)
+        self.measure = MeasureWindow(cfg.measure)
+        self.trigger = make_trigger(cfg.measure, self._fc_command)
+        self._own_request: Request | None = None  # the release a finished measurement asks for
+        self.last_measurement: dict | None = None
+        try:
+            self.measurements = open(self.log_dir / "measurements.jsonl", "a", buffering=1)
+        except OSError as e:
+            log.error("measurements not logged: %s", e)
+            self.measurements = None
         self._t_wake = 0.0  # perf_counter at the current wake-up
         self._what: list[str] = []  # what the current wake-up did (named in a pause warning)
         self.marker = RunMarker(self.log_dir / "daemon.run")
@@ -142,6 +155,8 @@ class Daemon:
         self.commands.save()
         if self.pushes is not None:
             self.io.submit(self.pushes.close)  # after the records queued before it
+        if self.measurements is not None:
+            self.io.submit(self.measurements.close)
         self.tlog.close()
         self._write_status()
         self.io.close()
@@ -268,7 +283,7 @@ class Daemon:
             offboard=self.offboard,
             feet_ok=self.feet_in.ok(now),
             saturated=bool(core.last is not None and core.last.saturated),
-            request=self.commands.request,
+            request=self.commands.request or self._own_request,
             sigterm=self.sigterm,
             tare_failed=self.tare_failed,
             f_cmd=core.law.last_f_axis,
@@ -277,7 +292,9 @@ class Daemon:
             params_note=self.params.note,
         )
         self.tare_failed = ""
+        request = inp.request
         out = self.sm.step(inp)
+        self._measure_step(st, ind, feet_n, request, out)
         if out.stream:
             res = core.act(st, out.cmd)
             self._send(time_usec, st, out.cmd, res)
@@ -286,6 +303,9 @@ class Daemon:
         self.cycles += 1
         self._after_step(out)
         self._debug_array(time_usec, out, feet_n)
+
+    def _fc_command(self, command: int, params) -> None:
+        self.fc.mav.command_long_send(self.sysid, FC_COMPONENT, command, 0, *params)
 
     def _observe_period(self, dt_us: int) -> None:
         """The state stream's real period: the mean of the last 64 ordinary sample intervals
@@ -308,6 +328,84 @@ class Daemon:
             text = f"state stream at {hz:.0f} Hz, configured {want:.0f} Hz (FC link budget?)"
             log.warning("%s", text)
             self._statustext(SEV_WARNING, text)
+
+    # ------------------------------------------------------------ measuring
+    def _measure_step(self, st, ind, feet_n, request, out) -> None:
+        """The measurement window beside the machine (docs/inspection.md): armed by an accepted
+        PUSH with the measure flag, fed one sample a cycle; when it is done the daemon releases."""
+        if request is not None and request is self._own_request:
+            self._own_request = None  # the machine has seen our release
+        m = self.measure
+        accepted = out.ack is not None and out.ack[0] == 0
+        if request is not None and request.kind == "push" and request.measure and accepted and self.sm.state in PUSHING:
+            m.arm(self.sm.f_target, request.measure_duration)
+        if not m.active:
+            return
+        if self.sm.state not in PUSHING:
+            end = self.sm.push.end_reason if self.sm.push is not None else None
+            self._measure_done(m.cancel(f"push ended: {end or self.sm.state.name}"), st)
+            return
+        polled = self.trigger.poll()
+        if polled is not None:
+            m.instrument_done(*polled)
+        event, result = m.update(self._measure_sample(st, ind, feet_n))
+        if event == "opened":
+            opened = {"index": m.count, "t_open": st.t, "target_force_n": m.result.target_force_n}
+            self.trigger.fire(self._measure_pose(st, opened))
+            self.telemetry.named_int(st.t, b"measure", 1)
+            self._statustext(SEV_INFO, f"measurement {m.count}: settled in {m.result.settle_s:.2f} s, window open")
+        elif event == "done":
+            self._measure_done(result, st)
+            self._own_request = Request("release")
+
+    def _measure_sample(self, st, ind, feet_n) -> MeasureSample:
+        core = self.core
+        n_W = core.normal.n_W
+        n_B = st.R_W_B.T @ n_W if n_W is not None else -core.a_B
+        slip = 0.0
+        if ind.n_contact:
+            v = st.v_B + np.cross(st.w_B, core.r_feet_B)  # contact points, B
+            v_t = v - np.outer(v @ n_B, n_B)
+            speeds = np.linalg.norm(v_t, axis=1)[ind.touching]
+            slip = float(speeds.max()) if speeds.size else 0.0
+        return MeasureSample(
+            t=st.t,
+            aligned=self.sm.state == S.ALIGNED,
+            force_n=ind.f_feet,
+            delta=core.delta.delta(),
+            slip_speed_m_s=slip,
+            rate_rad_s=float(np.linalg.norm(st.w_B)),
+            feet_n=tuple(float(x) for x in feet_n),
+            dcc_m=ind.dcc,
+        )
+
+    def _measure_pose(self, st, d: dict) -> dict:
+        n_W = self.core.normal.n_W
+        d.update(
+            position_m=[float(x) for x in st.p_W],
+            attitude_q=[float(x) for x in rot_to_quat(st.R_W_B)],
+            normal_W=None if n_W is None else [float(x) for x in n_W],
+        )
+        return d
+
+    def _measure_done(self, result, st) -> None:
+        if result is None:
+            return
+        self.trigger.close()
+        self.telemetry.named_int(st.t, b"measure", 0)
+        rec = self._measure_pose(st, result.as_dict())
+        self.last_measurement = rec
+        if self.measurements is not None:
+            self.io.submit(self.measurements.write, json.dumps(rec) + "\n")
+        if result.measured:
+            text = (
+                f"measurement {result.index} ok: {result.force_mean_n:.1f}+-{result.force_std_n:.2f} N, "
+                f"delta {_fmt2(result.delta)}, settled {result.settle_s:.2f} s"
+            )
+            self._statustext(SEV_INFO, text)
+        else:
+            self._statustext(SEV_WARNING, f"measurement {result.index} failed: {result.reason}")
+        log.info("measurement %d: %s", result.index, "ok" if result.measured else result.reason)
 
     def _send_actuator_controls(self, time_usec: int, st, cmd, res) -> None:
         """PX4 <= 1.13: per-rotor commands (group 0) and tilt servos (group 1)."""
@@ -402,6 +500,9 @@ class Daemon:
         if out.push_record is not None:
             rec = out.push_record.as_dict()
             rec["delta"] = _num(self.core.delta.delta())
+            lm = self.last_measurement
+            if lm is not None and lm.get("t_aligned") is not None and lm["t_aligned"] >= rec["t_push"]:
+                rec["measurement"] = {k: lm.get(k) for k in ("index", "measured", "reason", "force_mean_n", "settle_s")}
             if self.pushes is not None:
                 self.io.submit(self.pushes.write, json.dumps(rec) + "\n")
         if out.exit:
@@ -537,6 +638,10 @@ STATE_SOURCE = {"odometry": "ODOMETRY", "quaternion_position": "ATTITUDE_QUATERN
 
 # MAV_SEVERITY to logging levels: aborts and faults show as warnings and worse in the journal.
 _LOG_LEVEL = {0: logging.CRITICAL, 1: logging.CRITICAL, 2: logging.CRITICAL, 3: logging.ERROR, 4: logging.WARNING}
+
+
+def _fmt2(x) -> str:
+    return "-" if x is None else f"{x:.2f}"
 
 
 def _num(x: float):

@@ -129,7 +129,10 @@ class StateDecoder:
 _REQUESTS = {
     Cmd.ENABLE: lambda m: Request("enable" if m.param1 >= 0.5 else "disable"),
     # Parameters as sent: 0 and NaN mean "the default"; the machine denies the rest out of range.
-    Cmd.PUSH: lambda m: Request("push", force=m.param1, ramp=m.param2, hold=m.param3),
+    # p4 = 1: measure, p5 the window's duration in s (docs/inspection.md); 0 or NaN: a plain push.
+    Cmd.PUSH: lambda m: Request(
+        "push", force=m.param1, ramp=m.param2, hold=m.param3, measure=m.param4 >= 0.5, measure_duration=m.param5
+    ),
     Cmd.RELEASE: lambda m: Request("release"),
     Cmd.ABORT: lambda m: Request("abort"),
     Cmd.SETPOINT: lambda m: Request("setpoint", xyz=(m.param1, m.param2, m.param3), yaw=m.param4),

@@ -116,6 +116,8 @@ class Request:
     hold: float = 0.0  # push: s after aligned (default: until release)
     xyz: tuple[float, float, float] | None = None  # setpoint, NED m
     yaw: float = math.nan  # setpoint, rad (NaN keeps)
+    measure: bool = False  # push: open a measurement window once the contact settles
+    measure_duration: float = 0.0  # push: s the window stays open (0 or NaN: measure.duration)
 
 
 @dataclass

@@ -62,6 +62,12 @@ class Telemetry:
             for name, v in named:
                 c.mav.named_value_float_send(t_ms, name, f32(float(v)))
 
+    def named_int(self, t: float, name: bytes, value: int) -> None:
+        """One NAMED_VALUE_INT on every link (``measure`` 1/0 around a measurement window)."""
+        t_ms = int(t * 1000) & 0xFFFFFFFF
+        for c in self.links:
+            c.mav.named_value_int_send(t_ms, name, int(value))
+
     def debug_array(self, time_usec: int, head: tuple, feet_n, w_a=None, thrust=None) -> None:
         """One DEBUG_FLOAT_ARRAY "align": ``head`` (13 values), feet (3), then, when a
         command went out, the actuation wrench (6) and the rotor thrusts (up to 8)."""

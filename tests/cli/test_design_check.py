@@ -123,10 +123,10 @@ def test_check_params_offline(tmp_path, capsys):
     cfg = tmp_path / "c.yaml"
     cfg.write_text(yaml.safe_dump(raw))
     assert main(["check", "--config", str(cfg), "--params", expected]) == 0
-    text = open(expected).read().replace("COM_OF_LOSS_T\t0.500000000000000000", "COM_OF_LOSS_T\t1.0")
+    text = open(expected).read().replace("COM_OF_LOSS_T\t0.100000000000000006", "COM_OF_LOSS_T\t1.0")
     exported = tmp_path / "fc.params"
     exported.write_text(text)
     assert read_params(exported)["COM_OF_LOSS_T"].value == 1.0
     capsys.readouterr()
     code, out = run_json(capsys, ["check", "--config", str(cfg), "--params", str(exported), "--json"])
-    assert code == 1 and out["params_differences"] == ["COM_OF_LOSS_T 1 != 0.5"]
+    assert code == 1 and out["params_differences"] == ["COM_OF_LOSS_T 1 != 0.1"]

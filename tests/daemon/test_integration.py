@@ -104,7 +104,7 @@ def test_parameter_mismatch_blocks_enable(serve, daemon, tmp_path):
     g.wait_state(S.FREE_FLIGHT)
     result, text = g.command(191, Cmd.ENABLE, 1)
     assert result == DENIED
-    assert "COM_OF_LOSS_T 2 != 0.5" in text and "SER_TEL2_BAUD 57600 != 921600" in text
+    assert "COM_OF_LOSS_T 2 != 0.1" in text and "SER_TEL2_BAUD 57600 != 921600" in text
     d.stop()
     assert "FC parameters differ" in d.log()
     h.stop()

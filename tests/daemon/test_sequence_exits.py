@@ -354,11 +354,15 @@ def test_zero_and_nan_mean_the_defaults(cfg, unset):
 
 
 def test_command_parameters_reach_the_machine_as_sent():
-    class Msg:
-        command, param1, param2, param3 = Cmd.PUSH, math.inf, -40.0, math.nan
+    class Msg:  # a COMMAND_LONG's fields
+        command, param1, param2, param3, param4, param5 = Cmd.PUSH, math.inf, -40.0, math.nan, 0.0, 0.0
 
     r = request_from_command(Msg())
     assert r.force == math.inf and r.ramp == -40.0 and math.isnan(r.hold)
+    assert r.measure is False
+    Msg.param4, Msg.param5 = 1.0, 2.5  # p4 1: measure; p5: the window's duration (s)
+    r = request_from_command(Msg())
+    assert r.measure is True and r.measure_duration == 2.5
 
 
 # ------------------------------------- issue: tipping while released (rate, free air)

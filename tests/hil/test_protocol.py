@@ -104,7 +104,7 @@ def test_gcs_arms_offboard_odometry_rate_and_params(serve, cfg):
             p = g.recv_match(type="PARAM_VALUE", blocking=True, timeout=0.5)
             if p is not None:
                 names[p.param_id] = p
-        assert "COM_OF_LOSS_T" in names and names["COM_OF_LOSS_T"].param_value == pytest.approx(0.5)
+        assert "COM_OF_LOSS_T" in names and names["COM_OF_LOSS_T"].param_value == pytest.approx(0.1)
         baud = names["SER_TEL2_BAUD"]
         assert baud.param_type == M.MAV_PARAM_TYPE_INT32
         assert struct.unpack("<i", struct.pack("<f", baud.param_value))[0] == 921600  # byte-wise, as PX4
@@ -143,7 +143,7 @@ def test_offboard_loss_failsafe(serve, cfg):
     t_stop = time.monotonic()
     text = g.recv_match(type="STATUSTEXT", blocking=True, timeout=3)
     assert text is not None and "offboard" in text.text.lower()
-    assert 0.4 <= time.monotonic() - t_stop <= 1.5  # COM_OF_LOSS_T = 0.5 s
+    assert 0.05 <= time.monotonic() - t_stop <= 1.2  # COM_OF_LOSS_T = 0.1 s (PX4 1.13 file)
     hb = wait_heartbeat(g, lambda hb: (hb.custom_mode >> 16) & 0xFF == 4)
     assert (hb.custom_mode >> 24) & 0xFF == 3  # AUTO LOITER: the harness's own hold
     time.sleep(1.0)

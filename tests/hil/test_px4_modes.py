@@ -91,10 +91,15 @@ def test_actuator_controls_reach_nothing_on_px4_115(tmp_path):
 
 
 def test_odometry_over_a_serial_link_gets_the_budgets_rate_and_the_daemon_says_so(tmp_path):
-    """ODOMETRY asked for at 500 Hz on 921600 baud: PX4's budget streams it at 188 Hz; the
-    daemon controls at that rate, measures it, warns once, and counts no frame as lost."""
+    """ODOMETRY asked for at 500 Hz on 921600 baud: PX4's budget (MAV_1_RATE of the served
+    file) streams it slower; the daemon controls at that rate, measures it, warns once, and
+    counts no frame as lost."""
     import yaml
 
+    from align_agent.params import read_params
+    from hil.link_budget import LinkBudget
+    from hil.links import mavlink2 as mav
+    from hil.params import default_params_dir
     from hil.scenario import builtin_dir
 
     raw = yaml.safe_load((builtin_dir() / "paper-group2.yaml").read_text())
@@ -102,10 +107,14 @@ def test_odometry_over_a_serial_link_gets_the_budgets_rate_and_the_daemon_says_s
     raw.setdefault("config_overrides", {}).setdefault("links", {})["fc_state"] = "odometry"
     scn = tmp_path / "scn.yaml"
     scn.write_text(yaml.safe_dump(raw))
+    served = read_params(default_params_dir() / "px4-v1.15-paper-hex.params")
+    budget = LinkBudget("serial", int(served["SER_TEL2_BAUD"].value), int(served["MAV_1_RATE"].value))
+    hz = 500.0 * budget.rate_mult({mav.MAVLINK_MSG_ID_ODOMETRY: 0.002, mav.MAVLINK_MSG_ID_HEARTBEAT: 1.0})
+    assert hz < 450.0  # ODOMETRY at 500 Hz does not fit this link
     o, out = _run(tmp_path, "px4-1.15", "pty", scenario=str(scn))
-    assert o["link"]["kind"] == "serial" and o["link"]["state_hz"] == pytest.approx(188.0, abs=0.5)
+    assert o["link"]["kind"] == "serial" and o["link"]["state_hz"] == pytest.approx(hz, abs=0.5)
     status = json.loads((out / "daemon" / "daemon.json").read_text())
-    assert status["state_rate_hz"] == pytest.approx(188.0, rel=0.05)
+    assert status["state_rate_hz"] == pytest.approx(hz, rel=0.05)
     assert status["state_lost"] == 0
-    assert "state stream at 18" in (out / "daemon.stderr").read_text()
+    assert "state stream at" in (out / "daemon.stderr").read_text()  # said once, when first measured
     assert not o["crashed"] and o["gap_at_free_flight_m"] >= 0.8 * o["backoff_m"]

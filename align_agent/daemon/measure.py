@@ -1,0 +1,197 @@
+"""The measurement window of an inspection push (docs/inspection.md), as pure logic.
+
+A PUSH with the measure flag arms a :class:`MeasureWindow`.  Once the machine is
+ALIGNED, the contact is *settled* when, for ``measure.settle_time`` without a
+break, the feet's force sum is within ``measure.force_tol`` of the target, the
+paper's delta is at most ``measure.max_delta``, no touching foot's contact point
+moves along the surface faster than ``measure.max_slip_speed`` and the body rate
+is below ``measure.max_rate``.  Then the window opens (the trigger fires) and
+stays open for ``measure.duration`` or until the instrument answers; the push is
+held meanwhile.  Not settled within ``measure.settle_timeout`` of ALIGNED: the
+measurement fails, ``not-settled: <the condition that failed last>``.  Leaving
+ALIGNED while armed or open fails it too (``contact-lost``, or the push's end).
+
+Time enters as the flight controller's state time; no clock, no I/O.  The
+caller fires the trigger on ``opened`` and feeds the instrument's answer back
+with :meth:`MeasureWindow.instrument_done`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..config.model import MeasureConfig
+
+SETTLE_CHECKS = ("force", "delta", "slip", "rate")
+MAX_DURATION_S = 600.0  # the longest window a PUSH may ask for
+
+
+@dataclass
+class Sample:
+    """What one cycle says about the contact (units in the names)."""
+
+    t: float  # s
+    aligned: bool  # the machine is ALIGNED
+    force_n: float  # N, the feet's sum
+    delta: float  # the paper's delta over the last second (NaN: not enough data)
+    slip_speed_m_s: float  # m/s, the fastest touching foot along the surface
+    rate_rad_s: float  # rad/s, |w_B|
+    feet_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    dcc_m: float = math.nan
+
+
+@dataclass
+class Result:
+    """One measurement: the record written to ``measurements.jsonl`` (the caller adds pose etc.)."""
+
+    index: int
+    measured: bool
+    reason: str | None
+    target_force_n: float
+    t_aligned: float | None = None
+    settle_s: float | None = None  # s from ALIGNED to settled
+    t_open: float | None = None
+    window_s: float | None = None
+    force_mean_n: float | None = None
+    force_std_n: float | None = None
+    delta: float | None = None
+    dcc_m: float | None = None
+    feet_mean_n: list[float] | None = None
+    slip_speed_max_m_s: float | None = None
+    instrument: dict | None = None
+    extra: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        d = {k: v for k, v in self.__dict__.items() if k != "extra"}
+        d.update(self.extra)
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+def _settle_failure(m: MeasureConfig, target: float, s: Sample) -> str | None:
+    """The first settle check ``s`` fails (None: settled this cycle)."""
+    if abs(s.force_n - target) > m.force_tol * target:
+        return "force"
+    if not (math.isfinite(s.delta) and s.delta <= m.max_delta):
+        return "delta"
+    if s.slip_speed_m_s > m.max_slip_speed:
+        return "slip"
+    if s.rate_rad_s > m.max_rate:
+        return "rate"
+    return None
+
+
+class MeasureWindow:
+    """States: ``idle`` -> ``armed`` (push accepted) -> ``settling`` (ALIGNED) -> ``open`` -> done."""
+
+    def __init__(self, cfg: MeasureConfig):
+        self.cfg = cfg
+        self.duration = cfg.duration
+        self.phase = "idle"
+        self.count = 0
+        self.result: Result | None = None
+        self._last_fail = "force"
+        self._t_settled: float | None = None
+        self._forces: list[float] = []
+        self._feet: list[tuple[float, float, float]] = []
+        self._deltas: list[float] = []
+        self._dccs: list[float] = []
+        self._slip_max = 0.0
+        self._answer: dict | None = None
+        self._answer_failed: str | None = None
+
+    @property
+    def active(self) -> bool:
+        return self.phase in ("armed", "settling", "open")
+
+    def arm(self, target_force_n: float, duration_s: float = 0.0) -> None:
+        """A PUSH with the measure flag was accepted; ``duration_s`` (0 or NaN: ``measure.duration``)."""
+        ok = math.isfinite(duration_s) and 0.0 < duration_s <= MAX_DURATION_S
+        self.duration = duration_s if ok else self.cfg.duration
+        self.count += 1
+        self.phase = "armed"
+        self.result = Result(self.count, False, None, float(target_force_n))
+        self._t_settled = None
+        self._last_fail = "force"
+
+    def instrument_done(self, answer: dict | None, failure: str | None = None) -> None:
+        """The instrument answered (``answer``) or failed (``failure``, the reason)."""
+        self._answer, self._answer_failed = answer, failure
+
+    def cancel(self, reason: str) -> Result | None:
+        """The push ended otherwise (released, aborted, FAULT): the measurement fails."""
+        if not self.active:
+            return None
+        return self._finish(False, reason)
+
+    def update(self, s: Sample) -> tuple[str | None, Result | None]:
+        """One cycle: returns ``(event, result)`` with event ``opened`` (fire the trigger now),
+        ``done`` (release the push: ``result`` has the record) or None."""
+        m, r = self.cfg, self.result
+        if self.phase == "armed":
+            if s.aligned:
+                self.phase = "settling"
+                r.t_aligned = s.t
+            else:
+                return None, None
+        if self.phase == "settling":
+            if not s.aligned:
+                return "done", self._finish(False, "contact-lost")
+            why = _settle_failure(m, r.target_force_n, s)
+            if why is None:
+                if self._t_settled is None:
+                    self._t_settled = s.t
+                if s.t - self._t_settled >= m.settle_time:
+                    self.phase = "open"
+                    r.t_open = s.t
+                    r.settle_s = s.t - r.t_aligned
+                    self._collect(s)
+                    return "opened", None
+            else:
+                self._last_fail, self._t_settled = why, None
+            if s.t - r.t_aligned > m.settle_timeout:
+                return "done", self._finish(False, f"not-settled: {self._last_fail}")
+            return None, None
+        if self.phase == "open":
+            if not s.aligned:
+                return "done", self._finish(False, "contact-lost")
+            self._collect(s)
+            if self._answer_failed is not None:
+                return "done", self._finish(False, self._answer_failed, s.t)
+            waiting = m.trigger == "command" and self._answer is None
+            if self._answer is not None or s.t - r.t_open >= self.duration:
+                if waiting:
+                    return "done", self._finish(False, "instrument-timeout", s.t)
+                return "done", self._finish(True, None, s.t)
+        return None, None
+
+    def _collect(self, s: Sample) -> None:
+        self._forces.append(s.force_n)
+        self._feet.append(tuple(s.feet_n))
+        if math.isfinite(s.delta):
+            self._deltas.append(s.delta)
+        if math.isfinite(s.dcc_m):
+            self._dccs.append(s.dcc_m)
+        self._slip_max = max(self._slip_max, s.slip_speed_m_s)
+
+    def _finish(self, measured: bool, reason: str | None, t: float | None = None) -> Result:
+        r = self.result
+        r.measured, r.reason = measured, reason
+        if r.t_open is not None and t is not None:
+            r.window_s = t - r.t_open
+        if self._forces:
+            f = np.array(self._forces)
+            r.force_mean_n, r.force_std_n = float(f.mean()), float(f.std())
+            r.feet_mean_n = [float(x) for x in np.mean(np.array(self._feet), axis=0)]
+            r.slip_speed_max_m_s = self._slip_max
+        if self._deltas:
+            r.delta = float(np.mean(self._deltas))
+        if self._dccs:
+            r.dcc_m = float(np.mean(self._dccs))
+        r.instrument = self._answer
+        self.phase = "idle"
+        self._forces, self._feet, self._deltas, self._dccs = [], [], [], []
+        self._slip_max, self._answer, self._answer_failed = 0.0, None, None
+        return r
