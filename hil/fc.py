@@ -142,6 +142,7 @@ class FakeFlightController:
         self.pending_once: list[tuple[str, int]] = []  # REQUEST_MESSAGE answers due
         self.on_setpoint = None  # callback(time_usec) for latency measurement
         self.ignored_setpoints = 0  # setpoints this firmware has no handler for
+        self.triggers: list[tuple[float, str, int]] = []  # (t, output, value): camera/relay commands
         # px4-1.15: the attitude setpoint and the chain below it
         self.px4 = Px4Multicopter({k: p.value for k, p in self.params.items()}) if firmware == "px4-1.15" else None
         self.q_sp = (1.0, 0.0, 0.0, 0.0)
@@ -256,6 +257,8 @@ class FakeFlightController:
             mav.MAV_CMD_SET_MESSAGE_INTERVAL,
             mav.MAV_CMD_REQUEST_MESSAGE,
             mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+            mav.MAV_CMD_DO_DIGICAM_CONTROL,
+            mav.MAV_CMD_DO_SET_RELAY,
         )
 
     def _ack(self, link_name, msg, result) -> None:
@@ -316,6 +319,15 @@ class FakeFlightController:
                 self.pending_once.append((link_name, mid))
             else:
                 self._ack(link_name, msg, R.MAV_RESULT_UNSUPPORTED)
+        elif c == R.MAV_CMD_DO_DIGICAM_CONTROL:
+            # An instrument wired to the camera trigger output: a measurement trigger.
+            self.triggers.append((t, "digicam", int(round(msg.param5))))
+            self._event(t, "trigger: digicam")
+            self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
+        elif c == R.MAV_CMD_DO_SET_RELAY:
+            self.triggers.append((t, f"relay {int(msg.param1)}", int(round(msg.param2))))
+            self._event(t, f"trigger: relay {int(msg.param1)} {'on' if msg.param2 >= 0.5 else 'off'}")
+            self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
         else:
             self._ack(link_name, msg, R.MAV_RESULT_UNSUPPORTED)
 

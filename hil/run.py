@@ -24,6 +24,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -41,6 +42,7 @@ from .sim import DAEMON_STATES, Harness
 from .truth import IDX, dcc_final, delta_over, exits_to_free_flight, force_tracking, phase_figures, pivot_figures
 
 STATE_NAMES = {v: k for k, v in DAEMON_STATES.items()}
+MEASURE_DONE = re.compile(r"measurement \d+ (ok|failed)")
 # The scripted ground station's commands: (target component, command id).
 CMD = {
     "arm": (FC_COMPONENT, mav.MAV_CMD_COMPONENT_ARM_DISARM),
@@ -50,6 +52,7 @@ CMD = {
     "push": (COMPONENT, Cmd.PUSH),
     "release": (COMPONENT, Cmd.RELEASE),
     "abort": (COMPONENT, Cmd.ABORT),
+    "setpoint": (COMPONENT, Cmd.SETPOINT),
 }
 
 
@@ -64,6 +67,7 @@ class Mission:
         self.failures: list[str] = []
         self.gcs = ScriptedGcs(255, 190, key)
         self.t_done: float | None = None
+        self.texts_at_step = 0
 
     @property
     def done(self) -> bool:
@@ -95,6 +99,17 @@ class Mission:
                     return
                 self._next(f"{rel:8.3f} held {step.duration} s")
                 continue
+            if kind == "wait_measure":
+                # the daemon's STATUSTEXT for the measurement this push asked for
+                done = [x for _, x in h.daemon_texts[self.texts_at_step :] if MEASURE_DONE.match(x)]
+                if done:
+                    self._next(f"{rel:8.3f} {done[0]}")
+                    continue
+                if rel - self.t_step > step.timeout:
+                    self.failures.append(f"no measurement within {step.timeout} s")
+                    self._next(f"{rel:8.3f} timeout waiting for a measurement")
+                    continue
+                return
             self._command(kind, step)
             self._next(f"{rel:8.3f} {kind}")
         self.t_done = h.t
@@ -103,6 +118,7 @@ class Mission:
         self.log.append(text)
         self.i += 1
         self.t_step = None
+        self.texts_at_step = len(self.h.daemon_texts)
 
     def _command(self, kind: str, step) -> None:
         comp, cmd = CMD[kind]
@@ -115,6 +131,10 @@ class Mission:
             p[0] = 1.0
         elif kind == "push":
             p[0], p[1], p[2] = step.force, step.ramp, step.hold
+            p[3], p[4] = (1.0 if step.measure else 0.0), step.measure_duration
+        elif kind == "setpoint":
+            p[0], p[1], p[2] = step.xyz
+            p[3] = math.radians(step.yaw_deg) if step.yaw_deg is not None else math.nan
         self.gcs.command(self.h, comp, cmd, p)
 
 
@@ -213,6 +233,48 @@ def read_tlog(path: Path) -> dict:
         "unread_bytes": left,
         "ok": bad == 0 and left == 0 and n == records,
     }
+
+
+def _points(h: Harness, path: Path) -> list[dict]:
+    """One entry per measurement the daemon recorded (``measurements.jsonl``): what it says
+    (``measured``, ``reason``, ``force_mean_n``, ``delta``, ``settle_s``, the instrument's
+    answer) and, from ground truth over its window, the contact force along the surface
+    normal of the facet under the vehicle and whether all three feet stayed loaded."""
+    try:
+        recs = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+    except (OSError, ValueError):
+        return []
+    d = h.truth.data
+    out = []
+    for r in recs:
+        pt = {k: r.get(k) for k in ("index", "measured", "reason", "force_mean_n", "force_std_n", "delta", "settle_s")}
+        pt["instrument"] = r.get("instrument")
+        pt["position_m"] = r.get("position_m")
+        pt["truth_force_mean_n"] = pt["truth_three_feet"] = pt["facet"] = None
+        t0, w = r.get("t_open"), r.get("window_s")
+        if len(d) and t0 is not None and w:
+            m = (d[:, IDX["t"]] >= t0) & (d[:, IDX["t"]] <= t0 + w)
+            facet = _facet_at(h, t0)
+            if m.any() and facet is not None:
+                n_W = h.plant.facets[facet][1].n_W if h.plant.facets else h.plant.surface.n_W
+                fc = d[m][:, [IDX["fcx"], IDX["fcy"], IDX["fcz"]]] @ n_W
+                fn = d[m][:, [IDX["fn1"], IDX["fn2"], IDX["fn3"]]]
+                pt["truth_force_mean_n"] = float(fc.mean())
+                pt["truth_three_feet"] = bool((fn > 0.5).all())
+                pt["facet"] = facet
+        out.append(pt)
+    return out
+
+
+def _facet_at(h: Harness, t: float) -> int | None:
+    """The facet in use at sim time ``t`` (0 for a plain surface)."""
+    if h.plant.surface is None:
+        return None
+    k = 0
+    for t_k, f in h.plant.facet_log:
+        if t_k <= t:
+            k = f
+    return k
 
 
 def _window_figures(h: Harness) -> dict:
@@ -370,6 +432,8 @@ def run(
         "state_changes": states,
         "mission_log": mission.log,
         "fc_events": fig["fc_events"],
+        "points": _points(h, log_dir / "measurements.jsonl"),
+        "fc_triggers": [{"t": t, "output": o, "value": v} for t, o, v in h.fc.triggers],
     }
     if faults:
         outcome.update(_fault_outcome(h, injector, dproc, pushes, log_dir, out_dir))

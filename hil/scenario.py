@@ -60,6 +60,7 @@ DEFAULTS: dict[str, Any] = {
         "v_ref": 0.15,
         "k_t": 1.0e5,
         "c_t": None,
+        "facets": [],
     },
     "disturbance": {
         "torque_amplitude": 0.0,
@@ -144,6 +145,9 @@ class SurfaceSpec:
     v_ref: float  # m/s
     k_t: float  # N/m per foot, tangential bristle
     c_t: float | None  # N s/m per foot; None: critical on a third of the vehicle's mass
+    # A faceted surface (inspection-ceiling): (centre x, y in W (m), tilt deg, azimuth deg) per
+    # facet; the facet under the EE tip is the plane the feet meet (chosen while none touches).
+    facets: tuple[tuple[float, float, float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -193,7 +197,19 @@ class FcSpec:
     link: str = "auto"
 
 
-MISSION_STEPS = ("arm", "offboard", "enable", "disable", "push", "release", "abort", "wait_state", "hold")
+MISSION_STEPS = (
+    "arm",
+    "offboard",
+    "enable",
+    "disable",
+    "push",
+    "release",
+    "abort",
+    "wait_state",
+    "hold",
+    "setpoint",
+    "wait_measure",
+)
 
 
 @dataclass(frozen=True)
@@ -208,6 +224,10 @@ class MissionStep:
     force: float = 0.0  # push: N (0 = default)
     ramp: float = 0.0  # push: N/s
     hold: float = 0.0  # push: s
+    measure: bool = False  # push: with a measurement window (PUSH p4 = 1)
+    measure_duration: float = 0.0  # push: s the window stays open (PUSH p5; 0 = measure.duration)
+    xyz: tuple[float, float, float] | None = None  # setpoint: NED m
+    yaw_deg: float | None = None  # setpoint: heading (None keeps)
 
 
 @dataclass(frozen=True)
@@ -273,10 +293,16 @@ def parse_mission(steps) -> tuple[MissionStep, ...]:
             force=st.number("force", 0.0),
             ramp=st.number("ramp", 0.0),
             hold=st.number("hold", 0.0),
+            measure=st.boolean("measure", False),
+            measure_duration=st.number("measure_duration", 0.0, ge=0.0),
+            xyz=st.vector("xyz", 3, None),
+            yaw_deg=_optional_number(st, "yaw_deg"),
         )
         st.finish()
         if step.do == "wait_state" and step.state is None:
             raise ConfigError(f"mission[{i}].state", "wait_state needs a state")
+        if step.do == "setpoint" and step.xyz is None:
+            raise ConfigError(f"mission[{i}].xyz", "setpoint needs xyz (NED m)")
         out.append(step)
     return tuple(out)
 
@@ -323,6 +349,7 @@ def _parse(m: dict) -> dict:
         su.number("v_ref", gt=0.0),
         su.number("k_t", gt=0.0),
         _optional_number(su, "c_t", ge=0.0),
+        _facets(su),
     )
     su.finish()
     di = top.section("disturbance")
@@ -411,6 +438,19 @@ def _check_keys(raw: dict, ref: dict, path: str) -> None:
             raise ConfigError(f"{path}{k}", "unknown scenario key")
         if isinstance(v, dict) and isinstance(ref.get(k), dict) and ref[k] and k not in ("param_overrides",):
             _check_keys(v, ref[k], f"{path}{k}.")
+
+
+def _facets(su: Node) -> tuple:
+    raw = su.raw_value("facets", []) or []
+    if not isinstance(raw, list):
+        raise ConfigError(su.key_path("facets"), "expected a list of {center: [x, y], tilt_deg, azimuth_deg}")
+    out = []
+    for i, f in enumerate(raw):
+        n = Node(f, f"{su.key_path('facets')}[{i}]")
+        c = n.vector("center", 2)
+        out.append((c[0], c[1], n.number("tilt_deg", 0.0, ge=0.0, le=45.0), n.number("azimuth_deg", 0.0)))
+        n.finish()
+    return tuple(out)
 
 
 def with_firmware(scn: Scenario, firmware: str | None) -> Scenario:

@@ -18,6 +18,7 @@ import math
 import os
 import select
 import selectors
+import sys
 import tempfile
 import time
 from array import array
@@ -207,6 +208,10 @@ class Harness:
             c = self.cfg
             links["fc_stale_after"] = max(c.links.fc_stale_after, LOCKSTEP_STALE_S)
             extra = {"feet": {"stale_after": max(c.feet.stale_after, LOCKSTEP_STALE_S)}}
+        cmd = list(((self.scn.config_raw.get("measure") or {}).get("command")) or [])
+        if cmd and cmd[0] == "python":
+            # The scenario's instrument runs with the harness's interpreter (its venv), not a bare "python".
+            extra = {**(extra or {}), "measure": {"command": [sys.executable, *cmd[1:]]}}
         return write_daemon_config(self.scn, Path(path), links, log_dir, params_file=str(self.params_file), extra=extra)
 
     # ------------------------------------------------------------------ loop

@@ -197,7 +197,7 @@ class MeasureConfig:
     settle_time: float = 0.3  # s the contact must stay settled before the window opens
     force_tol: float = 0.05  # fraction of the target: the feet's sum within +-force_tol
     max_delta: float = 0.5  # the paper's delta over the last second, at most
-    max_slip_speed: float = 0.005  # m/s, touching feet's contact-point speed along the surface
+    max_slip_speed: float = 0.01  # m/s, touching feet's contact-point speed along the surface (50 ms low-pass)
     max_rate: float = 0.05  # rad/s, body angular rate norm
     duration: float = 1.0  # s the window stays open (the push held) at most
     settle_timeout: float = 3.0  # s after ALIGNED to settle, else the measurement fails
@@ -546,7 +546,7 @@ def _measure(n: Node) -> MeasureConfig:
         settle_time=n.number("settle_time", 0.3, gt=0.0, le=10.0),
         force_tol=n.number("force_tol", 0.05, gt=0.0, le=1.0),
         max_delta=n.number("max_delta", 0.5, gt=0.0),
-        max_slip_speed=n.number("max_slip_speed", 0.005, gt=0.0),
+        max_slip_speed=n.number("max_slip_speed", 0.01, gt=0.0),
         max_rate=n.number("max_rate", 0.05, gt=0.0),
         duration=n.number("duration", 1.0, gt=0.0, le=600.0),
         settle_timeout=n.number("settle_timeout", 3.0, gt=0.0, le=600.0),

@@ -120,6 +120,7 @@ class Daemon:
         self.measure = MeasureWindow(cfg.measure)
         self.trigger = make_trigger(cfg.measure, self._fc_command)
         self._own_request: Request | None = None  # the release a finished measurement asks for
+        self._slip_f, self._slip_t = 0.0, 0.0  # filtered contact-point speed (m/s) and its time
         self.last_measurement: dict | None = None
         try:
             self.measurements = open(self.log_dir / "measurements.jsonl", "a", buffering=1)
@@ -368,6 +369,12 @@ class Daemon:
             v_t = v - np.outer(v @ n_B, n_B)
             speeds = np.linalg.norm(v_t, axis=1)[ind.touching]
             slip = float(speeds.max()) if speeds.size else 0.0
+            # Low-passed (SLIP_SPEED_TAU_S): the velocity estimate's noise alone is ~5 mm/s a sample.
+            a = min(1.0, max(0.0, st.t - self._slip_t) / SLIP_SPEED_TAU_S)
+            slip = self._slip_f = self._slip_f + a * (slip - self._slip_f)
+        else:
+            self._slip_f = 0.0
+        self._slip_t = st.t
         return MeasureSample(
             t=st.t,
             aligned=self.sm.state == S.ALIGNED,
@@ -633,6 +640,8 @@ STATE_STREAMS = {
         (M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, True),
     ),
 }
+
+SLIP_SPEED_TAU_S = 0.05  # s, the contact-point speed's low-pass for measure.max_slip_speed
 
 STATE_SOURCE = {"odometry": "ODOMETRY", "quaternion_position": "ATTITUDE_QUATERNION"}
 

@@ -8,8 +8,9 @@ moves along the surface faster than ``measure.max_slip_speed`` and the body rate
 is below ``measure.max_rate``.  Then the window opens (the trigger fires) and
 stays open for ``measure.duration`` or until the instrument answers; the push is
 held meanwhile.  Not settled within ``measure.settle_timeout`` of ALIGNED: the
-measurement fails, ``not-settled: <the condition that failed last>``.  Leaving
-ALIGNED while armed or open fails it too (``contact-lost``, or the push's end).
+measurement fails, ``not-settled: <the condition that failed last>`` (``contact``
+when a foot lifted).  Leaving ALIGNED while the window is open fails it
+(``contact-lost``), as does the push ending otherwise.
 
 Time enters as the flight controller's state time; no clock, no I/O.  The
 caller fires the trigger on ``opened`` and feeds the instrument's answer back
@@ -25,7 +26,7 @@ import numpy as np
 
 from ..config.model import MeasureConfig
 
-SETTLE_CHECKS = ("force", "delta", "slip", "rate")
+SETTLE_CHECKS = ("contact", "force", "delta", "slip", "rate")
 MAX_DURATION_S = 600.0  # the longest window a PUSH may ask for
 
 
@@ -137,9 +138,8 @@ class MeasureWindow:
             else:
                 return None, None
         if self.phase == "settling":
-            if not s.aligned:
-                return "done", self._finish(False, "contact-lost")
-            why = _settle_failure(m, r.target_force_n, s)
+            # A foot lifting (ALIGNED -> CONTACT) is not settled: the settle time starts again.
+            why = "contact" if not s.aligned else _settle_failure(m, r.target_force_n, s)
             if why is None:
                 if self._t_settled is None:
                     self._t_settled = s.t

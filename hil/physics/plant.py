@@ -8,6 +8,7 @@ config values, independently of the daemon's code.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -133,6 +134,11 @@ class Plant:
         p0 = p_ref0 + R0 @ self.com_error_B
         self.state = BodyState(p0, np.zeros(3), rot_to_quat(R0), np.zeros(3))
         self.surface, self.surface_tilt_rad = self._make_surface(scn.surface, R0, p0)
+        self.facets = self._make_facets(scn.surface) if self.surface is not None else []
+        self.facet = None  # index of the facet in use (faceted surfaces)
+        self.facet_log: list[tuple[float, int]] = []  # (t, facet) each time the plane changes
+        if self.facets:
+            self._select_facet(p0 + R0 @ self.cc_B)
         self.feet = FeetContact(centres, e.foot_radius, self.surface) if self.surface else None
         d = scn.disturbance
         self.disturbance = TorqueDisturbance(d.torque_amplitude, d.bandwidth_hz, d.oppose_fraction, rng)
@@ -171,6 +177,31 @@ class Plant:
         z = np.where(cos > 0.3, dist / np.maximum(cos, 1e-6), np.inf)
         ratio = np.where(z > 0.0, self.prop_radius / np.maximum(z, 1e-6), 0.0)
         return 1.0 / np.maximum(0.5, 1.0 - self.ceiling_k * ratio * ratio)
+
+    def _make_facets(self, s) -> list[tuple[np.ndarray, object, float]]:
+        """Planes of a faceted surface: through the nominal surface's height at each centre,
+        tilted by the facet's tilt about a horizontal axis at its azimuth."""
+        out = []
+        n0, P0 = self.surface.n_W, self.surface.P_W
+        for cx, cy, tilt, az in s.facets:
+            a = math.radians(az)
+            axis = np.array([math.cos(a), math.sin(a), 0.0])
+            n = _rot_about(axis, math.radians(tilt)) @ n0
+            c = np.array([cx, cy, 0.0])
+            c[2] = P0[2] - ((c[:2] - P0[:2]) @ n0[:2]) / n0[2]  # on the nominal plane
+            out.append((c, dataclasses.replace(self.surface, P_W=c, n_W=n), math.radians(tilt)))
+        return out
+
+    def _select_facet(self, tip_W: np.ndarray) -> None:
+        """The facet whose centre is nearest the EE tip (horizontally) becomes the surface."""
+        d = [float(np.hypot(*(tip_W[:2] - c[:2]))) for c, _, _ in self.facets]
+        k = int(np.argmin(d))
+        if k != self.facet:
+            self.facet = k
+            _, self.surface, self.surface_tilt_rad = self.facets[k]
+            if getattr(self, "feet", None) is not None:
+                self.feet.s = self.surface
+            self.facet_log.append((getattr(self, "t", 0.0), k))
 
     def _make_surface(self, s, R0: np.ndarray, p0: np.ndarray):
         if not s.present:
@@ -238,6 +269,8 @@ class Plant:
         self.t += dt * n_steps
         if self.feet is not None and not near:
             self.feet.reset()
+            if self.facets:  # no foot can touch: the plane under the tip may change
+                self._select_facet(s.p_W + quat_to_rot(s.q) @ self.cc_B)
         self._check_crash(quat_to_rot(s.q))
         feet = self.feet.feet if self.feet is not None else None
         self.last = StepTruth(

@@ -78,6 +78,14 @@ def test_waits_for_aligned_and_fails_on_contact_lost():
     assert events[0][1] == "opened" and events[-1][2].reason == "contact-lost"
 
 
+def test_a_foot_lifting_while_settling_restarts_the_settle_time_and_can_time_out():
+    w = MeasureWindow(CFG)
+    w.arm(20.0)
+    rows = [good(i * DT, aligned=(i % 100) != 50) for i in range(3000)]  # a foot lifts every 0.2 s
+    ((t, ev, r),) = fly(w, rows)
+    assert ev == "done" and r.reason == "not-settled: contact"
+
+
 def test_command_instrument_answer_ends_the_window_early_and_is_kept():
     w = MeasureWindow(dataclasses.replace(CFG, trigger="command", command=("x",), duration=5.0))
     w.arm(20.0, 0.0)
