@@ -2,23 +2,27 @@
 
 arm / disarm / offboard go to the flight controller (component 1) as a
 ground station sends them; enable / disable / push / release / abort /
-setpoint go to the daemon (component 191); status listens.  Each command is
-retried (``confirmation`` counting up) until a COMMAND_ACK arrives.
-Exit 0 when accepted, 1 when refused, 3 when nothing answered.
+setpoint go to the daemon (component 191); status listens; inspect flies a
+mission file (:mod:`align_agent.inspection`).  Built on
+:class:`align_agent.client.GroundStation`: each command is retried
+(``confirmation`` counting up) until a COMMAND_ACK arrives.  Exit 0 when
+accepted (inspect: every point measured), 1 when refused (a point not
+measured), 2 for an invalid mission file, 3 when nothing answered.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 
 os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil  # noqa: E402
 
-from ..daemon.signing import keep_signing_clock, key_from_bytes  # noqa: E402
-from ..wire import COMPONENT, RESULT_NAMES, Cmd, S  # noqa: E402
+from ..client import GroundStation, join_statustext, signing_key  # noqa: E402,F401  (re-exported)
+from ..wire import COMPONENT, S  # noqa: E402
 
 M = mavutil.mavlink
 
@@ -37,6 +41,12 @@ def add_parser(sub) -> None:
     s.add_argument("--force", type=float, default=0.0, help="N (0: the daemon's default)")
     s.add_argument("--ramp", type=float, default=0.0, help="N/s (0: default)")
     s.add_argument("--hold", type=float, default=0.0, help="s after aligned (0: until release)")
+    s.add_argument("--measure", action="store_true", help="open a measurement window once the contact settles")
+    s.add_argument("--duration", type=float, default=0.0, help="s of the window (0: measure.duration)")
+    s = cs.add_parser("inspect", help="fly an inspection mission: a measurement at each point (docs/inspection.md)")
+    s.add_argument("--mission", required=True, help="YAML mission file (points)")
+    s.add_argument("--report", default=None, help="directory for points.json and points.md")
+    s.add_argument("--stop-on-failure", action="store_true", help="stop at the first point that is not measured")
     s = cs.add_parser("setpoint")
     s.add_argument("x", type=float)
     s.add_argument("y", type=float)
@@ -47,34 +57,14 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def signing_key(arg: str) -> bytes:
-    """A key file (32 bytes or 64 hex digits), else MAVProxy's passphrase convention
-    (SHA-256 of the text, or of the file's text)."""
-    import hashlib
-
-    if os.path.isfile(arg):
-        with open(arg, "rb") as f:
-            data = f.read()
-        key = key_from_bytes(data)
-        return key if key is not None else hashlib.sha256(data.decode(errors="replace").strip().encode()).digest()
-    return hashlib.sha256(arg.encode()).digest()
-
-
 def connect(args):
-    conn = mavutil.mavlink_connection(
-        args.connect, source_system=args.source_system, source_component=M.MAV_COMP_ID_MISSIONPLANNER, dialect="common"
-    )
-    if args.signing_key:
-        # Sign what we send; accept the vehicle's unsigned telemetry and answers.
-        conn.setup_signing(signing_key(args.signing_key), sign_outgoing=True, allow_unsigned_callback=lambda *a: True)
-        keep_signing_clock(conn.mav)
-    conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-    return conn
+    """A pymavlink connection as ``--connect`` etc. say (kept for scripts and tests)."""
+    return GroundStation(args.connect, args.system, args.source_system, args.signing_key, args.timeout).conn
 
 
 def send_command(conn, system: int, component: int, command: int, params, timeout: float):
-    """COMMAND_LONG with retries; returns (ack or None, reasons seen in STATUSTEXT)."""
-    texts: list[str] = []
+    """COMMAND_LONG with retries on ``conn``; returns (ack or None, reasons seen in STATUSTEXT)."""
+    texts: list = []
     deadline = time.monotonic() + timeout
     confirmation = 0
     while time.monotonic() < deadline:
@@ -102,54 +92,50 @@ def send_command(conn, system: int, component: int, command: int, params, timeou
     return None, join_statustext(texts)
 
 
-def join_statustext(msgs) -> list[str]:
-    """Texts of STATUSTEXT messages, chunked ones (MAVLink 2 ``id``) reassembled, duplicates dropped."""
-    out: list[str] = []
-    chunks: dict[int, dict[int, str]] = {}
-    for m in msgs:
-        text = m.text if isinstance(m.text, str) else m.text.decode(errors="replace")
-        mid = getattr(m, "id", 0)
-        if mid:
-            chunks.setdefault(mid, {})[getattr(m, "chunk_seq", 0)] = text
-        elif text not in out:
-            out.append(text)
-    for parts in chunks.values():
-        text = "".join(parts[k] for k in sorted(parts))
-        if text not in out:
-            out.append(text)
-    return out
-
-
 def run(args) -> int:
-    conn = connect(args)
     name = args.gcs_command
+    if name == "inspect":
+        return _inspect(args)
+    gs = GroundStation(args.connect, args.system, args.source_system, args.signing_key, args.timeout)
     if name == "status":
-        return _status(conn, args)
-    fc, d = 1, COMPONENT
-    table = {
-        "arm": (fc, M.MAV_CMD_COMPONENT_ARM_DISARM, [1]),
-        "disarm": (fc, M.MAV_CMD_COMPONENT_ARM_DISARM, [0]),
-        "offboard": (fc, M.MAV_CMD_DO_SET_MODE, [M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 6, 0]),
-        "enable": (d, Cmd.ENABLE, [1]),
-        "disable": (d, Cmd.ENABLE, [0]),
-        "release": (d, Cmd.RELEASE, []),
-        "abort": (d, Cmd.ABORT, []),
+        return _status(gs.conn, args)
+    calls = {
+        "arm": gs.arm,
+        "disarm": gs.disarm,
+        "offboard": gs.offboard,
+        "enable": gs.enable,
+        "disable": gs.disable,
+        "release": gs.release,
+        "abort": gs.abort,
+        "push": lambda: gs.push(args.force, args.ramp, args.hold, args.measure, args.duration),
+        "setpoint": lambda: gs.setpoint(args.x, args.y, args.z, args.yaw),
     }
-    if name == "push":
-        comp, cmd, params = d, Cmd.PUSH, [args.force, args.ramp, args.hold]
-    elif name == "setpoint":
-        comp, cmd, params = d, Cmd.SETPOINT, [args.x, args.y, args.z, args.yaw]
-    else:
-        comp, cmd, params = table[name]
-    params = [float(p) for p in params] + [0.0] * (7 - len(params))
-    ack, texts = send_command(conn, args.system, comp, cmd, params, args.timeout)
-    if ack is None:
+    r = calls[name]()
+    if not r.answered:
+        comp = 1 if name in ("arm", "disarm", "offboard") else COMPONENT
         print(f"{name}: no answer from system {args.system} component {comp} within {args.timeout:g} s")
         return 3
-    result = RESULT_NAMES.get(ack.result, str(ack.result))
-    reason = "; ".join(t for t in texts if t)
-    print(f"{name}: {result}" + (f" ({reason})" if reason and ack.result != 0 else ""))
-    return 0 if ack.result == M.MAV_RESULT_ACCEPTED else 1
+    reason = "; ".join(t for t in r.reasons if t)
+    print(f"{name}: {r.result_name}" + (f" ({reason})" if reason and not r.accepted else ""))
+    return 0 if r.accepted else 1
+
+
+def _inspect(args) -> int:
+    from ..config import ConfigError
+    from ..inspection import load_mission, run_mission, write_report
+
+    try:
+        mission = load_mission(args.mission)
+    except ConfigError as e:
+        print(f"inspect: invalid mission {args.mission}: {e}", file=sys.stderr)
+        return 2
+    with GroundStation(args.connect, args.system, args.source_system, args.signing_key, args.timeout) as gs:
+        results = run_mission(gs, mission, stop_on_failure=args.stop_on_failure, progress=print)
+    if args.report:
+        write_report(results, args.report)
+    if any(r.get("link") == "no answer" for r in results):
+        return 3
+    return 0 if results and all(r["measured"] for r in results) else 1
 
 
 def _status(conn, args) -> int:

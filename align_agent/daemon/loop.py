@@ -34,7 +34,7 @@ from .health import RunMarker, SkipReport, write_replacing
 from .instrument import make_trigger
 from .io_worker import IoWorker, log_off_thread
 from .mavlink_io import COMPONENT, FC_COMPONENT, M, StateDecoder, fc_mode, link_fd, open_link
-from .measure import MeasureWindow
+from .measure import MeasureWindow, measurement_text
 from .measure import Sample as MeasureSample
 from .notify import Notifier
 from .params_check import ParamCheck
@@ -404,14 +404,7 @@ class Daemon:
         self.last_measurement = rec
         if self.measurements is not None:
             self.io.submit(self.measurements.write, json.dumps(rec) + "\n")
-        if result.measured:
-            text = (
-                f"measurement {result.index} ok: {result.force_mean_n:.1f}+-{result.force_std_n:.2f} N, "
-                f"delta {_fmt2(result.delta)}, settled {result.settle_s:.2f} s"
-            )
-            self._statustext(SEV_INFO, text)
-        else:
-            self._statustext(SEV_WARNING, f"measurement {result.index} failed: {result.reason}")
+        self._statustext(SEV_INFO if result.measured else SEV_WARNING, measurement_text(result))
         log.info("measurement %d: %s", result.index, "ok" if result.measured else result.reason)
 
     def _send_actuator_controls(self, time_usec: int, st, cmd, res) -> None:
@@ -647,10 +640,6 @@ STATE_SOURCE = {"odometry": "ODOMETRY", "quaternion_position": "ATTITUDE_QUATERN
 
 # MAV_SEVERITY to logging levels: aborts and faults show as warnings and worse in the journal.
 _LOG_LEVEL = {0: logging.CRITICAL, 1: logging.CRITICAL, 2: logging.CRITICAL, 3: logging.ERROR, 4: logging.WARNING}
-
-
-def _fmt2(x) -> str:
-    return "-" if x is None else f"{x:.2f}"
 
 
 def _num(x: float):

@@ -20,11 +20,47 @@ with :meth:`MeasureWindow.instrument_done`.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..config.model import MeasureConfig
+
+# The STATUSTEXT that ends a measurement, written by the daemon and read by align_agent.client.
+OK_TEXT = "measurement {index} ok: {force:.1f}+-{std:.2f} N, delta {delta}, settled {settle:.2f} s"
+FAILED_TEXT = "measurement {index} failed: {reason}"
+_OK = re.compile(r"measurement (\d+) ok: ([-\d.]+)\+-([\d.]+) N, delta ([-\d.]+|-), settled ([\d.]+) s")
+_FAILED = re.compile(r"measurement (\d+) failed: (.*)")
+
+
+def measurement_text(r: Result) -> str:
+    """The STATUSTEXT for a finished measurement (:data:`OK_TEXT` / :data:`FAILED_TEXT`)."""
+    if r.measured:
+        delta = "-" if r.delta is None else f"{r.delta:.2f}"
+        return OK_TEXT.format(index=r.index, force=r.force_mean_n, std=r.force_std_n, delta=delta, settle=r.settle_s)
+    return FAILED_TEXT.format(index=r.index, reason=r.reason)
+
+
+def parse_measurement_text(text: str) -> dict | None:
+    """``{index, measured, reason, force_mean_n, force_std_n, delta, settle_s}`` from that text."""
+    m = _OK.match(text)
+    if m:
+        i, f, sd, d, st = m.groups()
+        return {
+            "index": int(i),
+            "measured": True,
+            "reason": None,
+            "force_mean_n": float(f),
+            "force_std_n": float(sd),
+            "delta": None if d == "-" else float(d),
+            "settle_s": float(st),
+        }
+    m = _FAILED.match(text)
+    if m:
+        return {"index": int(m.group(1)), "measured": False, "reason": m.group(2)}
+    return None
+
 
 SETTLE_CHECKS = ("contact", "force", "delta", "slip", "rate")
 MAX_DURATION_S = 600.0  # the longest window a PUSH may ask for

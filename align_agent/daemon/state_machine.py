@@ -92,6 +92,7 @@ RETREAT_FRACTION = 0.9
 # hold), four rotors sat at their minimum, no torque was left, and the vehicle capsized in
 # ABORTING (SITL, paper-fref10 seed 4, 1e5 N/m feet).
 EXIT_ATTITUDE_FIRST_DEG = 8.0
+SETPOINT_MAX_M = 5.0  # the farthest a SETPOINT may be from the vehicle (inspection missions check it too)
 
 
 class RequestKind(Enum):
@@ -475,8 +476,8 @@ class Machine:
         if r.xyz is None or not all(math.isfinite(c) for c in r.xyz):
             return DENIED, "SETPOINT denied: x, y, z must be finite"
         p = np.array(r.xyz, dtype=float)
-        if np.linalg.norm(p - inp.state.p_W) > 5.0:
-            return DENIED, "SETPOINT denied: more than 5 m from the vehicle"
+        if np.linalg.norm(p - inp.state.p_W) > SETPOINT_MAX_M:
+            return DENIED, f"SETPOINT denied: more than {SETPOINT_MAX_M:g} m from the vehicle"
         R = self.ref.R_W_B
         if math.isfinite(r.yaw):
             R = euler_to_rot(0.0, 0.0, r.yaw)

@@ -1,0 +1,136 @@
+"""The ground-station side of an inspection: the Python client and ``gcs inspect``
+against the harness and the daemon as processes; the shipped example, run as a user runs
+it; the daemon finishing a measurement alone when the ground station goes away."""
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from align_agent.client import GroundStation
+from align_agent.wire import S
+
+pytestmark = pytest.mark.sitl
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _daemon(h, tmp_path):
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "align_agent.cli",
+            "run",
+            "--config",
+            h["daemon_config"],
+            "--log-dir",
+            str(tmp_path / "logs"),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+
+def test_example_flies_the_mission_and_reports_each_point(serve, tmp_path):
+    h = serve("inspection-ceiling")
+    d = _daemon(h, tmp_path)
+    try:
+        r = subprocess.run(
+            [
+                sys.executable,
+                str(ROOT / "examples" / "inspect_ceiling.py"),
+                "--connect",
+                h["gcs_url"],
+                "--report",
+                str(tmp_path / "report"),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=400,
+        )
+    finally:
+        d.terminate()
+        d.wait(timeout=30)
+    h.stop()
+    # The scenario's fake instrument fails the third measurement: exit 1, and why.
+    assert r.returncode == 1, r.stdout + r.stderr[-2000:]
+    pts = json.loads((tmp_path / "report" / "points.json").read_text())
+    assert [p["name"] for p in pts] == ["facet-0", "facet-1", "facet-2", "facet-3"]
+    assert [p["measured"] for p in pts] == [True, True, False, True]
+    assert pts[2]["reason"].startswith("instrument: exit 3")
+    for p in (pts[0], pts[1], pts[3]):
+        assert p["force_mean_n"] == pytest.approx(20.0, abs=1.0) and p["settle_s"] > 0.3
+    assert "3/4 points measured" in r.stdout
+    assert "| facet-2 | no | instrument: exit 3" in (tmp_path / "report" / "points.md").read_text()
+
+
+def test_an_invalid_mission_exits_2_naming_the_key(tmp_path):
+    bad = tmp_path / "m.yaml"
+    bad.write_text("points:\n  - {position: [0, 0, -2]}\n  - {position: [9, 0, -2]}\n")
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "align_agent.cli",
+            "gcs",
+            "--connect",
+            "udpout:127.0.0.1:9",
+            "inspect",
+            "--mission",
+            str(bad),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2 and "points[1].position" in r.stderr and "Traceback" not in r.stderr
+    bad.write_text("points:\n  - {position: [0, 0], force: 20}\n")
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "align_agent.cli",
+            "gcs",
+            "--connect",
+            "udpout:127.0.0.1:9",
+            "inspect",
+            "--mission",
+            str(bad),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2 and "points[0].position" in r.stderr
+
+
+def test_the_daemon_finishes_the_measurement_when_the_ground_station_goes_away(serve, tmp_path):
+    h = serve("inspection-ceiling")
+    d = _daemon(h, tmp_path)
+    try:
+        with GroundStation(h["gcs_url"]) as gs:
+            assert gs.wait_state(S.IDLE, timeout=20) == S.IDLE
+            assert gs.arm().accepted and gs.offboard().accepted
+            assert gs.wait_state(S.FREE_FLIGHT, timeout=10) == S.FREE_FLIGHT
+            # settle at the stand-off first (after take-over the hover is still settling)
+            assert gs.setpoint(0.0, 0.0, -2.0).accepted and gs.wait_position((0.0, 0.0, -2.0), 0.05, 15.0)
+            assert gs.enable().accepted
+            assert gs.until_not_busy(lambda: gs.push(20.0, measure=True)).accepted
+        # the ground station is gone: nothing more is sent
+        records = tmp_path / "logs" / "measurements.jsonl"
+        end = time.monotonic() + 120
+        while time.monotonic() < end and not (records.exists() and records.read_text().strip()):
+            time.sleep(0.5)
+        (rec,) = [json.loads(x) for x in records.read_text().splitlines()]
+        assert rec["measured"] and rec["reason"] is None, rec
+        with GroundStation(h["gcs_url"]) as later:
+            assert later.wait_state(S.FREE_FLIGHT, timeout=30) == S.FREE_FLIGHT  # released by itself
+    finally:
+        d.terminate()
+        d.wait(timeout=30)
+    figures = h.stop()
+    assert not figures["crashed"]
