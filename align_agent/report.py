@@ -35,6 +35,7 @@ def find_logs(log_dir: Path) -> dict:
             ("pushes", "pushes.jsonl"),
             ("truth", "truth.npz"),
             ("outcome", "outcome.json"),
+            ("measurements", "measurements.jsonl"),
         ):
             if name not in found:
                 hits = sorted(d.glob(pattern))
@@ -197,9 +198,13 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
             fig.savefig(p, dpi=110)
             plt.close(fig)
             plots.append(p.name)
+    points = read_pushes(files.get("measurements"))  # one JSON object a line, like pushes
+    if points:
+        plots.append(_points_figure(points, out_dir / "points.png", plt))
     summary = {
         "log_dir": str(log_dir),
         "pushes": pushes,
+        "measurements": points,
         "outcome": outcome,
         "plots": plots,
         "files": {k: str(v) for k, v in files.items()},
@@ -258,9 +263,61 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
                     for p in phases
                 ],
             ]
+    if points:
+        lines += ["", *points_table(points)]
     lines += ["", *[f"![{p}]({p})" for p in plots]]
     (out_dir / "summary.md").write_text("\n".join(lines) + "\n")
     return summary
+
+
+def points_table(points: list[dict]) -> list[str]:
+    """Markdown rows, one per measurement record (``measurements.jsonl``)."""
+    rows = [
+        "| point | measured | reason | force N (mean ± std) | delta | d_CC mm | slip mm/s (max) | settle s"
+        " | instrument |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in points:
+        force = "-" if r.get("force_mean_n") is None else f"{r['force_mean_n']:.1f} ± {r.get('force_std_n') or 0:.2f}"
+        dcc = None if r.get("dcc_m") is None else 1000 * r["dcc_m"]
+        slip = None if r.get("slip_speed_max_m_s") is None else 1000 * r["slip_speed_max_m_s"]
+        inst = json.dumps(r["instrument"]) if r.get("instrument") else "-"
+        rows.append(
+            f"| {r.get('index')} | {'yes' if r.get('measured') else 'no'} | {r.get('reason') or '-'} | {force}"
+            f" | {_text(r.get('delta'))} | {_text(dcc)} | {_text(slip)} | {_text(r.get('settle_s'))} | {inst} |"
+        )
+    return rows
+
+
+def _points_figure(points: list[dict], path: Path, plt) -> str:
+    """The points on the surface (x, y in W), coloured by contact quality (delta), failed ones crossed."""
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    ok = [r for r in points if r.get("position_m") and r.get("measured")]
+    bad = [r for r in points if r.get("position_m") and not r.get("measured")]
+    if ok:
+        sc = ax.scatter(
+            [r["position_m"][1] for r in ok],
+            [r["position_m"][0] for r in ok],
+            c=[r.get("delta") if r.get("delta") is not None else np.nan for r in ok],
+            cmap="viridis_r",
+            s=120,
+            edgecolors="k",
+        )
+        fig.colorbar(sc, ax=ax, label="delta (lower: more even feet)")
+    for r in bad:
+        ax.scatter(r["position_m"][1], r["position_m"][0], marker="x", s=120, c="red")
+        ax.annotate(str(r.get("reason"))[:24], (r["position_m"][1], r["position_m"][0]), fontsize=7, color="red")
+    for r in points:
+        if r.get("position_m"):
+            ax.annotate(f" {r.get('index')}", (r["position_m"][1], r["position_m"][0]), fontsize=9)
+    ax.set_xlabel("east y (m)")
+    ax.set_ylabel("north x (m)")
+    ax.set_title("Measurement points (x: not measured)")
+    ax.set_aspect("equal", adjustable="datalim")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path.name
 
 
 def _truth(run_dir: Path):

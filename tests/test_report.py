@@ -13,3 +13,35 @@ def test_a_torn_last_line_is_skipped(tmp_path):
 
 def test_no_file_no_pushes(tmp_path):
     assert read_pushes(tmp_path / "missing.jsonl") == [] and read_pushes(None) == []
+
+
+def test_measurements_give_a_point_table_and_figure(tmp_path):
+    import json
+
+    from align_agent.report import make_report
+
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    (logs / "pushes.jsonl").write_text(json.dumps({"target_force_n": 20.0, "end_reason": "release"}) + "\n")
+    recs = [
+        {
+            "index": 1,
+            "measured": True,
+            "reason": None,
+            "force_mean_n": 20.1,
+            "force_std_n": 0.07,
+            "delta": 0.3,
+            "dcc_m": 0.0003,
+            "slip_speed_max_m_s": 0.004,
+            "settle_s": 1.2,
+            "instrument": {"mm": 4.1},
+            "position_m": [0.0, 0.0, -2.0],
+        },
+        {"index": 2, "measured": False, "reason": "not-settled: slip", "position_m": [1.0, 0.0, -2.0]},
+    ]
+    (logs / "measurements.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    out = make_report(logs, tmp_path / "out")
+    md = (tmp_path / "out" / "summary.md").read_text()
+    assert "| 1 | yes | - | 20.1 ± 0.07 | 0.3 | 0.3 | 4 | 1.2 |" in md
+    assert "| 2 | no | not-settled: slip |" in md
+    assert (tmp_path / "out" / "points.png").exists() and "points.png" in out["plots"]
