@@ -186,7 +186,7 @@ class FirmwareConfig:
     timeout: float  # s to wait for the flight controller's answers
 
 
-MEASURE_TRIGGERS = ("none", "command", "mavlink")
+MEASURE_TRIGGERS = ("none", "command", "mavlink", "gpio")
 MAVLINK_TRIGGERS = ("digicam", "relay")
 
 
@@ -206,6 +206,10 @@ class MeasureConfig:
     command_timeout: float = 5.0  # s; also bounded by the window
     mavlink: str = "digicam"  # digicam (MAV_CMD_DO_DIGICAM_CONTROL) | relay (MAV_CMD_DO_SET_RELAY)
     relay: int = 0  # relay instance for mavlink: relay
+    gpio_chip: str = "/dev/gpiochip0"  # gpio: the GPIO character device
+    gpio_line: int = 17  # gpio: the output line offset pulsed at the window's open
+    gpio_pulse_ms: float = 10.0  # gpio: pulse width
+    gpio_busy_line: int | None = None  # gpio: an input the instrument holds active while it measures
 
 
 @dataclass(frozen=True)
@@ -555,6 +559,10 @@ def _measure(n: Node) -> MeasureConfig:
         command_timeout=n.number("command_timeout", 5.0, gt=0.0, le=600.0),
         mavlink=n.string("mavlink", "digicam", choices=MAVLINK_TRIGGERS),
         relay=n.integer("relay", 0, ge=0, le=255),
+        gpio_chip=n.string("gpio_chip", "/dev/gpiochip0"),
+        gpio_line=n.integer("gpio_line", 17, ge=0),
+        gpio_pulse_ms=n.number("gpio_pulse_ms", 10.0, gt=0.0, le=1000.0),
+        gpio_busy_line=None if n.raw_value("gpio_busy_line", None) is None else n.integer("gpio_busy_line", ge=0),
     )
     n.finish()
     if m.trigger == "command" and not m.command:

@@ -10,7 +10,11 @@
   MAV_CMD_DO_DIGICAM_CONTROL (203, shoot) or MAV_CMD_DO_SET_RELAY (181, the relay
   on, and off again when the window closes); the window lasts ``measure.duration``.
 
-A GPIO trigger (``gpiod``) is not implemented in this build (docs/inspection.md).
+- ``gpio``: a pulse of ``measure.gpio_pulse_ms`` on output line ``measure.gpio_line``
+  of ``measure.gpio_chip`` through the Linux GPIO character device (the ``gpiod``
+  package, libgpiod 2); with ``measure.gpio_busy_line``, the instrument holds that
+  input active while it measures and its release is the answer.  The lines are
+  requested when the daemon starts, so a wrong chip or line fails at start-up.
 """
 
 from __future__ import annotations
@@ -88,6 +92,80 @@ class MavlinkTrigger:
             self.send(MAV_CMD_DO_SET_RELAY, (self.relay, 0, 0, 0, 0, 0, 0))
 
 
+class GpioTrigger:
+    """Pulse a GPIO output at the window's open; optionally wait for a busy input to clear."""
+
+    BUSY_START_S = 0.2  # s for the instrument to raise busy after the pulse
+
+    def __init__(self, cfg: MeasureConfig, timeout: float):
+        try:
+            import gpiod  # the optional dependency: pip install 'align-agent[gpio]'
+        except ImportError:
+            from ..config import ConfigError
+
+            raise ConfigError(
+                "measure.trigger", "gpio needs the gpiod package: pip install 'align-agent[gpio]'"
+            ) from None
+        from gpiod.line import Direction, Value
+
+        self._Value = Value
+        self.line, self.busy, self.pulse_s, self.timeout = (
+            cfg.gpio_line,
+            cfg.gpio_busy_line,
+            cfg.gpio_pulse_ms / 1000.0,
+            timeout,
+        )
+        config = {self.line: gpiod.LineSettings(direction=Direction.OUTPUT, output_value=Value.INACTIVE)}
+        if self.busy is not None:
+            config[self.busy] = gpiod.LineSettings(direction=Direction.INPUT)
+        self.request = gpiod.request_lines(cfg.gpio_chip, consumer="align-agent", config=config)
+        self._slot = None
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+
+    def fire(self, record: dict) -> None:
+        self._slot = None
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        import time
+
+        V = self._Value
+        try:
+            self.request.set_value(self.line, V.ACTIVE)
+            time.sleep(self.pulse_s)
+            self.request.set_value(self.line, V.INACTIVE)
+            if self.busy is None:
+                return  # no answer line: the window lasts its duration
+            t0 = time.monotonic()
+            while self.request.get_value(self.busy) != V.ACTIVE:
+                if time.monotonic() - t0 > self.BUSY_START_S:
+                    self._put((None, "instrument: busy line never went active"))
+                    return
+                time.sleep(0.001)
+            while self.request.get_value(self.busy) == V.ACTIVE:
+                if time.monotonic() - t0 > self.timeout:
+                    self._put((None, "instrument-timeout"))
+                    return
+                time.sleep(0.001)
+            self._put(({"busy_s": round(time.monotonic() - t0, 4)}, None))
+        except OSError as e:
+            self._put((None, f"instrument: gpio: {e}"))
+
+    def _put(self, out) -> None:
+        with self._lock:
+            self._slot = out
+
+    def poll(self):
+        with self._lock:
+            out, self._slot = self._slot, None
+        return out
+
+    def close(self) -> None:
+        pass
+
+
 class NoTrigger:
     def fire(self, record: dict) -> None:
         pass
@@ -105,4 +183,5 @@ def make_trigger(cfg: MeasureConfig, send_command):
         "none": lambda: NoTrigger(),
         "command": lambda: CommandTrigger(cfg.command, min(cfg.command_timeout, cfg.duration + 1.0)),
         "mavlink": lambda: MavlinkTrigger(cfg, send_command),
+        "gpio": lambda: GpioTrigger(cfg, cfg.command_timeout),
     }[cfg.trigger]()
