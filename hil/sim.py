@@ -195,7 +195,8 @@ class Harness:
             "feet_baud": self.cfg.links.feet_baud,
             "fc_output": FC_OUTPUT[self.scn.fc.firmware],
         }
-        if self.link_budget.kind == "serial" and "fc_state" not in (self.scn.config_raw.get("links") or {}):
+        overrides = (self.scn.raw.get("config_overrides") or {}).get("links") or {}
+        if self.link_budget.kind == "serial" and "fc_state" not in overrides:
             # What the README tells an integrator on a serial link: ODOMETRY at 500 Hz does not
             # fit 921600 baud (122 kB/s against PX4's 46 kB/s), the compact pair does.
             links["fc_state"] = "quaternion_position"
