@@ -106,6 +106,44 @@ def join_statustext(msgs) -> list[str]:
     return out
 
 
+def send_command(conn, system: int, component: int, command: int, params, timeout: float, on_message=None):
+    """COMMAND_LONG on ``conn`` with retries (``confirmation`` counting up) until its final
+    ACK; returns ``(ack or None, the target's STATUSTEXTs around it)``.  ``on_message`` sees
+    every other message read meanwhile."""
+    texts: list = []
+    deadline = time.monotonic() + timeout
+    confirmation = 0
+
+    def read(wait: float):
+        m = conn.recv_match(blocking=True, timeout=wait)
+        if m is None or m.get_type() == "BAD_DATA":
+            return None
+        if on_message is not None:
+            on_message(m)
+        if m.get_type() == "STATUSTEXT" and m.get_srcComponent() == component:
+            texts.append(m)
+        return m
+
+    while time.monotonic() < deadline:
+        conn.mav.command_long_send(system, component, command, confirmation, *params)
+        retry_at = min(deadline, time.monotonic() + 1.0)
+        while time.monotonic() < retry_at:
+            m = read(0.1)
+            if (
+                m is not None
+                and m.get_type() == "COMMAND_ACK"
+                and m.command == command
+                and m.get_srcComponent() == component
+                and m.result != M.MAV_RESULT_IN_PROGRESS
+            ):
+                end = time.monotonic() + 0.3  # the reason follows its ACK
+                while time.monotonic() < end:
+                    read(0.05)
+                return m, join_statustext(texts)
+        confirmation = min(confirmation + 1, 255)
+    return None, join_statustext(texts)
+
+
 class GroundStation:
     """The vehicle over one MAVLink link: commands, the daemon's state, its measurements.
 
@@ -222,35 +260,8 @@ class GroundStation:
     def command(self, name: str, component: int, command: int, params=()) -> CommandResult:
         """COMMAND_LONG with retries until its ACK (or ``timeout``)."""
         params = [float(p) for p in params] + [0.0] * (7 - len(params))
-        texts = []
-        deadline = time.monotonic() + self.timeout
-        confirmation = 0
-        while time.monotonic() < deadline:
-            self.conn.mav.command_long_send(self.system, component, command, confirmation, *params)
-            retry_at = min(deadline, time.monotonic() + 1.0)
-            while time.monotonic() < retry_at:
-                m = self.conn.recv_match(blocking=True, timeout=0.1)
-                if m is None or m.get_type() == "BAD_DATA":
-                    continue
-                self._fold(m)
-                if m.get_type() == "STATUSTEXT" and m.get_srcComponent() == component:
-                    texts.append(m)
-                elif (
-                    m.get_type() == "COMMAND_ACK"
-                    and m.command == command
-                    and m.get_srcComponent() == component
-                    and m.result != M.MAV_RESULT_IN_PROGRESS
-                ):
-                    end = time.monotonic() + 0.3  # the reason follows its ACK
-                    while time.monotonic() < end:
-                        t = self.conn.recv_match(blocking=True, timeout=0.05)
-                        if t is not None and t.get_type() != "BAD_DATA":
-                            self._fold(t)
-                            if t.get_type() == "STATUSTEXT" and t.get_srcComponent() == component:
-                                texts.append(t)
-                    return CommandResult(name, m.result, join_statustext(texts))
-            confirmation = min(confirmation + 1, 255)
-        return CommandResult(name, None, join_statustext(texts))
+        ack, texts = send_command(self.conn, self.system, component, command, params, self.timeout, self._fold)
+        return CommandResult(name, None if ack is None else ack.result, texts)
 
     def until_not_busy(self, send, timeout: float = 5.0) -> CommandResult:
         """``send()`` again while the answer is TEMPORARILY_REJECTED (e.g. the start-up tare)."""

@@ -34,6 +34,18 @@ def cross(a, b) -> np.ndarray:
     return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
+def quat_mul(a, b) -> tuple[float, float, float, float]:
+    """Hamilton product ``a * b`` of quaternions ``[w, x, y, z]`` (floats in, a tuple out)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
 def quat_to_rot(q) -> np.ndarray:
     """Rotation matrix ``R_W_B`` from a unit quaternion ``[w, x, y, z]``.
 

@@ -36,30 +36,11 @@ class SetAttitudeTargetMessage(_Base):
     array_lengths = [*_Base.array_lengths, 3]
     unpacker = struct.Struct("<I4fffffBBB3f")
 
-    def __init__(
-        self,
-        time_boot_ms,
-        target_system,
-        target_component,
-        type_mask,
-        q,
-        body_roll_rate,
-        body_pitch_rate,
-        body_yaw_rate,
-        thrust,
-        thrust_body=(0.0, 0.0, 0.0),
-    ):
-        super().__init__(
-            time_boot_ms,
-            target_system,
-            target_component,
-            type_mask,
-            q,
-            body_roll_rate,
-            body_pitch_rate,
-            body_yaw_rate,
-            thrust,
-        )
+    def __init__(self, *fields, thrust_body=(0.0, 0.0, 0.0)):
+        """The base message's nine fields in order, then ``thrust_body`` (or as a tenth field)."""
+        if len(fields) == 10:
+            fields, thrust_body = fields[:9], fields[9]
+        super().__init__(*fields)
         self._fieldnames = SetAttitudeTargetMessage.fieldnames
         self.thrust_body = list(thrust_body)
 

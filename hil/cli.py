@@ -120,13 +120,8 @@ def _list(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="align-hil", description="Software-in-the-loop harness for align-agent.")
-    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    s = sub.add_parser("serve", help="run the harness as a standing vehicle; prints its endpoints as JSON")
-    s.add_argument("--scenario", required=True, help="built-in scenario name or scenario file")
-    s.add_argument("--seed", type=int, default=None)
-    s.add_argument("--realtime", action="store_true", help="pace by the wall clock (default: lockstep)")
+def _link_arguments(s) -> None:
+    """--transport and --fc, shared by run and serve."""
     s.add_argument("--transport", choices=("udp", "pty"), default="udp", help="companion link transport")
     s.add_argument(
         "--fc",
@@ -135,6 +130,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="fake flight controller: px4-1.13 (actuator controls) or px4-1.15 (attitude + thrust_body); "
         "default: the scenario's fc.firmware",
     )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="align-hil", description="Software-in-the-loop harness for align-agent.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    s = sub.add_parser("serve", help="run the harness as a standing vehicle; prints its endpoints as JSON")
+    s.add_argument("--scenario", required=True, help="built-in scenario name or scenario file")
+    s.add_argument("--seed", type=int, default=None)
+    s.add_argument("--realtime", action="store_true", help="pace by the wall clock (default: lockstep)")
+    _link_arguments(s)
     s.add_argument("--out", help="directory for the daemon config and the ground-truth log")
     s.add_argument("--duration", type=float, default=None, help="stop after this much sim time (s)")
     s.add_argument(
@@ -149,14 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="directory for logs, ground truth and outcome.json")
     s.add_argument("--json", action="store_true", help="one compact JSON line")
     s.add_argument("--realtime", action="store_true", help="pace by the wall clock (default: lockstep)")
-    s.add_argument("--transport", choices=("udp", "pty"), default="udp", help="companion link transport")
-    s.add_argument(
-        "--fc",
-        choices=FIRMWARES,
-        default=None,
-        help="fake flight controller: px4-1.13 (actuator controls) or px4-1.15 (attitude + thrust_body); "
-        "default: the scenario's fc.firmware",
-    )
+    _link_arguments(s)
     s.add_argument(
         "--fault",
         action="append",

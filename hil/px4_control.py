@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from align_agent.geometry import quat_mul
 from align_agent.px4 import MC_DEFAULTS, allocation_scales, px4_effectiveness
 
 _DEFAULTS = {name: float(value) for name, value, _ in MC_DEFAULTS}
@@ -41,16 +42,7 @@ MINIMUM_YAW_MARGIN = 0.15
 
 
 def _qmul(a, b) -> np.ndarray:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array(
-        (
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        )
-    )
+    return np.array(quat_mul(a, b))
 
 
 def _qinv(q) -> np.ndarray:

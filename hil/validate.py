@@ -175,8 +175,8 @@ def _modes_section(results: dict, seeds: int) -> str:
         "(attitude + thrust_body) flown through the fake's emulation of PX4's attitude P, rate PID and "
         "allocator at PX4's default MC_* gains (hil/px4_control.py). `udp`: an Ethernet link, no budget; "
         "`pty`: a serial link with PX4's stream budget at 921600 baud and the generated MAV_1_RATE "
-        "(73,728 B/s), the daemon asking for the ATTITUDE_QUATERNION + LOCAL_POSITION_NED pair. Force: the ground-truth contact "
-        "force along the normal over the aligned phase against the target.",
+        "(73,728 B/s), the daemon asking for the ATTITUDE_QUATERNION + LOCAL_POSITION_NED pair. "
+        "Force: the ground-truth contact force along the normal over the aligned phase against the target.",
         "",
         "| scenario | fc | link | state Hz | aligned (truth) | pivot s | force mean N (target) | force RMS err N"
         " | slipped | aborted (reason) | crashed | delta | gap at FREE_FLIGHT mm (min) |",

@@ -21,7 +21,7 @@ os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil  # noqa: E402
 
-from ..client import GroundStation, join_statustext, signing_key  # noqa: E402,F401  (re-exported)
+from ..client import GroundStation, join_statustext, send_command, signing_key  # noqa: E402,F401  (re-exported)
 from ..wire import COMPONENT, S  # noqa: E402
 
 M = mavutil.mavlink
@@ -60,36 +60,6 @@ def add_parser(sub) -> None:
 def connect(args):
     """A pymavlink connection as ``--connect`` etc. say (kept for scripts and tests)."""
     return GroundStation(args.connect, args.system, args.source_system, args.signing_key, args.timeout).conn
-
-
-def send_command(conn, system: int, component: int, command: int, params, timeout: float):
-    """COMMAND_LONG with retries on ``conn``; returns (ack or None, reasons seen in STATUSTEXT)."""
-    texts: list = []
-    deadline = time.monotonic() + timeout
-    confirmation = 0
-    while time.monotonic() < deadline:
-        conn.mav.command_long_send(system, component, command, confirmation, *params)
-        retry_at = min(deadline, time.monotonic() + 1.0)
-        while time.monotonic() < retry_at:
-            m = conn.recv_match(type=["COMMAND_ACK", "STATUSTEXT", "HEARTBEAT"], blocking=True, timeout=0.1)
-            if m is None:
-                continue
-            if m.get_type() == "STATUSTEXT" and m.get_srcComponent() == component:
-                texts.append(m)
-            elif (
-                m.get_type() == "COMMAND_ACK"
-                and m.command == command
-                and m.get_srcComponent() == component
-                and m.result != M.MAV_RESULT_IN_PROGRESS
-            ):
-                end = time.monotonic() + 0.3  # the reason follows its ACK
-                while time.monotonic() < end:
-                    t = conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.05)
-                    if t is not None and t.get_srcComponent() == component:
-                        texts.append(t)
-                return m, join_statustext(texts)
-        confirmation = min(confirmation + 1, 255)
-    return None, join_statustext(texts)
 
 
 def run(args) -> int:

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..config import ConfigError
 from ..config.model import Config
-from ..geometry import quat_to_rot, rot_to_quat
+from ..geometry import quat_mul, quat_to_rot, rot_to_quat
 from ..px4 import px4_params, thrust_scale
 
 # SET_ATTITUDE_TARGET type_mask: body rates ignored, 3-D thrust_body used (bit 32).
@@ -44,17 +44,6 @@ TYPE_MASK_THRUST_BODY_SET = 32
 TYPE_MASK = TYPE_MASK_BODY_RATES_IGNORE | TYPE_MASK_THRUST_BODY_SET
 
 
-def _qmul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
-
-
 def swing_twist(q, a) -> tuple[tuple, tuple]:
     """``q = swing * twist`` with the twist about unit axis ``a`` (both [w, x, y, z])."""
     w, x, y, z = (float(c) for c in q)
@@ -62,7 +51,7 @@ def swing_twist(q, a) -> tuple[tuple, tuple]:
     tw = (w, d * a[0], d * a[1], d * a[2])
     n = math.sqrt(sum(c * c for c in tw))
     tw = (1.0, 0.0, 0.0, 0.0) if n < 1e-12 else tuple(c / n for c in tw)
-    swing = _qmul((w, x, y, z), (tw[0], -tw[1], -tw[2], -tw[3]))
+    swing = quat_mul((w, x, y, z), (tw[0], -tw[1], -tw[2], -tw[3]))
     return swing, tw
 
 

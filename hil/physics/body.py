@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from align_agent.geometry import quat_mul
+
 G_W = np.array([0.0, 0.0, 9.80665])
 
 
@@ -25,17 +27,6 @@ def cross3(a, b) -> np.ndarray:
     a0, a1, a2 = a.tolist() if hasattr(a, "tolist") else a
     b0, b1, b2 = b.tolist() if hasattr(b, "tolist") else b
     return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
-
-
-def quat_mul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    )
 
 
 def quat_to_rot(q) -> np.ndarray:

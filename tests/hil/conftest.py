@@ -48,3 +48,12 @@ def serve(tmp_path):
         if s.proc.poll() is None:
             s.proc.kill()
             s.proc.wait(timeout=10)
+
+
+def start_daemon(config: str, log_dir) -> subprocess.Popen:
+    """``align-agent run`` as a process on a harness's ``daemon_config``."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "align_agent.cli", "run", "--config", str(config), "--log-dir", str(log_dir)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )

@@ -13,25 +13,33 @@ import pytest
 from align_agent.client import GroundStation
 from align_agent.wire import S
 
+from .conftest import start_daemon
+
 pytestmark = pytest.mark.sitl
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def _daemon(h, tmp_path):
-    return subprocess.Popen(
+    return start_daemon(h["daemon_config"], tmp_path / "logs")
+
+
+def _inspect(mission):
+    return subprocess.run(
         [
             sys.executable,
             "-m",
             "align_agent.cli",
-            "run",
-            "--config",
-            h["daemon_config"],
-            "--log-dir",
-            str(tmp_path / "logs"),
+            "gcs",
+            "--connect",
+            "udpout:127.0.0.1:9",
+            "inspect",
+            "--mission",
+            str(mission),
         ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
 
 
@@ -71,40 +79,10 @@ def test_example_flies_the_mission_and_reports_each_point(serve, tmp_path):
 def test_an_invalid_mission_exits_2_naming_the_key(tmp_path):
     bad = tmp_path / "m.yaml"
     bad.write_text("points:\n  - {position: [0, 0, -2]}\n  - {position: [9, 0, -2]}\n")
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "align_agent.cli",
-            "gcs",
-            "--connect",
-            "udpout:127.0.0.1:9",
-            "inspect",
-            "--mission",
-            str(bad),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    r = _inspect(bad)
     assert r.returncode == 2 and "points[1].position" in r.stderr and "Traceback" not in r.stderr
     bad.write_text("points:\n  - {position: [0, 0], force: 20}\n")
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "align_agent.cli",
-            "gcs",
-            "--connect",
-            "udpout:127.0.0.1:9",
-            "inspect",
-            "--mission",
-            str(bad),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    r = _inspect(bad)
     assert r.returncode == 2 and "points[0].position" in r.stderr
 
 

@@ -4,12 +4,12 @@ the ALIGN commands through ``mavlink_direct`` with the daemon's ACKs and states.
 
 import asyncio
 import json
-import subprocess
-import sys
 
 import pytest
 
 from align_agent.wire import Cmd, S
+
+from .conftest import start_daemon
 
 pytestmark = pytest.mark.sitl
 
@@ -121,20 +121,7 @@ async def _session(gcs_url: str) -> dict:
 
 def test_mavsdk4_flies_a_push_through_mavlink_direct(serve, tmp_path):
     h = serve("paper-group2", "--realtime", "--fc", "px4-1.15")
-    daemon = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "align_agent.cli",
-            "run",
-            "--config",
-            h["daemon_config"],
-            "--log-dir",
-            str(tmp_path / "logs"),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    daemon = start_daemon(h["daemon_config"], tmp_path / "logs")
     try:
         out = asyncio.run(asyncio.wait_for(_session(h["gcs_url"]), timeout=120))
     finally:

@@ -7,6 +7,8 @@ import sys
 
 import pytest
 
+from .conftest import start_daemon
+
 pytestmark = pytest.mark.sitl
 
 
@@ -64,20 +66,7 @@ def test_actuator_controls_reach_nothing_on_px4_115(tmp_path):
         raw = yaml.safe_load(cfg_path.read_text())
         raw["links"]["fc_output"] = "actuator_controls"
         cfg_path.write_text(yaml.safe_dump(raw))
-        d = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "align_agent.cli",
-                "run",
-                "--config",
-                str(cfg_path),
-                "--log-dir",
-                str(tmp_path / "logs"),
-            ],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
+        d = start_daemon(cfg_path, tmp_path / "logs")
         try:
             h.run(duration=3.0, stop=lambda: False)
         finally:
