@@ -361,7 +361,7 @@ class Harness:
         else:
             self.state_sent = False
             self.states_skipped_late += 1
-        if send_state and self.latency is not None and self.links["companion"].peer is not None:
+        if send_state and self.latency is not None and getattr(self.links["companion"], "peer", True) is not None:
             self._sent[int(round(self.t * 1e6))] = now
             self.send_log.append(now)
         fc.emit(self.t, self.est, ("gcs",))
