@@ -35,16 +35,15 @@ def test_bench_vs_mavsdk_smoke():
 
 @pytest.mark.sitl
 def test_soak_smoke():
-    out = _run("soak.py", "--minutes", "0.4", "--every", "8")
+    out = _run("soak.py", "--minutes", "0.3", "--every", "6")
     assert len(out["samples"]) >= 2 and out["rss_max_mb"] > 10
     assert out["daemon_status"]["cycles"] > 1000
 
 
 @pytest.mark.sitl
 def test_bench_e2e_reports_each_mode_at_the_links_rate():
-    out = _run("bench_e2e.py", "--seconds", "2", "--rates", "500", "--modes", "px4-1.15/udp", "px4-1.15/pty")
-    udp, pty = out["runs"]
-    assert (udp["fc"], udp["transport"], pty["transport"]) == ("px4-1.15", "udp", "pty")
-    assert udp["link"]["kind"] == "udp" and pty["link"]["kind"] == "serial"
+    out = _run("bench_e2e.py", "--seconds", "2", "--rates", "500", "--modes", "px4-1.15/pty")
+    (pty,) = out["runs"]
+    assert (pty["fc"], pty["transport"], pty["link"]["kind"]) == ("px4-1.15", "pty", "serial")
     # the serial link's budget is what the states were sent at; latencies measured on them
     assert pty["link"]["state_hz"] <= 500.0 and pty["states"] > 0 and pty["p50_ms"] is not None

@@ -320,8 +320,8 @@ class Daemon:
         dts = np.array(self._dts, dtype=float)
         self._dts.clear()
         med = float(np.median(dts))
-        # the mean of the ordinary intervals: a budget-stretched stream alternates ticks (2 and 4 ms)
-        self.state_period_us = float(dts[(dts > 0.5 * med) & (dts < 3.0 * med)].mean())
+        # the mean of the intervals short of a loss: a budget-thinned stream alternates ticks (2 and 4 ms)
+        self.state_period_us = float(dts[dts < 3.0 * med].mean())
         hz = 1e6 / self.state_period_us
         want = self.cfg.control.state_rate_hz
         if hz < 0.9 * want and not self._slow_state_reported:

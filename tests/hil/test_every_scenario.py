@@ -3,6 +3,8 @@ no run crashes, and every time the daemon reports FREE_FLIGHT after a release or
 abort no foot touches and the tip circle is at least 80 % of ``sequence.backoff``
 from the surface."""
 
+import json
+
 import pytest
 
 from align_agent.daemon.state_machine import BACKOFF_FRACTION
@@ -61,3 +63,31 @@ def test_a_push_that_tips_the_vehicle_aborts_by_name_and_ends_clear(outcomes):
     o = _outcome(outcomes, "paper-unsafe-c2-strong")
     assert o["aborted"] and o["abort_reason"], o["state_changes"]
     assert not o["crashed"] and o["gap_at_free_flight_m"] >= BACKOFF_FRACTION * o["backoff_m"]
+
+
+def test_inspection_ceiling_measures_each_point_or_says_why(outcomes):
+    """The faceted ceiling, a measurement window per point, the command trigger's fake
+    instrument (it fails point 3), scored against ground truth."""
+    o = _outcome(outcomes, "inspection-ceiling")
+    out = outcomes[1] / "inspection-ceiling"
+    pts = o["points"]
+    assert [p["index"] for p in pts] == [1, 2, 3, 4]
+    assert [p["facet"] for p in pts] == [0, 1, 2, 3]  # a different plane under each point
+    for p in pts:
+        assert p["measured"] or p["reason"], p
+        assert p["settle_s"] is not None and p["settle_s"] > 0.3
+    # The fake instrument fails point 3 (--fail 3); the others are measured.
+    assert pts[2]["measured"] is False and pts[2]["reason"].startswith("instrument: exit 3")
+    for p in (pts[0], pts[1], pts[3]):
+        assert p["measured"] and p["instrument"]["index"] == p["index"]
+        # ground truth over the window: all three feet loaded, the force at the target
+        assert p["truth_three_feet"] is True
+        assert p["truth_force_mean_n"] == pytest.approx(20.0, abs=1.0)
+        assert abs(p["force_mean_n"] - p["truth_force_mean_n"]) < 1.0
+    assert not o["crashed"] and o["mission_failures"] == []
+    for e in o["exits"]:
+        assert e["feet_touching"] == 0 and e["gap_m"] >= 0.8 * o["backoff_m"]
+    recs = [json.loads(x) for x in (out / "daemon" / "measurements.jsonl").read_text().splitlines()]
+    assert len(recs) == 4 and all(len(r["feet_mean_n"]) == 3 for r in recs if r["measured"])
+    pushes = [json.loads(x) for x in (out / "daemon" / "pushes.jsonl").read_text().splitlines()]
+    assert [p["measurement"]["measured"] for p in pushes] == [p["measured"] for p in pts]

@@ -44,7 +44,22 @@ def _inspect(mission):
 
 
 def test_example_flies_the_mission_and_reports_each_point(serve, tmp_path):
-    h = serve("inspection-ceiling")
+    """The shipped example on the first two points of its mission, the fake instrument
+    told to fail the second."""
+    import yaml
+
+    from hil.scenario import builtin_dir
+
+    mission = yaml.safe_load((ROOT / "examples" / "inspection-ceiling.mission.yaml").read_text())
+    mission["points"] = mission["points"][:2]
+    short = tmp_path / "two.yaml"
+    short.write_text(yaml.safe_dump(mission))
+    scn = yaml.safe_load((builtin_dir() / "inspection-ceiling.yaml").read_text())
+    cmd = scn["config_overrides"]["measure"]["command"]
+    cmd[cmd.index("--fail") + 1] = "2"
+    scn_path = tmp_path / "inspection-fail-2.yaml"
+    scn_path.write_text(yaml.safe_dump(scn))
+    h = serve(str(scn_path))
     d = _daemon(h, tmp_path)
     try:
         r = subprocess.run(
@@ -53,6 +68,8 @@ def test_example_flies_the_mission_and_reports_each_point(serve, tmp_path):
                 str(ROOT / "examples" / "inspect_ceiling.py"),
                 "--connect",
                 h["gcs_url"],
+                "--mission",
+                str(short),
                 "--report",
                 str(tmp_path / "report"),
             ],
@@ -64,16 +81,15 @@ def test_example_flies_the_mission_and_reports_each_point(serve, tmp_path):
         d.terminate()
         d.wait(timeout=30)
     h.stop()
-    # The scenario's fake instrument fails the third measurement: exit 1, and why.
+    # The fake instrument fails the second measurement: exit 1, and why.
     assert r.returncode == 1, r.stdout + r.stderr[-2000:]
     pts = json.loads((tmp_path / "report" / "points.json").read_text())
-    assert [p["name"] for p in pts] == ["facet-0", "facet-1", "facet-2", "facet-3"]
-    assert [p["measured"] for p in pts] == [True, True, False, True]
-    assert pts[2]["reason"].startswith("instrument: exit 3")
-    for p in (pts[0], pts[1], pts[3]):
-        assert p["force_mean_n"] == pytest.approx(20.0, abs=1.0) and p["settle_s"] > 0.3
-    assert "3/4 points measured" in r.stdout
-    assert "| facet-2 | no | instrument: exit 3" in (tmp_path / "report" / "points.md").read_text()
+    assert [p["name"] for p in pts] == ["facet-0", "facet-1"]
+    assert [p["measured"] for p in pts] == [True, False]
+    assert pts[1]["reason"].startswith("instrument: exit 3")
+    assert pts[0]["force_mean_n"] == pytest.approx(20.0, abs=1.0) and pts[0]["settle_s"] > 0.3
+    assert "1/2 points measured" in r.stdout
+    assert "| facet-1 | no | instrument: exit 3" in (tmp_path / "report" / "points.md").read_text()
 
 
 def test_an_invalid_mission_exits_2_naming_the_key(tmp_path):
