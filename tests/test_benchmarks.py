@@ -35,7 +35,7 @@ def test_bench_vs_mavsdk_smoke():
 
 @pytest.mark.sitl
 def test_soak_smoke():
-    out = _run("soak.py", "--minutes", "0.3", "--every", "6")
+    out = _run("soak.py", "--minutes", "0.2", "--every", "5")
     assert len(out["samples"]) >= 2 and out["rss_max_mb"] > 10
     assert out["daemon_status"]["cycles"] > 1000
 

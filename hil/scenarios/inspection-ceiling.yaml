@@ -50,7 +50,7 @@ mission:
   - {do: wait_state, state: FREE_FLIGHT, timeout: 15.0}
   # point 2 (facet 1)
   - {do: setpoint, xyz: [1.0, 0.0, -2.0], yaw_deg: 0.0}
-  - {do: hold, duration: 5.0}
+  - {do: hold, duration: 4.0}
   - {do: enable}
   - {do: hold, duration: 1.0}
   - {do: push, force: 20.0, measure: true}
@@ -58,7 +58,7 @@ mission:
   - {do: wait_state, state: FREE_FLIGHT, timeout: 15.0}
   # point 3 (facet 2): the instrument fails here
   - {do: setpoint, xyz: [1.0, 1.0, -2.0], yaw_deg: 0.0}
-  - {do: hold, duration: 5.0}
+  - {do: hold, duration: 4.0}
   - {do: enable}
   - {do: hold, duration: 1.0}
   - {do: push, force: 20.0, measure: true}
@@ -66,7 +66,7 @@ mission:
   - {do: wait_state, state: FREE_FLIGHT, timeout: 15.0}
   # point 4 (facet 3)
   - {do: setpoint, xyz: [0.0, 1.0, -2.0], yaw_deg: 0.0}
-  - {do: hold, duration: 5.0}
+  - {do: hold, duration: 4.0}
   - {do: enable}
   - {do: hold, duration: 1.0}
   - {do: push, force: 20.0, measure: true}
