@@ -30,14 +30,34 @@ MAV_CMD_DO_SET_RELAY = 181
 STDERR_TAIL = 120  # characters of the command's stderr kept in a failure reason
 
 
-class CommandTrigger:
-    """Runs ``argv`` once per window on a thread; :meth:`poll` returns ``(answer, failure)`` once."""
+class _ThreadedTrigger:
+    """A trigger whose instrument answers on a thread: it puts ``(answer, failure)`` in a
+    slot, which the control loop's :meth:`poll` takes once."""
 
-    def __init__(self, argv: tuple[str, ...], timeout: float):
-        self.argv, self.timeout = list(argv), timeout
+    def __init__(self):
         self._slot: tuple[dict | None, str | None] | None = None
         self._lock = threading.Lock()
         self._thread: threading.Thread | None = None
+
+    def _put(self, out) -> None:
+        with self._lock:
+            self._slot = out
+
+    def poll(self) -> tuple[dict | None, str | None] | None:
+        with self._lock:
+            out, self._slot = self._slot, None
+        return out
+
+    def close(self) -> None:
+        pass
+
+
+class CommandTrigger(_ThreadedTrigger):
+    """Runs ``argv`` once per window on a thread; :meth:`poll` returns ``(answer, failure)`` once."""
+
+    def __init__(self, argv: tuple[str, ...], timeout: float):
+        super().__init__()
+        self.argv, self.timeout = list(argv), timeout
 
     def fire(self, record: dict) -> None:
         self._slot = None
@@ -60,16 +80,7 @@ class CommandTrigger:
                     out = (answer if isinstance(answer, dict) else {"answer": answer}, None)
                 except ValueError:
                     out = (None, "instrument: bad answer (stdout is not JSON)")
-        with self._lock:
-            self._slot = out
-
-    def poll(self) -> tuple[dict | None, str | None] | None:
-        with self._lock:
-            out, self._slot = self._slot, None
-        return out
-
-    def close(self) -> None:
-        pass
+        self._put(out)
 
 
 class MavlinkTrigger:
@@ -92,7 +103,7 @@ class MavlinkTrigger:
             self.send(MAV_CMD_DO_SET_RELAY, (self.relay, 0, 0, 0, 0, 0, 0))
 
 
-class GpioTrigger:
+class GpioTrigger(_ThreadedTrigger):
     """Pulse a GPIO output at the window's open; optionally wait for a busy input to clear."""
 
     BUSY_START_S = 0.2  # s for the instrument to raise busy after the pulse
@@ -119,9 +130,7 @@ class GpioTrigger:
         if self.busy is not None:
             config[self.busy] = gpiod.LineSettings(direction=Direction.INPUT)
         self.request = gpiod.request_lines(cfg.gpio_chip, consumer="align-agent", config=config)
-        self._slot = None
-        self._lock = threading.Lock()
-        self._thread: threading.Thread | None = None
+        super().__init__()
 
     def fire(self, record: dict) -> None:
         self._slot = None
@@ -152,18 +161,6 @@ class GpioTrigger:
             self._put(({"busy_s": round(time.monotonic() - t0, 4)}, None))
         except OSError as e:
             self._put((None, f"instrument: gpio: {e}"))
-
-    def _put(self, out) -> None:
-        with self._lock:
-            self._slot = out
-
-    def poll(self):
-        with self._lock:
-            out, self._slot = self._slot, None
-        return out
-
-    def close(self) -> None:
-        pass
 
 
 class NoTrigger:
