@@ -24,13 +24,13 @@ import dataclasses
 import json
 import math
 import os
-import re
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+from align_agent.daemon.measure import parse_measurement_text
 from align_agent.report import read_pushes
 from align_agent.wire import COMPONENT, FC_COMPONENT, PX4_OFFBOARD, Cmd
 
@@ -42,7 +42,6 @@ from .sim import DAEMON_STATES, Harness
 from .truth import IDX, dcc_final, delta_over, exits_to_free_flight, force_tracking, phase_figures, pivot_figures
 
 STATE_NAMES = {v: k for k, v in DAEMON_STATES.items()}
-MEASURE_DONE = re.compile(r"measurement \d+ (ok|failed)")
 # The scripted ground station's commands: (target component, command id).
 CMD = {
     "arm": (FC_COMPONENT, mav.MAV_CMD_COMPONENT_ARM_DISARM),
@@ -84,14 +83,21 @@ class Mission:
             kind = step.do
             if step.at is not None and rel < step.at:
                 return
-            if kind == "wait_state":
-                want = DAEMON_STATES[step.state]
-                if h.daemon_state == want:
-                    self._next(f"{rel:8.3f} reached {step.state}")
+            if kind in ("wait_state", "wait_measure"):
+                if kind == "wait_state":
+                    reached = h.daemon_state == DAEMON_STATES[step.state]
+                    what = step.state
+                    seen = f"reached {step.state}"
+                else:  # the daemon's STATUSTEXT for the measurement this push asked for
+                    texts = [x for _, x in h.daemon_texts[self.texts_at_step :] if parse_measurement_text(x)]
+                    reached, what = bool(texts), "a measurement"
+                    seen = texts[0] if texts else ""
+                if reached:
+                    self._next(f"{rel:8.3f} {seen}")
                     continue
                 if rel - self.t_step > step.timeout:
-                    self.failures.append(f"{step.state} not reached within {step.timeout} s")
-                    self._next(f"{rel:8.3f} timeout waiting for {step.state}")
+                    self.failures.append(f"{what} not reached within {step.timeout} s")
+                    self._next(f"{rel:8.3f} timeout waiting for {what}")
                     continue
                 return
             if kind == "hold":
@@ -99,17 +105,6 @@ class Mission:
                     return
                 self._next(f"{rel:8.3f} held {step.duration} s")
                 continue
-            if kind == "wait_measure":
-                # the daemon's STATUSTEXT for the measurement this push asked for
-                done = [x for _, x in h.daemon_texts[self.texts_at_step :] if MEASURE_DONE.match(x)]
-                if done:
-                    self._next(f"{rel:8.3f} {done[0]}")
-                    continue
-                if rel - self.t_step > step.timeout:
-                    self.failures.append(f"no measurement within {step.timeout} s")
-                    self._next(f"{rel:8.3f} timeout waiting for a measurement")
-                    continue
-                return
             self._command(kind, step)
             self._next(f"{rel:8.3f} {kind}")
         self.t_done = h.t

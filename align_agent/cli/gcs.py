@@ -57,11 +57,6 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def connect(args):
-    """A pymavlink connection as ``--connect`` etc. say (kept for scripts and tests)."""
-    return GroundStation(args.connect, args.system, args.source_system, args.signing_key, args.timeout).conn
-
-
 def run(args) -> int:
     name = args.gcs_command
     if name == "inspect":
