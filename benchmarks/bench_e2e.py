@@ -14,7 +14,11 @@ own answer-time and loop-pause histograms and garbage-collector pauses.
 ``--modes FC/TRANSPORT...`` runs each output mode (``px4-1.13`` actuator controls,
 ``px4-1.15`` attitude + thrust_body) over UDP or a pty serial link; over a pty the
 fake keeps PX4's stream budget, so a run's ``link.state_hz`` is the rate the link
-allows and the latency is measured on what was sent.  Prints one JSON line.
+allows and the latency is measured on what was sent.  ``--probe`` runs
+``bench_platform.py``'s sleep-only loop at the state rate beside each run: its
+``late_over_period_pct`` is the share of states that any loop woken on this machine
+under the same load would have found already followed by the next, the floor under
+``daemon_missed_pct``.  Prints one JSON line.
 """
 
 from __future__ import annotations
@@ -61,7 +65,13 @@ def rate_scenario(work: Path, rate_hz: float, name: str) -> Path:
 
 
 def run_rate(
-    rate_hz: float, seconds: float, work: Path, fifo: int | None = None, fc: str = "px4-1.13", transport: str = "udp"
+    rate_hz: float,
+    seconds: float,
+    work: Path,
+    fifo: int | None = None,
+    fc: str = "px4-1.13",
+    transport: str = "udp",
+    probe: bool = False,
 ) -> dict:
     scn = with_firmware(load_scenario(str(rate_scenario(work, rate_hz, "e2e"))), fc)
     tag = f"{int(rate_hz)}-{fc}-{transport}"
@@ -78,6 +88,14 @@ def run_rate(
     try:
         h.run(duration=3.0)  # start-up, arm, offboard
         h.measure_latency()
+        prober = None
+        if probe:
+            prober = subprocess.Popen(
+                [*prio, sys.executable, str(Path(__file__).with_name("bench_platform.py")), "--only", "wake"]
+                + ["--rates", str(rate_hz), "--seconds", str(seconds)],
+                stdout=subprocess.PIPE,
+                text=True,
+            )
         cpu0, _ = _proc_stats(d.pid)
         t0 = time.monotonic()
         h.run(duration=h.t + seconds)
@@ -85,6 +103,9 @@ def run_rate(
         wall = t_end - t0
         cpu1, rss = _proc_stats(d.pid)
         link = h.figures()["link"]
+        floor = None
+        if prober is not None:
+            floor = json.loads(prober.communicate(timeout=30)[0])["wake"][0]["python"]
     finally:
         d.terminate()
         d.wait(timeout=20)
@@ -118,6 +139,7 @@ def run_rate(
         "daemon_missed_pct": round(100.0 * causes["daemon"] / max(sent, 1), 4),
         "unanswered": {k: causes[k] for k in ("harness-burst", "daemon")},
         "harness_skipped_late": h.states_skipped_late,  # not sent at all (the harness behind schedule)
+        "probe": floor,  # the sleep-only loop beside the run (--probe)
         "daemon_cpu_pct": round(100.0 * (cpu1 - cpu0) / wall, 1),
         "daemon_rss_mb": round(rss, 1),
         "daemon_loop": None
@@ -145,6 +167,7 @@ def main(argv=None) -> int:
         default=["px4-1.13/udp"],
         help="FC/TRANSPORT pairs: px4-1.13|px4-1.15 / udp|pty (default px4-1.13/udp)",
     )
+    ap.add_argument("--probe", action="store_true", help="a sleep-only loop at the state rate beside each run")
     ap.add_argument("--json", action="store_true", help="JSON only (the default output is JSON too)")
     args = ap.parse_args(argv)
     work = Path(tempfile.mkdtemp(prefix="bench-e2e-"))
@@ -153,7 +176,7 @@ def main(argv=None) -> int:
     out = {
         "benchmark": "e2e",
         "targets": {"500": "p50<=0.5ms p99<=2ms 0 missed", "1000": "<=0.1% missed"},
-        "runs": [run_rate(r, args.seconds, work, args.fifo, *m.split("/", 1)) for m in args.modes for r in args.rates],
+        "runs": [run_rate(r, args.seconds, work, args.fifo, *m.split("/", 1), probe=args.probe) for m in args.modes for r in args.rates],
     }
     print(json.dumps(out))
     return 0

@@ -42,8 +42,20 @@ def test_soak_smoke():
 
 @pytest.mark.sitl
 def test_bench_e2e_reports_each_mode_at_the_links_rate():
-    out = _run("bench_e2e.py", "--seconds", "2", "--rates", "500", "--modes", "px4-1.15/pty")
+    out = _run("bench_e2e.py", "--seconds", "2", "--rates", "500", "--modes", "px4-1.15/pty", "--probe")
     (pty,) = out["runs"]
+    # the sleep-only loop ran beside it for the run's length at the state rate
+    assert pty["probe"]["wakeups"] > 500 and 0.0 <= pty["probe"]["late_over_period_pct"] <= 100.0
     assert (pty["fc"], pty["transport"], pty["link"]["kind"]) == ("px4-1.15", "pty", "serial")
     # the serial link's budget is what the states were sent at; latencies measured on them
     assert pty["link"]["state_hz"] <= 500.0 and pty["states"] > 0 and pty["p50_ms"] is not None
+
+
+def test_bench_platform_smoke():
+    out = _run("bench_platform.py", "--seconds", "0.3", "--rates", "500", "--runs", "300", "--c")
+    (row,) = out["wake"]
+    assert row["python"]["wakeups"] > 100 and row["python"]["max_ms"] >= row["python"]["p50_ms"]
+    assert isinstance(row["c"], str) or row["c"]["wakeups"] > 100  # a message where there is no compiler
+    # longer work takes longer: the lengths are what the figures are read against
+    p50s = [w["p50_us"] for w in out["work"]]
+    assert p50s == sorted(p50s) and p50s[-1] > 2 * p50s[0]
