@@ -35,8 +35,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from hil.scenario import builtin_dir, load_scenario, with_firmware
-from hil.sim import Harness
+sys.path.insert(0, os.path.dirname(__file__))
+
+from bench_platform import probe_result, start_probe  # noqa: E402  (this directory)
+
+from hil.scenario import builtin_dir, load_scenario, with_firmware  # noqa: E402
+from hil.sim import Harness  # noqa: E402
 
 
 def _proc_stats(pid: int) -> tuple[float, float]:
@@ -90,12 +94,7 @@ def run_rate(
         h.measure_latency()
         prober = None
         if probe:
-            prober = subprocess.Popen(
-                [*prio, sys.executable, str(Path(__file__).with_name("bench_platform.py")), "--only", "wake"]
-                + ["--rates", str(rate_hz), "--seconds", str(seconds)],
-                stdout=subprocess.PIPE,
-                text=True,
-            )
+            prober = start_probe(rate_hz, seconds, prio)
         cpu0, _ = _proc_stats(d.pid)
         t0 = time.monotonic()
         h.run(duration=h.t + seconds)
@@ -105,7 +104,7 @@ def run_rate(
         link = h.figures()["link"]
         floor = None
         if prober is not None:
-            floor = json.loads(prober.communicate(timeout=30)[0])["wake"][0]["python"]
+            floor = probe_result(prober)
     finally:
         d.terminate()
         d.wait(timeout=20)
@@ -176,7 +175,11 @@ def main(argv=None) -> int:
     out = {
         "benchmark": "e2e",
         "targets": {"500": "p50<=0.5ms p99<=2ms 0 missed", "1000": "<=0.1% missed"},
-        "runs": [run_rate(r, args.seconds, work, args.fifo, *m.split("/", 1), probe=args.probe) for m in args.modes for r in args.rates],
+        "runs": [
+            run_rate(r, args.seconds, work, args.fifo, *m.split("/", 1), probe=args.probe)
+            for m in args.modes
+            for r in args.rates
+        ],
     }
     print(json.dumps(out))
     return 0

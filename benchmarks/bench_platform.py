@@ -139,6 +139,23 @@ def work(runs: int) -> list[dict]:
     return out
 
 
+def start_probe(rate_hz: float, seconds: float, prefix: list[str] | None = None) -> subprocess.Popen:
+    """The sleep-only loop as a process beside a benchmark run (``--probe`` of
+    ``bench_e2e.py`` and ``soak.py``); ``prefix`` e.g. ``chrt -f 40``."""
+    cmd = [sys.executable, __file__, "--only", "wake", "--rates", str(rate_hz), "--seconds", str(seconds)]
+    return subprocess.Popen([*(prefix or []), *cmd], stdout=subprocess.PIPE, text=True)
+
+
+def probe_result(proc: subprocess.Popen, timeout: float = 30.0) -> dict | None:
+    """What :func:`start_probe`'s loop measured (None if it failed)."""
+    try:
+        out = proc.communicate(timeout=timeout)[0]
+        return json.loads(out)["wake"][0]["python"]
+    except (subprocess.TimeoutExpired, ValueError, KeyError, IndexError):
+        proc.kill()
+        return None
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=60.0, help="length of each wake-up run")

@@ -30,6 +30,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from bench_e2e import _proc_stats as _proc  # noqa: E402  (this directory is on sys.path)
+from bench_platform import probe_result, start_probe  # noqa: E402
 
 from hil.run import Mission  # noqa: E402
 from hil.scenario import load_scenario, parse_mission  # noqa: E402
@@ -61,6 +62,7 @@ def main(argv=None) -> int:
     ap.add_argument("--minutes", type=float, default=30.0)
     ap.add_argument("--every", type=float, default=30.0, help="s between samples")
     ap.add_argument("--scenario", default="fault-push")
+    ap.add_argument("--probe", action="store_true", help="a sleep-only loop at the state rate beside the run")
     ap.add_argument("--json", action="store_true", help="(default) print JSON")
     args = ap.parse_args(argv)
     seconds = args.minutes * 60.0
@@ -104,6 +106,8 @@ def main(argv=None) -> int:
         return edges[i] if i < len(edges) else busy["max_ms"]
 
     t_start = time.monotonic()
+    # The floor beside it: what a loop doing nothing but wake at the state rate sees.
+    prober = start_probe(scn.rates.state_hz, seconds) if args.probe else None
 
     def sample(hh) -> None:
         now = time.monotonic()
@@ -194,6 +198,7 @@ def main(argv=None) -> int:
             4,
         ),
         "loop_pause_max_ms": max((s["loop_pause_max_ms"] or 0.0 for s in samples), default=None),
+        "probe": probe_result(prober, timeout=seconds) if prober is not None else None,
         "log_mb_final": samples[-1]["log_mb"] if samples else None,
         "log_mb_per_h": round(samples[-1]["log_mb"] / (samples[-1]["t_min"] / 60.0), 1) if samples else None,
         "daemon_status": status,

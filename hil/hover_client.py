@@ -72,9 +72,12 @@ class HoverClient:
 
     def poll(self, timeout: float = 0.01) -> int:
         """Handle one datagram (waiting up to ``timeout`` s); returns states handled."""
-        ready, _, _ = select.select((self.sock,), (), (), timeout)
+        # The feet pty too: a lockstep harness waits for this period's foot frames to be
+        # read before it sends the state (20 ms at most), so an unread pty paces it.
+        fds = (self.sock,) if self.feet_fd is None else (self.sock, self.feet_fd)
+        ready, _, _ = select.select(fds, (), (), timeout)
         handled = 0
-        if self.feet_fd is not None and (not ready or self.states % 10 == 0):
+        if self.feet_fd is not None and self.feet_fd in ready:
             try:
                 os.read(self.feet_fd, 65536)  # keep the pty drained; frames are not used
             except BlockingIOError:
@@ -82,7 +85,7 @@ class HoverClient:
             except OSError:
                 os.close(self.feet_fd)
                 self.feet_fd = None
-        if ready:
+        if self.sock in ready:
             try:
                 data = self.sock.recv(65535)
             except OSError:

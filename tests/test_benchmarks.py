@@ -35,8 +35,9 @@ def test_bench_vs_mavsdk_smoke():
 
 @pytest.mark.sitl
 def test_soak_smoke():
-    out = _run("soak.py", "--minutes", "0.2", "--every", "5")
+    out = _run("soak.py", "--minutes", "0.2", "--every", "5", "--probe")
     assert len(out["samples"]) >= 2 and out["rss_max_mb"] > 10
+    assert out["probe"]["wakeups"] > 1000  # the sleep-only loop at 500 Hz beside it, 12 s
     assert out["daemon_status"]["cycles"] > 1000
 
 

@@ -82,7 +82,8 @@ def test_actuator_controls_reach_nothing_on_px4_115(tmp_path):
 def test_odometry_over_a_serial_link_gets_the_budgets_rate_and_the_daemon_says_so(tmp_path):
     """ODOMETRY asked for at 500 Hz on 921600 baud: PX4's budget (MAV_1_RATE of the served
     file) streams it slower; the daemon controls at that rate, measures it, warns once, and
-    counts no frame as lost."""
+    counts as lost exactly the frames the fake's TX buffer dropped (none on a quiet machine;
+    beside a second load the daemon is sometimes away long enough for the buffer to fill)."""
     import yaml
 
     from align_agent.params import read_params
@@ -106,6 +107,6 @@ def test_odometry_over_a_serial_link_gets_the_budgets_rate_and_the_daemon_says_s
     assert o["link"]["kind"] == "serial" and o["link"]["state_hz"] == pytest.approx(hz, abs=0.5)
     status = json.loads((out / "daemon" / "daemon.json").read_text())
     assert status["state_rate_hz"] == pytest.approx(hz, rel=0.05)
-    assert status["state_lost"] == 0
+    assert status["state_lost"] == o["link"]["tx_dropped_frames"]
     assert "state stream at" in (out / "daemon.stderr").read_text()  # said once, when first measured
     assert not o["crashed"]
