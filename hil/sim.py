@@ -130,7 +130,10 @@ class Harness:
         self.feet_barrier_misses = 0  # lockstep ticks whose foot frames the daemon had not read in time
         self.hold = HoldController(cfg)
         self.truth = TruthLog()
-        self.sel = selectors.DefaultSelector()
+        # select(2), not epoll: epoll_wait counts its timeout in whole milliseconds and
+        # Python rounds it up, so pacing a 1 ms period with it overslept by up to 1 ms and
+        # the harness then caught up by skipping states (32 % at 1 kHz, 5 % at 500 Hz).
+        self.sel = selectors.SelectSelector()
         for name, link in self.links.items():
             self.sel.register(link.fileno(), selectors.EVENT_READ, name)
         self.sel.register(self.feet.master, selectors.EVENT_READ, "feet")

@@ -9,6 +9,8 @@ faster than masked numpy operations, and this runs inside the control cycle.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -30,7 +32,8 @@ def bvls(
     """
     n = M.shape[1]
     lo_l, hi_l = lo.tolist(), hi.tolist()
-    x = np.clip(0.5 * (lo + hi) if x0 is None else x0, lo, hi).tolist()
+    start = [0.5 * (a + h) for a, h in zip(lo_l, hi_l)] if x0 is None else np.asarray(x0, dtype=float).tolist()
+    x = [a if v < a else (h if v > h else v) for v, a, h in zip(start, lo_l, hi_l)]
     eps = [1e-12 * max(h - lo_, 1.0) for lo_, h in zip(lo_l, hi_l)]
     free = [lo_l[i] + eps[i] < x[i] < hi_l[i] - eps[i] for i in range(n)]
     G = M.T @ M
@@ -43,9 +46,15 @@ def bvls(
     for _ in range(max_iter):
         F = [i for i in range(n) if free[i]]
         if F:
-            Bd = [i for i in range(n) if not free[i]]
-            rhs = c[F] - (G[np.ix_(F, Bd)] @ xa[Bd] if Bd else 0.0)
-            z = _solve(G[np.ix_(F, F)], rhs, len(F) > M.shape[0]).tolist()
+            if len(F) == n:  # nothing on a bound: the whole system, no indexing
+                Gf, rhs = G, c
+            else:
+                # Row then column selection: two small takes, where np.ix_ costs more than the solve.
+                Bd = [i for i in range(n) if not free[i]]
+                GF = G[F]
+                Gf = GF[:, F]
+                rhs = c[F] - GF[:, Bd] @ xa[Bd]
+            z = _solve(Gf, rhs, len(F) > M.shape[0])
             # Step from the feasible point towards z, up to the first bound.
             alpha, hit = 1.0, -1
             for k, i in enumerate(F):
@@ -91,15 +100,15 @@ def bvls(
     return xa
 
 
-def _solve(Gf: np.ndarray, r: np.ndarray, rank_deficient: bool) -> np.ndarray:
+def _solve(Gf: np.ndarray, r: np.ndarray, rank_deficient: bool) -> list[float]:
     """Solve the normal equations of the free set; the minimum-norm solution
     (SVD) when there are more free variables than wrench rows (redundant rotor
     sets) or the system is singular."""
     if not rank_deficient:
         try:
-            z = np.linalg.solve(Gf, r)
-            if np.isfinite(z).all():
+            z = np.linalg.solve(Gf, r).tolist()
+            if all(map(math.isfinite, z)):
                 return z
         except np.linalg.LinAlgError:
             pass
-    return np.linalg.lstsq(Gf, r, rcond=None)[0]
+    return np.linalg.lstsq(Gf, r, rcond=None)[0].tolist()

@@ -49,16 +49,18 @@ class FixedTiltAllocator:
         lo, hi = self.lo, self.hi
         if all(a <= t <= b for t, (a, b) in zip(T.tolist(), self._box)):
             np.clip(T, lo, hi, out=T)
-            saturated = False
             self._warm = None
+            achieved = self.A @ T
+            saturated = False
         else:
             WQ = weighted_basis(self.R_B_E, _UP_DEFAULT if up_B is None else up_B, self.attitude_first)
             x0 = self._warm if self._warm is not None else T
             T = bvls(WQ @ self.A, WQ @ w_B, lo, hi, x0=x0)
             self._warm = T
-            # A redundant vehicle can still meet the request exactly here.
-            saturated = bool(np.linalg.norm(self.A @ T - w_B) > 1e-6 * max(1.0, float(np.linalg.norm(w_B))))
-        achieved = self.A @ T
+            achieved = self.A @ T
+            # A redundant vehicle can still meet the request exactly here (|e| <= 1e-6 max(1, |w|)).
+            e = achieved - w_B
+            saturated = float(e @ e) > 1e-12 * max(1.0, float(w_B @ w_B))
         return AllocationResult(
             thrust_n=T,
             command=thrust_to_command(T, hi, self.k),
