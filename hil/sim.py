@@ -314,9 +314,11 @@ class Harness:
 
         ``spaced`` (real time): the companion's state is skipped when the previous one
         went out less than half a period ago (wall clock). A harness that fell behind
-        then catches up without sending states back to back, as PX4's stream
-        scheduler sends a stream at most once per interval; the daemon would see two
-        at once and control on the newer only."""
+        then catches up without sending states back to back, which the daemon would
+        see in one wake-up and control on the newer only. PX4's stream scheduler
+        (``MavlinkStream::update``) is less strict: it keeps the average rate, so after
+        a late send the next goes out on its own slot, at most once per pass of its
+        main loop. Skips are counted (``states_skipped_late``)."""
         fc, plant = self.fc, self.plant
         if fc.hold_engage_requested:
             p, _, q, _ = plant.reference_pose()
