@@ -93,6 +93,17 @@ def axis_angle_to_rot(axis, angle_rad: float) -> np.ndarray:
     return np.eye(3) + math.sin(angle_rad) * K + (1.0 - math.cos(angle_rad)) * (K @ K)
 
 
+def blend_rotation(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
+    """The rotation a fraction ``s`` (0..1) of the way from ``R0`` to ``R1`` along the geodesic."""
+    E = R0.T @ R1
+    c = max(-1.0, min(1.0, 0.5 * (float(np.trace(E)) - 1.0)))
+    ang = math.acos(c)
+    if ang < 1e-9 or s >= 1.0:
+        return np.array(R1)
+    axis = vee(E - E.T) / (2.0 * math.sin(ang))
+    return R0 @ axis_angle_to_rot(axis, s * ang)
+
+
 def euler_to_rot(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """``R_W_B`` from aerospace ZYX Euler angles (rad): yaw, then pitch, then roll."""
     cr, sr = math.cos(roll), math.sin(roll)

@@ -27,6 +27,12 @@ phases, so that FREE_FLIGHT always starts clear of the surface:
    backed-off pose, follows once the vehicle has also retreated at least
    ``BACKOFF_FRACTION`` of the backoff.
 
+An exit tilted more than ``EXIT_ATTITUDE_FIRST_DEG`` beyond the free-flight
+attitude restores the attitude as soon as no foot touches, without waiting for
+``contact_lost_time``; like every move between phases it goes through
+``Machine._enter_phase``, which passes through the retreat, so the retreat
+target is set on every path into the restore phase.
+
 A release that has not cleared the surface within ``sequence.release_timeout``
 becomes an abort (``release-stuck``); an abort that has not cleared it within
 the same time ends in FAULT (the flight controller's failsafe takes over).
@@ -43,7 +49,7 @@ import numpy as np
 from ..config.model import Config
 from ..control.core import Command, Indicators
 from ..control.state import MotionReference, VehicleState
-from ..geometry import axis_angle_to_rot, cross, euler_to_rot, vee, yaw_of
+from ..geometry import axis_angle_to_rot, blend_rotation, cross, euler_to_rot, yaw_of
 from ..wire import (
     ACCEPTED,
     DENIED,
@@ -67,6 +73,7 @@ __all__ = [
     "UNSUPPORTED",
     "BACKOFF_FRACTION",
     "Event",
+    "ExitPhase",
     "Inputs",
     "Machine",
     "Output",
@@ -93,6 +100,15 @@ RETREAT_FRACTION = 0.9
 # ABORTING (SITL, paper-fref10 seed 4, 1e5 N/m feet).
 EXIT_ATTITUDE_FIRST_DEG = 8.0
 SETPOINT_MAX_M = 5.0  # the farthest a SETPOINT may be from the vehicle (inspection missions check it too)
+
+
+class ExitPhase(Enum):
+    """The phases of every exit, in order (module docstring); ``Machine._enter_phase`` owns the moves."""
+
+    NONE = ""  # not exiting
+    UNLOAD = "unload"
+    RETREAT = "retreat"
+    RESTORE = "restore"
 
 
 class RequestKind(Enum):
@@ -193,17 +209,6 @@ def _ramp(x: float, target: float, rate: float, dt: float) -> float:
     return min(target, x + step) if x < target else max(target, x - step)
 
 
-def _blend_rotation(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
-    """The rotation a fraction ``s`` of the way from ``R0`` to ``R1`` (geodesic)."""
-    E = R0.T @ R1
-    c = max(-1.0, min(1.0, 0.5 * (float(np.trace(E)) - 1.0)))
-    ang = math.acos(c)
-    if ang < 1e-9 or s >= 1.0:
-        return np.array(R1)
-    axis = vee(E - E.T) / (2.0 * math.sin(ang))
-    return R0 @ axis_angle_to_rot(axis, s * ang)
-
-
 class Machine:
     def __init__(self, cfg: Config, a_B: np.ndarray):
         self.cfg = cfg
@@ -234,7 +239,7 @@ class Machine:
         self.exiting = False
         self.tare_pending = False
         # Exit (RELEASING / ABORTING) bookkeeping.
-        self.exit_phase = ""  # "unload" | "retreat" | "restore"
+        self.exit_phase = ExitPhase.NONE
         self.exit_t0 = 0.0
         self.exit_p0: np.ndarray | None = None  # position at the start of the exit
         self.exit_a_W: np.ndarray | None = None  # EE axis in W at the start of the exit
@@ -285,7 +290,7 @@ class Machine:
             self.exit_t0 = inp.t
             self.exit_p0 = np.array(st.p_W)
             self.exit_a_W = st.R_W_B @ self.a_B
-        self.exit_phase = "unload"
+        self.exit_phase = ExitPhase.UNLOAD
         self.R_hold = np.array(inp.state.R_W_B)
         self.restore_s = 0.0
         if new == S.ABORTING:
@@ -313,7 +318,7 @@ class Machine:
 
     def _end_interaction(self) -> None:
         self.exit_p0 = self.exit_a_W = self.R_hold = None
-        self.exit_phase = ""
+        self.exit_phase = ExitPhase.NONE
 
     def _leave_handover(self, out: Output, inp: Inputs, why: str, severity: int = SEV_INFO) -> None:
         """HANDOVER back to FREE_FLIGHT, or through an abort if a foot touches."""
@@ -582,7 +587,7 @@ class Machine:
     def _in_exit(self, out: Output, inp: Inputs) -> None:
         t, q = inp.t, self.cfg.sequence
         clear = self._clear(inp)
-        if self.exit_phase == "restore" and clear and self.restore_s >= 1.0:
+        if self.exit_phase == ExitPhase.RESTORE and clear and self.restore_s >= 1.0:
             self._finish_exit(out, inp)
             return
         if t - self.t_enter >= q.release_timeout:  # each of RELEASING and ABORTING is bounded
@@ -596,24 +601,38 @@ class Machine:
                 self._go(out, S.FAULT, t, f"abort-stuck ({self.reason}): cannot clear the surface", SEV_CRITICAL)
                 self._reset_blends()
             return
-        if self.exit_phase == "unload":
+        if self.exit_phase == ExitPhase.UNLOAD:
             engaged = self.state == S.RELEASING or self.s_ang <= 0.0
             if self.f_ref <= 0.0 and engaged:
-                self.exit_phase = "retreat"
-                # Hold the attitude the vehicle has, and back off from where the exit started.
-                self.R_hold = np.array(inp.state.R_W_B) if self.state == S.RELEASING else self.R_hold
-                self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=self.R_hold)
-        elif self.exit_phase == "retreat":
+                self._enter_phase(ExitPhase.RETREAT, inp)
+        elif self.exit_phase == ExitPhase.RETREAT:
             # The attitude is restored as soon as the feet are off: holding a tilt the
-            # surface imposed costs lateral thrust the vehicle may not have (measured: a
-            # 15-deg tilt held in free air saturated the rotors and the vehicle capsized).
+            # surface imposed costs lateral thrust the vehicle may not have.
             if self._feet_off(inp):
-                self.exit_phase = "restore"
-                self.restore_s = 0.0
-        elif self.exit_phase == "restore" and not self._feet_off(inp):
+                self._enter_phase(ExitPhase.RESTORE, inp)
+        elif self.exit_phase == ExitPhase.RESTORE and not self._feet_off(inp):
             # Touched again: hold the attitude as it is until the feet are off.
-            self.exit_phase = "retreat"
-            self.R_hold = np.array(self.ref.R_W_B)
+            self._enter_phase(ExitPhase.RETREAT, inp)
+
+    def _enter_phase(self, phase: ExitPhase, inp: Inputs) -> None:
+        """The one place an exit changes phase.
+
+        Entering RETREAT sets the retreat target (``sequence.backoff`` back along -a) and
+        the attitude to hold; RESTORE is entered only through RETREAT, so that restoring
+        the attitude early (the attitude-first exit) never skips the retreat.
+        """
+        if phase == ExitPhase.RETREAT:
+            if self.exit_phase == ExitPhase.UNLOAD and self.state == S.RELEASING:
+                self.R_hold = np.array(inp.state.R_W_B)  # a release holds the attitude the vehicle has
+            elif self.exit_phase == ExitPhase.RESTORE:
+                self.R_hold = np.array(self.ref.R_W_B)  # touched again mid-restore: hold it there
+            self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=self.R_hold)
+        elif phase == ExitPhase.RESTORE:
+            if self.exit_phase == ExitPhase.UNLOAD:
+                self._enter_phase(ExitPhase.RETREAT, inp)
+                self.R_hold = np.array(self.ref.R_W_B)
+            self.restore_s = 0.0
+        self.exit_phase = phase
 
     def _finish_exit(self, out: Output, inp: Inputs) -> None:
         why = "released" if self.state == S.RELEASING else f"abort complete ({self.reason})"
@@ -720,21 +739,19 @@ class Machine:
                 a = self.exit_a_W
                 along = float(a @ (self.ref.p_W - p))
                 self.ref = MotionReference(p_W=p + along * a, R_W_B=self.ref.R_W_B)
-                if self.exit_phase != "restore" and inp.ind.n_contact == 0:
-                    self.exit_phase = "restore"
-                    self.R_hold = np.array(self.ref.R_W_B)
-                    self.restore_s = 0.0
+                if self.exit_phase != ExitPhase.RESTORE and inp.ind.n_contact == 0:
+                    self._enter_phase(ExitPhase.RESTORE, inp)
             self.f_ref = _ramp(self.f_ref, 0.0, q.abort_force_rate if aborting else self.ramp, dt)
-            if aborting or self.exit_phase != "unload":
+            if aborting or self.exit_phase != ExitPhase.UNLOAD:
                 self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
-            if self.exit_phase in ("retreat", "restore"):
+            if self.exit_phase in (ExitPhase.RETREAT, ExitPhase.RESTORE):
                 self.s_lin = _ramp(self.s_lin, 0.0, restore, dt)
-            if self.exit_phase == "restore" and self.R_free is not None:
+            if self.exit_phase == ExitPhase.RESTORE and self.R_free is not None:
                 # An abort turns back fast (within release_axes_time), a release gently.
                 self.restore_s = min(1.0, self.restore_s + (axes if aborting else restore) * dt)
-                R = _blend_rotation(self.R_hold, self.R_free, self.restore_s)
+                R = blend_rotation(self.R_hold, self.R_free, self.restore_s)
                 self.ref = MotionReference(p_W=self.ref.p_W, R_W_B=R)
-            elif self.exit_phase == "restore":
+            elif self.exit_phase == ExitPhase.RESTORE:
                 self.restore_s = 1.0
         # Roll/pitch are never left released in free air: re-engaged within release_axes_time.
         if inp.ind.n_contact == 0:

@@ -8,9 +8,11 @@ import pytest
 from align_agent.control.core import Indicators
 from align_agent.control.state import VehicleState
 from align_agent.daemon.state_machine import ACCEPTED, Inputs, Machine, Request, S
+from align_agent.geometry import blend_rotation
 
 DT = 0.002
 FOLLOW_TAU = 0.1  # s
+ATTITUDE_TAU = 0.05  # s
 
 
 class Drive:
@@ -20,6 +22,7 @@ class Drive:
         if cfg_patch:
             cfg = dataclasses.replace(cfg, **cfg_patch)
         self.follow = follow  # the vehicle tracks the reference position (first order, FOLLOW_TAU)
+        self.follow_attitude = False  # and its attitude (first order, ATTITUDE_TAU)
         self.cfg = cfg
         self.m = Machine(cfg, np.array([0.0, 0.0, -1.0]))
         self.t = 0.0
@@ -38,6 +41,8 @@ class Drive:
         self.outs.append(out)
         if self.follow and out.stream:
             self.p = self.p + (out.cmd.ref.p_W - self.p) * (DT / FOLLOW_TAU)
+        if self.follow_attitude and out.stream:
+            self.R = blend_rotation(self.R, out.cmd.ref.R_W_B, DT / ATTITUDE_TAU)
         self.t += DT
         return out
 

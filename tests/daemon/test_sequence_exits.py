@@ -14,7 +14,7 @@ from align_agent.control.dynamics import bias_wrench
 from align_agent.control.law import HybridController
 from align_agent.control.state import MotionReference, VehicleState
 from align_agent.daemon.mavlink_io import request_from_command
-from align_agent.daemon.state_machine import BACKOFF_FRACTION, Request
+from align_agent.daemon.state_machine import BACKOFF_FRACTION, ExitPhase, Request
 from align_agent.geometry import euler_to_rot
 from align_agent.wire import ACCEPTED, DENIED, Cmd, S
 from tests.daemon.drive import DT, Drive
@@ -113,7 +113,7 @@ def test_retreat_holds_the_attitude_then_restores_after_clear(cfg):
     d.to_aligned()
     d.R = euler_to_rot(math.radians(5), 0.0, 0.0)  # an 5-deg surface tilted the vehicle
     _release_then(d, seconds=cfg.force.target / cfg.force.ramp + 0.05)
-    assert d.m.exit_phase == "retreat"
+    assert d.m.exit_phase == ExitPhase.RETREAT
     np.testing.assert_allclose(d.outs[-1].cmd.ref.R_W_B, d.R, atol=1e-12)
     d.run(0.5)  # still touching: the attitude is not restored
     np.testing.assert_allclose(d.outs[-1].cmd.ref.R_W_B, d.R, atol=1e-12)
@@ -140,11 +140,54 @@ def test_an_abort_tilted_beyond_free_flight_puts_attitude_first(cfg):
         d.contact(0, slipped=False)
         out = d.step()
         assert out.cmd.attitude_first is first and (deg > EXIT_ATTITUDE_FIRST_DEG) is first
-        assert (d.m.exit_phase == "restore") is first
+        assert (d.m.exit_phase == ExitPhase.RESTORE) is first
         if first:
             lateral = out.cmd.ref.p_W - d.p
             a = d.m.exit_a_W
             np.testing.assert_allclose(lateral - (lateral @ a) * a, 0.0, atol=1e-12)  # follows across a
+
+
+def _tilted_exit_with_feet_off_at_once(cfg, exit_kind, deg):
+    """A pivot tilts the vehicle ``deg`` about x, the exit starts, and the feet leave the
+    surface on the same sample: the exit's end state and m retreated along -a (the EE axis
+    when the exit began, as the machine measures it)."""
+    d = Drive(cfg)
+    d.to_approach(20.0)
+    d.run(0.3)
+    d.contact(1)
+    d.run(0.05)
+    d.R = euler_to_rot(math.radians(deg), 0.0, 0.0)
+    p0, a_W = d.p.copy(), d.R @ A_TOP
+    if exit_kind == "abort":
+        d.ind.tilt = math.radians(deg)
+        d.step()
+        assert d.state == S.ABORTING and d.m.reason == "tilt"
+    else:
+        d.step(Request("release"))
+        assert d.state == S.RELEASING
+    d.contact(0)
+    d.ind.tilt = 0.0
+    for _ in range(int(2.5 * cfg.sequence.release_timeout / DT)):
+        d.step()
+        if d.state in (S.FREE_FLIGHT, S.FAULT):
+            break
+    return d, -float((d.p - p0) @ a_W)
+
+
+@pytest.mark.parametrize("exit_kind", ["abort", "release"])
+@pytest.mark.parametrize("deg", [7.5, 8.5, 10.0])
+def test_a_tilted_exit_whose_feet_come_off_at_once_still_retreats(cfg, exit_kind, deg):
+    """Either side of EXIT_ATTITUDE_FIRST_DEG (8 deg beyond free flight): restoring the
+    attitude early must not skip the retreat, so the exit ends in FREE_FLIGHT at least
+    RETREAT_FRACTION (0.9) of the backoff back, never in FAULT (abort-stuck)."""
+    from align_agent.daemon.state_machine import EXIT_ATTITUDE_FIRST_DEG, RETREAT_FRACTION
+
+    assert (deg > EXIT_ATTITUDE_FIRST_DEG) == (deg > 8.0)
+    d, retreat = _tilted_exit_with_feet_off_at_once(cfg, exit_kind, deg)
+    assert d.state == S.FREE_FLIGHT, d.events()
+    assert retreat >= RETREAT_FRACTION * cfg.sequence.backoff - 1e-9
+    record = next(o.push_record for o in d.outs if o.push_record is not None)
+    assert record.end_reason == ("tilt" if exit_kind == "abort" else "release")
 
 
 def test_attitude_first_allocation_keeps_the_torque_when_saturated(cfg):

@@ -14,6 +14,10 @@ either follows the reference or is stuck.  After every step:
 - roll/pitch are released only while a foot touches or for at most
   ``sequence.release_axes_time`` after the last touch;
 - the force reference along a stays within ``[0, limits.max_force]``.
+
+A second property drives only exits, with a vehicle that follows its reference and
+feet that lift once the force is gone: every such exit ends in FREE_FLIGHT, clear
+and retreated, never in FAULT (FAULT is an allowed end only for a stuck vehicle).
 """
 
 import math
@@ -24,6 +28,7 @@ from hypothesis import strategies as st
 
 from align_agent.config import load_config
 from align_agent.daemon.state_machine import BACKOFF_FRACTION, EXITS, INTERACTION, Request
+from align_agent.geometry import euler_to_rot
 from align_agent.wire import S
 from tests.daemon.drive import DT, Drive
 
@@ -153,3 +158,79 @@ def test_a_stuck_vehicle_never_reaches_free_flight_from_an_exit():
         d.step()
         seen.add(d.state)
     assert S.FREE_FLIGHT not in seen and d.state == S.FAULT
+
+
+# ---------------------------------------------------------------- exits end in free flight
+
+TRIGGERS = ("release", "abort", "tilt", "slip", "saturation")
+
+
+def _tilt_of(R: np.ndarray) -> float:
+    """rad between the EE axis and the free-flight one (a level top-mounted EE here)."""
+    return math.acos(max(-1.0, min(1.0, float((R @ A_TOP) @ A_TOP))))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    start=st.sampled_from(["contact", "aligned"]),
+    tilt_deg=st.one_of(st.sampled_from([0.0, 7.9, 8.1, 12.0, 20.0]), st.floats(0.0, 20.0)),
+    tilt_about=st.sampled_from([(1, 0), (-1, 0), (0, 1), (0, -1)]),
+    trigger=st.sampled_from(TRIGGERS),
+    feet_off_at_once=st.booleans(),
+    lift_mm=st.floats(0.0, 40.0),
+    attitude_follows=st.booleans(),
+    n_touching=st.sampled_from([1, 2, 3]),
+)
+def test_every_exit_of_a_following_vehicle_ends_in_free_flight(
+    start, tilt_deg, tilt_about, trigger, feet_off_at_once, lift_mm, attitude_follows, n_touching
+):
+    """Invariant: a vehicle that follows its reference position (and, or not, its attitude)
+    and whose feet lift once the force is gone and it has backed ``lift_mm`` off, ends every
+    exit (release or any abort, tilted or not) in FREE_FLIGHT, clear and retreated, within
+    two ``sequence.release_timeout`` (a release that turns into an abort), never in FAULT.
+
+    Must fail: an exit path into the restore phase that skips setting the retreat target
+    (the attitude-first exit with the feet off at once ended in FAULT ``abort-stuck``)."""
+    q = CFG.sequence
+    d = Drive(CFG)
+    if start == "aligned":
+        d.to_aligned()
+    else:
+        d.to_approach(20.0)
+        d.run(0.3)
+        d.contact(n_touching if n_touching < 3 else 1, v_axis=0.1)
+        d.run(0.05)
+        assert d.state == S.CONTACT
+    tilt = math.radians(tilt_deg)
+    d.R = euler_to_rot(tilt_about[0] * tilt, tilt_about[1] * tilt, 0.0)
+    p0, a_W = d.p.copy(), d.R @ A_TOP
+    d.ind.tilt = _tilt_of(d.R)
+    request = None
+    if trigger == "release":
+        request = Request("release")
+    elif trigger == "abort":
+        request = Request("abort")
+    elif trigger == "tilt":
+        d.ind.tilt = d.m.tilt_limit + math.radians(1.0)
+    elif trigger == "slip":
+        d.ind.slipped = True
+    out = d.step(request, saturated=trigger == "saturation")
+    while trigger == "saturation" and d.state not in EXITS:
+        out = d.step(saturated=True)
+    assert d.state in EXITS, d.events()
+    d.ind.slipped = False
+    d.follow_attitude = attitude_follows
+    if feet_off_at_once:
+        d.contact(0)
+    limit = int(2 * q.release_timeout / DT) + 10
+    for _ in range(limit):
+        retreat = -float((d.p - p0) @ a_W)
+        if d.ind.n_contact and out.cmd.f_ref <= 0.0 and retreat >= lift_mm * 1e-3:
+            d.contact(0)  # the force is gone and the vehicle has backed off: the feet lift
+        d.ind.tilt = _tilt_of(d.R)
+        out = d.step()
+        if d.state not in EXITS:
+            break
+    assert d.state == S.FREE_FLIGHT, f"{d.state.name}: {d.events()[-4:]}"
+    assert d.ind.n_contact == 0
+    assert -float((d.p - p0) @ a_W) >= BACKOFF_FRACTION * q.backoff

@@ -11,6 +11,7 @@ from align_agent.daemon.state_machine import (
     DENIED,
     TEMPORARILY_REJECTED,
     UNSUPPORTED,
+    ExitPhase,
     Request,
     S,
 )
@@ -184,7 +185,7 @@ def test_release_retreats_holding_the_tilt_then_restores_the_free_flight_attitud
     d.step(Request("release"))
     d.run(cfg.force.target / cfg.force.ramp + 0.01)  # unloaded: the retreat has begun
     out = d.step()
-    assert d.m.exit_phase == "retreat"
+    assert d.m.exit_phase == ExitPhase.RETREAT
     a_W0 = d.R @ np.array([0.0, 0.0, -1.0])
     np.testing.assert_allclose(out.cmd.ref.p_W, p0 - cfg.sequence.backoff * a_W0, atol=1e-9)
     np.testing.assert_allclose(out.cmd.ref.R_W_B, d.R, atol=1e-12)  # the tilt is held while touching
