@@ -44,8 +44,9 @@ def find_logs(log_dir: Path) -> dict:
     return found
 
 
-def read_align_rows(tlog: Path) -> dict[str, np.ndarray]:
-    """The DEBUG_FLOAT_ARRAY "align" series of a tlog: {"t": s, name: values}."""
+def read_align_rows(tlog: Path, layout: tuple[str, ...] = LAYOUT) -> dict[str, np.ndarray]:
+    """The DEBUG_FLOAT_ARRAY "align" series of a tlog: {"t": s, name: values}, for the names
+    in ``layout`` (a prefix of ``ALIGN_LAYOUT``; the whole of it for the wrench and thrusts)."""
     from pymavlink import mavutil
 
     conn = mavutil.mavlink_connection(str(tlog), dialect="common")
@@ -57,11 +58,11 @@ def read_align_rows(tlog: Path) -> dict[str, np.ndarray]:
         if m.name.rstrip("\x00") != "align":
             continue
         t.append(m.time_usec * 1e-6)
-        rows.append(m.data[: len(LAYOUT)])
+        rows.append(m.data[: len(layout)])
     conn.close()
     out = {"t": np.array(t)}
-    data = np.array(rows) if rows else np.zeros((0, len(LAYOUT)))
-    for i, k in enumerate(LAYOUT):
+    data = np.array(rows) if rows else np.zeros((0, len(layout)))
+    for i, k in enumerate(layout):
         out[k] = data[:, i]
     return out
 

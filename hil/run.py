@@ -425,6 +425,7 @@ def run(
         "backoff_m": scn.config.sequence.backoff,
         "mission_failures": mission.failures,
         "state_changes": states,
+        "denials": [x for _, x in h.daemon_texts if " denied: " in x],
         "mission_log": mission.log,
         "fc_events": fig["fc_events"],
         "points": _points(h, log_dir / "measurements.jsonl"),

@@ -46,6 +46,8 @@ DEFAULTS: dict[str, Any] = {
         "prop_radius": 0.165,
         "foot_protrusion": 0.015,
         "ee_rim_margin": 0.0075,
+        "weak_rotor": -1,
+        "weak_rotor_max_scale": 1.0,
     },
     "surface": {
         "present": True,
@@ -129,6 +131,8 @@ class PlantSpec:
     prop_radius: float  # m (hull for crash detection)
     foot_protrusion: float  # m, foot tips ahead of the EE face
     ee_rim_margin: float  # m, EE face radius beyond d_r
+    weak_rotor: int  # index of a rotor (from 0) that gives less than the config says; -1: none
+    weak_rotor_max_scale: float  # that rotor's maximum thrust, as a share of the config's thrust_max
 
 
 @dataclass(frozen=True)
@@ -333,6 +337,8 @@ def _parse(m: dict) -> dict:
         pl.number("prop_radius", ge=0.0),
         pl.number("foot_protrusion", ge=0.0),
         pl.number("ee_rim_margin", ge=0.0),
+        pl.integer("weak_rotor", ge=-1),
+        pl.number("weak_rotor_max_scale", gt=0.0, le=1.0),
     )
     pl.finish()
     su = top.section("surface")
@@ -490,6 +496,9 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario
     except ConfigError as e:
         raise ConfigError(f"config_overrides -> {e.path}", e.reason) from None
     fields = _parse(merged)
+    n_rotors = len(cfg.vehicle.rotors)
+    if fields["plant"].weak_rotor >= n_rotors:
+        raise ConfigError("plant.weak_rotor", f"{fields['plant'].weak_rotor} is not a rotor (0..{n_rotors - 1})")
     return Scenario(name=str(merged["name"]), config_raw=cfg_raw, config=cfg, source=str(p), raw=merged, **fields)
 
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import vehicle as vehicle_mod
 from ..allocation import make_allocator
+from ..allocation.envelope import config_envelope
 from ..config import load_config
 from ..daemon.interlocks import tilt_limit
 from ..geometry import GRAVITY_M_S2
@@ -50,7 +51,8 @@ def report(cfg) -> dict:
     model = vehicle_mod.build(cfg)
     alloc = make_allocator(model)
     hover = alloc.allocate(np.array([0.0, 0.0, -model.mass * GRAVITY_M_S2, 0.0, 0.0, 0.0]))
-    ok = bool(guide["condition1_ok"] and guide["condition2_ok"])
+    envelope = config_envelope(cfg, model)
+    ok = bool(guide["condition1_ok"] and guide["condition2_ok"] and envelope["envelope_ok"])
     tilt, tilt_source = tilt_limit(cfg)
     return {
         "ok": ok,
@@ -62,6 +64,8 @@ def report(cfg) -> dict:
         "mu_s": c.mu_s,
         "min_force_n": guide["min_force_n"],
         "target_force_n": cfg.force.target,
+        "max_force_n": cfg.limits.max_force,
+        **envelope,
         "allow_unsafe": cfg.interlocks.allow_unsafe,
         "tilt_limit_deg": math.degrees(tilt),
         "tilt_limit_source": tilt_source,
@@ -109,11 +113,20 @@ def run(args) -> int:
             f"  Condition 2 (rotation): needs force > {fmt(out['min_force_n'], 'N')}, "
             f"default push {out['target_force_n']} N: {fmt(out['condition2_ok'])}"
         )
+        print(
+            f"  push envelope (control margin {out['control_margin'] * 100:.0f} % of each rotor's range, level): "
+            f"{out['push_envelope_n']:.1f} N, default push {out['target_force_n']} N: {fmt(out['envelope_ok'])}"
+        )
+        if not out["max_force_inside_envelope"]:
+            print(
+                f"  PUSH beyond {out['push_envelope_n']:.1f} N denied (limits.max_force {out['max_force_n']} N "
+                "is the over-force abort)"
+            )
         print(f"  tilt abort at {out['tilt_limit_deg']:.2f} deg, set by {out['tilt_limit_source']}")
         if args.params:
             diffs = out["params_differences"]
             print(f"  FC parameters ({args.params}): " + ("match" if not diffs else "DIFFER: " + "; ".join(diffs)))
         if not out["ok"]:
             extra = " (interlocks.allow_unsafe is set)" if out["allow_unsafe"] else ""
-            print(f"  a design condition fails{extra}")
+            print(f"  a design condition or the push envelope fails{extra}")
     return 0 if out["ok"] else 1

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from .. import conditions as cond
+from ..allocation.envelope import config_envelope
 from ..config import load_config
 from ._output import fmt, print_json
 
@@ -76,6 +77,8 @@ def run(args) -> int:
         if getattr(args, k) is not None:
             vals[k] = getattr(args, k)
     out = evaluate(**vals)
+    if args.config:
+        out.update(config_envelope(cfg))
     if args.json:
         print_json(out)
         return 0
@@ -89,4 +92,9 @@ def run(args) -> int:
     print(f"  max |beta| for the force          {fmt(out['max_beta_deg_force'], 'deg')}")
     print(f"  Condition 1 (friction) holds      {fmt(out['condition1_ok'])}")
     print(f"  Condition 2 (rotation) holds      {fmt(out['condition2_ok'])}")
+    if "push_envelope_n" in out:
+        print(
+            f"  push envelope (margin {out['control_margin'] * 100:.0f} %)    {out['push_envelope_n']:.1f} N "
+            f"(default push inside: {fmt(out['envelope_ok'])})"
+        )
     return 0

@@ -125,6 +125,8 @@ class LimitsConfig:
     slip_window: float  # s: ... from an anchor that follows the foot with this time constant
     saturation_time: float  # s of continuous allocation saturation
     max_release_rate_deg_s: float  # deg/s about the released (passive) axes: beyond it, abort
+    control_margin: float  # share of each rotor's thrust range a steady push must leave free (both sides)
+    max_twist_deg: float  # deg of rotation about the EE axis from the free-flight attitude: beyond it, abort
 
 
 @dataclass(frozen=True)
@@ -493,6 +495,8 @@ def _limits(n: Node) -> LimitsConfig:
         slip_window=n.number("slip_window", 0.5, gt=0.0),
         saturation_time=n.number("saturation_time", 0.25, gt=0.0),
         max_release_rate_deg_s=n.number("max_release_rate_deg_s", 60.0, gt=0.0),
+        control_margin=n.number("control_margin", 0.2, ge=0.0, lt=0.5),
+        max_twist_deg=n.number("max_twist_deg", 15.0, gt=0.0, le=180.0),
     )
     n.finish()
     return lim

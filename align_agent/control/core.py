@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..allocation import AllocationResult, make_allocator
+from ..allocation.envelope import wrench_reach
 from ..config.model import Config
 from ..vehicle import VehicleModel, build
 from .contact import DeltaWindow, FootContactDetector, SlipMonitor, SurfaceNormal, beta_from_axis, dcc_of
@@ -99,7 +100,9 @@ class ControlCore:
         self.normal = SurfaceNormal(cfg.contact.surface_normal)
         self.slip = SlipMonitor(cfg.limits.slip_distance, cfg.limits.slip_window)
         self.delta = DeltaWindow(size=int(cfg.control.state_rate_hz))  # the last second
-        self.law = HybridController(m.mass, m.J, ee.R_B_E, cfg.control.motion, cfg.force, cfg.limits.max_force)
+        self.law = HybridController(
+            m.mass, m.J, ee.R_B_E, cfg.control.motion, cfg.force, cfg.limits.max_force, wrench_reach(m)
+        )
         self.allocator = make_allocator(m)
         self.applied = np.zeros(6)  # achieved wrench of the last command
         self.last: AllocationResult | None = None

@@ -186,11 +186,21 @@ class HybridController:
     """``w_a = Lambda w_mot + w_f + C v + g``: motion, force and selection together.
 
     Call :meth:`update` once per state sample.  Gravity and Coriolis terms
-    are added after the selection and are never scaled.
+    are added after the selection and are never scaled.  ``w_mot_bounds``
+    ``(below, above)``, each (6,) N and N m: the motion command is clipped to
+    ``[-below, above]`` per component (what the rotors can add to hover), so a
+    pose error cannot wind up into a demand beyond them.
     """
 
     def __init__(
-        self, mass: float, J: np.ndarray, R_B_E: np.ndarray, motion: MotionGains, force: ForceConfig, max_force: float
+        self,
+        mass: float,
+        J: np.ndarray,
+        R_B_E: np.ndarray,
+        motion: MotionGains,
+        force: ForceConfig,
+        max_force: float,
+        w_mot_bounds: tuple[np.ndarray, np.ndarray] | None = None,
     ):
         self.mass = float(mass)
         self.J = np.array(J, dtype=float)
@@ -199,6 +209,10 @@ class HybridController:
         self.motion = MotionController(mass, J, motion)
         self.force = ForceController(force, max_force)
         self._L_cache: tuple[float, float, np.ndarray] | None = None
+        self._w_lo = self._w_hi = None
+        if w_mot_bounds is not None:
+            self._w_lo = -np.asarray(w_mot_bounds[0], dtype=float)
+            self._w_hi = np.asarray(w_mot_bounds[1], dtype=float)
         self.last_w_mot = np.zeros(6)
         self.last_f_axis = 0.0
 
@@ -237,7 +251,8 @@ class HybridController:
         free-flight bias); without it, z_E has nothing to cancel a thrust or
         mass mismatch once its position control is released.  ``f_valid``:
         ``f_est`` may be used (the observer is valid).  The total push
-        (PI + feed-forward) stays in ``[0, max_force]``: the EE never pulls.
+        (PI + feed-forward) stays in ``[0, max_force]`` while ``in_contact``
+        (the EE never pulls), in ``[-max_force, max_force]`` in free air.
         """
         L = self.selection(s_lin, s_ang)
         # No position integral along released axes, nor at all while the
@@ -250,14 +265,20 @@ class HybridController:
         # Condition 2's boundary, docs/margin_sweep.md).  Its vertical part is weight
         # support (mass and thrust mismatch) and stays: without it a wall push sags and tips.
         w_mot = self.motion.wrench(state, ref, dt, lin_mask, horizontal_scale=1.0 - s_ang)
+        if self._w_lo is not None:
+            np.clip(w_mot, self._w_lo, self._w_hi, out=w_mot)
         if s_lin > 0.0:
             f = self.force.update(f_ref, f_est, dt, integrate=in_contact and f_valid, valid=f_valid)
             if approach_speed is not None:
                 v_axis = float(self.a_B @ state.v_B)
                 f = approach_force(f, v_axis, approach_speed, approach_gain, self.mass)
             self.last_f_axis = f
-            # Clamp the total: a feed-forward added after the PI's clamp could pull or exceed the limit.
-            f = min(self.force.max_force, max(0.0, f + f_ff))
+            # Clamp the total: a feed-forward added after the PI's clamp could exceed the limit, or,
+            # in contact, pull.  In free air a negative total is thrust away from the surface that
+            # cancels the model error f_ff stands for; clamped at 0 it let that error push the
+            # vehicle towards the surface at zero force.
+            lowest = 0.0 if in_contact else -self.force.max_force
+            f = min(self.force.max_force, max(lowest, f + f_ff))
             f *= s_lin  # bumpless: the force path fades in with the selection
         else:
             self.force.reset()

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .. import conditions as cond
+from ..allocation.envelope import PushEnvelope
 from ..config.model import Config
 
 
@@ -30,6 +33,20 @@ def push_denial(cfg: Config, force_n: float) -> str | None:
         need = cond.min_force(beta, cfg.end_effector.d_r, c.tau_d_max)
         return f"PUSH denied: Condition 2 needs >= {need:.1f} N, asked {force_n:.1f} N"
     return None
+
+
+def envelope_denial(env: PushEnvelope, R_W_B: np.ndarray, force_n: float, upper_n: float) -> str | None:
+    """Why a steady push of ``force_n`` N at attitude ``R_W_B`` leaves the rotors too little
+    range (``limits.control_margin``), naming the largest push that would be accepted; or None.
+    Rotors are numbered from 0, as ``align-agent allocate`` prints them."""
+    room = env.headroom(R_W_B, force_n)
+    if room.share >= env.margin:
+        return None
+    best = env.max_force(R_W_B, upper_n)
+    return (
+        f"PUSH denied: {force_n:.1f} N leaves rotor {room.rotor} {max(0.0, room.share) * 100:.0f} % of its "
+        f"range, limits.control_margin {env.margin * 100:.0f} %: at most {best:.1f} N at this attitude"
+    )
 
 
 def tilt_limit(cfg: Config) -> tuple[float, str]:

@@ -46,10 +46,12 @@ from enum import Enum
 
 import numpy as np
 
+from ..allocation.envelope import PushEnvelope
 from ..config.model import Config
 from ..control.core import Command, Indicators
 from ..control.state import MotionReference, VehicleState
-from ..geometry import axis_angle_to_rot, blend_rotation, cross, euler_to_rot, yaw_of
+from ..geometry import axis_angle_to_rot, blend_rotation, cross, euler_to_rot, rot_to_quat, yaw_of
+from ..vehicle import build
 from ..wire import (
     ACCEPTED,
     DENIED,
@@ -63,7 +65,7 @@ from ..wire import (
     UNSUPPORTED,
     S,
 )
-from .interlocks import push_denial, push_parameter, tilt_limit
+from .interlocks import envelope_denial, push_denial, push_parameter, tilt_limit
 
 __all__ = [
     "ACCEPTED",
@@ -215,6 +217,8 @@ class Machine:
         self.a_B = np.asarray(a_B, dtype=float)
         self.tilt_limit, self.tilt_limit_source = tilt_limit(cfg)
         self.rate_limit = math.radians(cfg.limits.max_release_rate_deg_s)
+        self.envelope = PushEnvelope(build(cfg), cfg.limits.control_margin)
+        self.twist_limit = math.radians(cfg.limits.max_twist_deg)
         self.state = S.BOOT
         self.t_enter = 0.0
         self.t_prev: float | None = None
@@ -447,6 +451,8 @@ class Machine:
         if why is None:
             why = push_denial(cfg, force)
         if why is None:
+            why = envelope_denial(self.envelope, inp.state.R_W_B, force, lim.max_force)
+        if why is None:
             ramp, why = push_parameter(r.ramp, cfg.force.ramp, "ramp", "N/s", cfg.force.max_ramp, "force.max_ramp")
         if why is None:
             hold, why = push_parameter(r.hold, 0.0, "hold", "s", cfg.sequence.max_hold, "sequence.max_hold")
@@ -665,6 +671,9 @@ class Machine:
             reason = "tilt"
         elif released and self._release_rate(inp.state) > self.rate_limit:
             reason = "tilt-rate"
+        elif self._twist(inp.state.R_W_B) > self.twist_limit:
+            # (the tilt indicator cannot see a rotation about the EE axis: a moves not at all)
+            reason = "twist"
         elif ind.observer_valid and ind.f_est > lim.max_force:
             reason = "over-force"
         elif st == S.ALIGNED and ind.n_contact == 0:
@@ -683,6 +692,20 @@ class Machine:
             self.t_sat = None
         if reason:
             self._start_abort(out, inp, reason)
+            if reason == "saturation":
+                # The rotors cannot give what is asked: the push goes at once, and the motion
+                # reference starts from where the vehicle is, so that the position error the
+                # saturation built up does not come back as a new demand.
+                self.f_ref = 0.0
+                self.ref = MotionReference(p_W=np.array(inp.state.p_W), R_W_B=self.R_hold)
+
+    def _twist(self, R_W_B: np.ndarray) -> float:
+        """rad of rotation about the EE axis since the free-flight attitude (0 before ENABLE)."""
+        if self.R_free is None:
+            return 0.0
+        q = rot_to_quat(self.R_free.T @ R_W_B)
+        along = float(q[1:] @ self.a_B)
+        return abs(2.0 * math.atan2(along, float(q[0])))
 
     def _release_rate(self, st: VehicleState) -> float:
         """rad/s about the passive axes (the body rate with its part along a removed)."""

@@ -146,6 +146,8 @@ class Plant:
         self.tau_const_B = np.asarray(d.constant_torque_body, dtype=float)
         self.force_disturbance = ForceDisturbance(d.force_amplitude, d.bandwidth_hz, rng)
         self._draw_rotor_spread(pl, rng)
+        if pl.weak_rotor >= 0:  # (load_scenario checked the index)
+            self.rotors.t_cap[pl.weak_rotor] *= pl.weak_rotor_max_scale
         self.ceiling_k = pl.ceiling_k if pl.ceiling_effect and self.surface is not None else 0.0
         self.prop_radius = pl.prop_radius
         self.substeps = scn.rates.contact_substeps

@@ -130,3 +130,21 @@ def test_check_params_offline(tmp_path, capsys):
     capsys.readouterr()
     code, out = run_json(capsys, ["check", "--config", str(cfg), "--params", str(exported), "--json"])
     assert code == 1 and out["params_differences"] == ["COM_OF_LOSS_T 1 != 0.1"]
+
+
+def test_check_fails_when_the_default_push_leaves_no_rotor_headroom(tmp_path, capsys):
+    """wall-hex with its old default push of 15 N: inside both conditions, outside the push
+    envelope (14.3 N at control_margin 0.12): exit 1, the envelope named.  limits.max_force
+    (21 N, the over-force abort) above the envelope is reported, not a failure."""
+    raw = yaml.safe_load(builtin_path("wall-hex").read_text())
+    raw["force"]["target"] = 15.0
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    code, out = run_json(capsys, ["check", "--config", str(p), "--json"])
+    assert code == 1
+    assert out["condition1_ok"] and out["condition2_ok"] and out["envelope_ok"] is False
+    assert out["push_envelope_n"] == pytest.approx(14.28, abs=0.01) and out["control_margin"] == 0.12
+    assert out["max_force_inside_envelope"] is False
+    code, out = run_json(capsys, ["design", "--config", str(p), "--json"])
+    assert code == 0 and out["envelope_ok"] is False and out["push_envelope_n"] == pytest.approx(14.28, abs=0.01)
+    assert main(["check", "--config", "wall-hex"]) == 0

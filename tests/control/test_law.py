@@ -194,3 +194,27 @@ def test_horizontal_position_integral_fades_out_while_the_passive_axes_are_relea
     law.update(st, ref, 0.0, s_lin=1.0, s_ang=1.0)
     np.testing.assert_allclose(law.last_w_mot[:3], [0.0, 0.0, -0.5], atol=1e-12)  # weight support stays
     np.testing.assert_allclose(law.motion.integral, [2.0, -1.0, 0.5])  # kept, not reset
+
+
+def test_motion_command_is_bounded_by_what_the_rotors_can_add_to_hover(cfg):
+    """A pose error of metres and a spin (what a vehicle knocked off a wall shows) gives a
+    motion command within the rotors' reach per component, not one growing with the error."""
+    from align_agent.control.core import ControlCore
+    from align_agent.control.state import MotionReference, VehicleState
+
+    core = ControlCore(cfg)
+    below, above = core.law._w_lo, core.law._w_hi
+    st = VehicleState(
+        0.0,
+        np.array([3.0, -4.0, 1.0]),
+        np.array([2.0, 0.0, -1.0]),
+        euler_to_rot(0.6, -0.4, 0.3),
+        np.array([4.0, -3.0, 2.0]),
+    )
+    ref = MotionReference(p_W=np.zeros(3), R_W_B=np.eye(3))
+    core.law.update(st, ref, 0.002)
+    w = core.law.last_w_mot
+    assert (w >= below - 1e-12).all() and (w <= above + 1e-12).all()
+    assert np.isclose(w, below).any() or np.isclose(w, above).any()  # the bound is what acted
+    unbounded = -core.law.motion.Kp[:3] * (st.R_W_B.T @ st.p_W)
+    assert ((unbounded < below[:3]) | (unbounded > above[:3])).any()  # the error alone asks for more

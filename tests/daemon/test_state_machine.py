@@ -124,6 +124,62 @@ def test_push_over_max_force_denied_even_when_unsafe(cfg):
     assert out.ack[0] == DENIED and "max_force" in out.ack[1]
 
 
+def test_push_without_rotor_headroom_denied_naming_the_largest_accepted():
+    """wall-hex: a 20 N push is inside limits.max_force (21 N) and both conditions, but
+    leaves the busiest rotor 3 % of its range."""
+    from align_agent.config import load_config
+
+    wall = load_config("wall-hex")
+    d = Drive(wall)
+    d.to_handover()
+    out = d.step(Request("push", force=20.0))
+    assert out.ack[0] == DENIED and d.state == S.HANDOVER
+    assert out.ack[1] == (
+        "PUSH denied: 20.0 N leaves rotor 0 3 % of its range, limits.control_margin 12 %: "
+        "at most 14.3 N at this attitude"
+    )
+    assert d.step(Request("push", force=14.0)).ack[0] == ACCEPTED
+    assert d.state == S.APPROACH
+
+
+def test_the_envelope_is_taken_at_the_current_attitude():
+    """A wall vehicle pitched 3 deg nose-up has less room for the same push than level."""
+    from align_agent.config import load_config
+
+    wall = load_config("wall-hex")
+    d = Drive(wall)
+    d.to_handover()
+    d.R = euler_to_rot(0.0, math.radians(3.0), 0.0)
+    out = d.step(Request("push", force=14.0))
+    assert out.ack[0] == DENIED and "at most" in out.ack[1]
+
+
+def test_twist_about_the_ee_axis_aborts(cfg):
+    """The tilt indicator cannot see a rotation about a (it does not move a): a separate limit."""
+    d = Drive(cfg)
+    d.to_aligned()
+    lim = math.radians(cfg.limits.max_twist_deg)
+    d.R = euler_to_rot(0.0, 0.0, 0.9 * lim)  # a = -z_B: yaw is the twist
+    d.step()
+    assert d.state == S.ALIGNED
+    d.R = euler_to_rot(0.0, 0.0, -1.1 * lim)
+    d.step()
+    assert d.state == S.ABORTING and d.m.reason == "twist"
+
+
+def test_saturation_abort_drops_the_push_and_restarts_the_reference_where_the_vehicle_is(cfg):
+    d = Drive(cfg, follow=False)
+    d.to_aligned()
+    d.run(0.5)
+    d.p = d.p + np.array([0.05, -0.04, 0.0])  # the saturated push let the vehicle drift
+    for _ in range(int(cfg.limits.saturation_time / DT) + 2):
+        out = d.step(saturated=True)
+    assert d.state == S.ABORTING and d.m.reason == "saturation"
+    assert out.cmd.f_ref == 0.0
+    np.testing.assert_allclose(out.cmd.ref.p_W, d.p, atol=1e-12)
+    np.testing.assert_allclose(out.cmd.ref.R_W_B, d.R, atol=1e-12)
+
+
 def test_approach_keeps_attitude_and_limits_speed(cfg):
     d = Drive(cfg)
     d.to_approach()

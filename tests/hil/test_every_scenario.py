@@ -91,3 +91,44 @@ def test_inspection_ceiling_measures_each_point_or_says_why(outcomes):
     assert len(recs) == 4 and all(len(r["feet_mean_n"]) == 3 for r in recs if r["measured"])
     pushes = [json.loads(x) for x in (out / "daemon" / "pushes.jsonl").read_text().splitlines()]
     assert [p["measurement"]["measured"] for p in pushes] == [p["measured"] for p in pts]
+
+
+def test_a_wall_push_without_rotor_headroom_is_refused(outcomes):
+    """20 N against the wall is inside limits.max_force and both conditions, but leaves the
+    busiest rotor about 3 % of its range: DENIED by the daemon process, with the largest
+    force it would take; the default push that follows is flown."""
+    o = _outcome(outcomes, "wall-envelope")
+    assert len(o["denials"]) == 1, o["denials"]
+    why = o["denials"][0]
+    assert why.startswith("PUSH denied: 20.0 N leaves rotor") and "limits.control_margin 12 %: at most" in why
+    approaches = [s for s in o["state_changes"] if s.startswith("HANDOVER -> APPROACH")]
+    assert approaches and all(s.endswith("push 13.0 N") for s in approaches)
+
+
+def test_a_saturation_abort_ends_clear_with_a_bounded_command(outcomes):
+    """The push envelope switched off and 20 N asked: the rotors saturate at the wall, the
+    push aborts for saturation and ends clear without capsize; over the whole flight the
+    commanded wrench stays within the rotors' reach on top of hover (force components
+    under 2 m g, torques under 1.05 x the reach), never a demand that grows with the error."""
+    import numpy as np
+
+    from align_agent.allocation.envelope import wrench_reach
+    from align_agent.daemon.tlog import ALIGN_LAYOUT
+    from align_agent.geometry import GRAVITY_M_S2
+    from align_agent.report import read_align_rows
+    from align_agent.vehicle import build
+    from hil.scenario import load_scenario
+
+    o = _outcome(outcomes, "wall-saturation")
+    assert o["abort_reason"] == "saturation", o["state_changes"]
+    assert not o["crashed"] and o["final_state"] == "FREE_FLIGHT"
+    cfg = load_scenario("wall-saturation").config
+    model = build(cfg)
+    below, above = wrench_reach(model)
+    tlog = sorted((outcomes[1] / "wall-saturation" / "daemon").glob("*.tlog"))[-1]
+    rows = read_align_rows(tlog, ALIGN_LAYOUT)
+    forces = np.column_stack([rows[k] for k in ("wa_fx", "wa_fy", "wa_fz")])
+    torques = np.column_stack([rows[k] for k in ("wa_tx", "wa_ty", "wa_tz")])
+    assert len(forces) > 1000
+    assert np.abs(forces).max() < 2.0 * model.mass * GRAVITY_M_S2
+    assert (np.abs(torques) <= 1.05 * np.maximum(below, above)[3:]).all()

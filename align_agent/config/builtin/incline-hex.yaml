@@ -88,12 +88,14 @@ feet:
   tare_max_spread_n: 0.5
 
 limits:
-  max_force: 28.0                 # N: its forward part (0.71 F) within the 21 N of lateral thrust
+  max_force: 28.0                 # N: over-force abort; a PUSH is also held to the push envelope (check)
   max_tilt_deg: 15.0
   slip_distance: 0.005            # m of travel of a touching foot ...
   slip_window: 0.5                # s: ... from an anchor following it with this time constant
   saturation_time: 0.25           # s
   max_release_rate_deg_s: 60.0    # deg/s about the released axes (roll/pitch about a): abort beyond
+  control_margin: 0.2             # share of each rotor's range a push leaves free (PUSH denied beyond)
+  max_twist_deg: 15.0             # deg about the EE axis from the free-flight attitude: abort beyond
 
 sequence:
   tare_time: 0.4                  # s: foot tare and observer bias in free flight

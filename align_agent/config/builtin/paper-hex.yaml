@@ -92,6 +92,8 @@ limits:
   slip_window: 0.5                # s: ... from an anchor following it with this time constant
   saturation_time: 0.25           # s
   max_release_rate_deg_s: 60.0    # deg/s about the released axes (roll/pitch about a): abort beyond
+  control_margin: 0.2             # share of each rotor's range a push leaves free (PUSH denied beyond)
+  max_twist_deg: 15.0             # deg about the EE axis from the free-flight attitude: abort beyond
 
 sequence:
   tare_time: 0.4                  # s: foot tare and observer bias in free flight

@@ -50,7 +50,8 @@ contact:
   surface_normal: null            # learned at the first full contact
 
 force:
-  target: 15.0                    # N: leaves 6 N of the 21 N lateral thrust to force control
+  target: 13.0                    # N: above Condition 2 (11.6 N), 1.3 N inside the push envelope (14.3 N at
+                                  # level; 1.3 N less per degree of roll, 0.7 N per degree nose-up)
   ramp: 40.0                      # N/s: fast, a lightly loaded foot slips easily
   kp: 0.3
   ki: 2.0                         # 1/s
@@ -88,12 +89,16 @@ feet:
   tare_max_spread_n: 0.5
 
 limits:
-  max_force: 21.0                 # N: 30-deg tilted rotors give about 21 N of lateral thrust at hover
+  max_force: 21.0                 # N: over-force abort; a PUSH is also held to the push envelope (check)
   max_tilt_deg: 15.0
   slip_distance: 0.005            # m of travel of a touching foot ...
   slip_window: 0.5                # s: ... from an anchor following it with this time constant
   saturation_time: 0.25           # s
   max_release_rate_deg_s: 60.0    # deg/s about the released axes (roll/pitch about a): abort beyond
+  control_margin: 0.12            # share of each rotor's range a push leaves free (PUSH denied beyond);
+                                  # a sideways push drives four rotors towards idle: at 0.2 the envelope
+                                  # is 9.1 N, below Condition 2's 11.6 N
+  max_twist_deg: 15.0             # deg about the EE axis from the free-flight attitude: abort beyond
 
 sequence:
   tare_time: 0.4                  # s: foot tare and observer bias in free flight
