@@ -127,6 +127,7 @@ class LimitsConfig:
     max_release_rate_deg_s: float  # deg/s about the released (passive) axes: beyond it, abort
     control_margin: float  # share of each rotor's thrust range a steady push must leave free (both sides)
     max_twist_deg: float  # deg of rotation about the EE axis from the free-flight attitude: beyond it, abort
+    tilt_margin_deg: float  # deg kept below the tilt at which the feet slide (Condition 1 at eta 1)
 
 
 @dataclass(frozen=True)
@@ -141,6 +142,7 @@ class SequenceConfig:
     backoff: float  # m, retreat along -a after a release or an abort
     abort_force_rate: float  # N/s, force ramp-down when aborting
     contact_lost_time: float  # no foot touching this long after ALIGNED: abort; and "clear" at an exit
+    handover_timeout: float  # s in HANDOVER without a PUSH: back to FREE_FLIGHT
     release_timeout: float  # s: RELEASING (then ABORTING) must have cleared the surface within this
     realign_timeout: float  # s in CONTACT after losing full contact (ALIGNED -> CONTACT): abort
     max_hold: float  # s, the longest hold a PUSH may ask for
@@ -497,6 +499,7 @@ def _limits(n: Node) -> LimitsConfig:
         max_release_rate_deg_s=n.number("max_release_rate_deg_s", 60.0, gt=0.0),
         control_margin=n.number("control_margin", 0.2, ge=0.0, lt=0.5),
         max_twist_deg=n.number("max_twist_deg", 15.0, gt=0.0, le=180.0),
+        tilt_margin_deg=n.number("tilt_margin_deg", 2.0, ge=0.0, lt=30.0),
     )
     n.finish()
     return lim
@@ -512,6 +515,7 @@ def _sequence(n: Node) -> SequenceConfig:
         backoff=n.number("backoff", 0.15, ge=0.0, le=2.0),
         abort_force_rate=n.number("abort_force_rate", 100.0, gt=0.0),
         contact_lost_time=n.number("contact_lost_time", 0.1, gt=0.0),
+        handover_timeout=n.number("handover_timeout", 30.0, gt=0.0, le=3600.0),
         release_timeout=n.number("release_timeout", 5.0, gt=0.0, le=60.0),
         realign_timeout=n.number("realign_timeout", 2.0, gt=0.0),
         max_hold=n.number("max_hold", 600.0, gt=0.0),

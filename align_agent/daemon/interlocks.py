@@ -50,20 +50,23 @@ def envelope_denial(env: PushEnvelope, R_W_B: np.ndarray, force_n: float, upper_
 
 
 def tilt_limit(cfg: Config) -> tuple[float, str]:
-    """The tilt (rad) beyond which an interaction aborts, and what sets it.
+    """The runtime tilt abort (rad) and what sets it.
 
-    Condition 1 is checked at PUSH for ``contact.beta_max_deg``; a larger tilt
-    is allowed only while Condition 1 still holds with the configured μ_S and
-    η, and never beyond ``limits.max_tilt_deg``.  With
-    ``interlocks.allow_unsafe`` the operator has accepted that Condition 1 may
-    fail, so only ``limits.max_tilt_deg`` applies.
+    The design interlock (Condition 1 with the safety factor η, at PUSH and in
+    ``check``) decides whether a push may start; this limit is where the feet
+    physically begin to slide: Condition 1 at η = 1 with the configured μ_S,
+    less ``limits.tilt_margin_deg`` (pivot overshoot and the attitude estimate's
+    error), and never beyond ``limits.max_tilt_deg``.  With
+    ``interlocks.allow_unsafe`` the operator has accepted that the friction may
+    not hold, so only ``limits.max_tilt_deg`` applies.
     """
-    by_config = math.radians(cfg.limits.max_tilt_deg)
+    lim = cfg.limits
+    by_config = math.radians(lim.max_tilt_deg)
     if cfg.interlocks.allow_unsafe:
         return by_config, "limits.max_tilt_deg (interlocks.allow_unsafe)"
-    by_friction = cond.max_beta_for_friction(cfg.contact.mu_s, cfg.contact.eta)
+    by_friction = cond.max_beta_for_friction(cfg.contact.mu_s, 1.0) - math.radians(lim.tilt_margin_deg)
     if by_friction < by_config:
-        return by_friction, "Condition 1 (contact.mu_s, contact.eta)"
+        return max(0.0, by_friction), "Condition 1 at eta 1 (contact.mu_s) less limits.tilt_margin_deg"
     return by_config, "limits.max_tilt_deg"
 
 

@@ -511,6 +511,14 @@ class Machine:
             self._go(out, S.FREE_FLIGHT, inp.t, "armed in offboard")
 
     def _in_handover(self, out: Output, inp: Inputs) -> None:
+        if inp.ind.n_contact > 0 and not self.tare_pending:
+            # Nothing should touch at zero force: the vehicle drifted onto the surface.
+            self._start_abort(out, inp, "contact-in-handover")
+            return
+        if inp.t - self.t_enter >= self.cfg.sequence.handover_timeout:
+            self.tare_pending = False
+            self._leave_handover(out, inp, "handover-timeout: no PUSH", SEV_NOTICE)
+            return
         if not self.tare_pending:
             return
         if inp.tare_failed:

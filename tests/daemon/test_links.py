@@ -44,6 +44,13 @@ class ScriptedFc:
                 continue
             self.got += [m for m in self.rx.parse_buffer(data) or [] if m.get_type() != "BAD_DATA"]
 
+    def wait_peer(self, timeout=15.0):
+        """Pump until the daemon has spoken (its start-up takes longer on a loaded machine), then 1 s more."""
+        end = time.monotonic() + timeout
+        while self.peer is None and time.monotonic() < end:
+            self.pump(0.1)
+        self.pump(1.0)
+
     def send(self, msg):
         self.sock.sendto(msg.pack(self.mav), self.peer)
 
@@ -77,7 +84,7 @@ def _feet(feet, n=150):
 
 def test_setpoint_echoes_time_usec_and_skips_bad_samples(setup):
     fc, feet, proc = setup
-    fc.pump(1.0)
+    fc.wait_peer()
     assert fc.peer is not None, "the daemon never spoke"
     assert any(m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 191 for m in fc.got)
     assert any(m.get_type() == "COMMAND_LONG" and m.command == 511 and m.param1 == 331 for m in fc.got)

@@ -159,7 +159,7 @@ def _tilted_exit_with_feet_off_at_once(cfg, exit_kind, deg):
     d.R = euler_to_rot(math.radians(deg), 0.0, 0.0)
     p0, a_W = d.p.copy(), d.R @ A_TOP
     if exit_kind == "abort":
-        d.ind.tilt = math.radians(deg)
+        d.ind.tilt = d.m.tilt_limit + math.radians(0.5)  # the indicator crosses the runtime limit
         d.step()
         assert d.state == S.ABORTING and d.m.reason == "tilt"
     else:
@@ -345,15 +345,26 @@ def test_push_asks_the_core_to_forget_the_surface(cfg):
 # ------------------------------------------- 10. tilt limit from Condition 1
 
 
-def test_tilt_aborts_where_condition1_stops_holding(cfg):
-    beta_c1 = cond.max_beta_for_friction(cfg.contact.mu_s, cfg.contact.eta)
-    assert beta_c1 < math.radians(cfg.limits.max_tilt_deg)
-    for tilt, aborts in ((beta_c1 - 0.002, False), (beta_c1 + 0.002, True)):
+def test_tilt_aborts_where_the_feet_slide_not_at_the_design_bound(cfg):
+    """The runtime limit is Condition 1 at eta = 1 (where the feet physically slide with the
+    configured mu_S), less limits.tilt_margin_deg; the eta-scaled design bound (6.74 deg for
+    paper-hex) is the PUSH interlock only, so a push tilted inside the paper's design range
+    and beyond that bound goes on."""
+    design = cond.max_beta_for_friction(cfg.contact.mu_s, cfg.contact.eta)
+    physical = cond.max_beta_for_friction(cfg.contact.mu_s, 1.0) - math.radians(cfg.limits.tilt_margin_deg)
+    assert design < physical < math.radians(cfg.limits.max_tilt_deg)
+    for tilt, aborts in ((design + 0.02, False), (physical - 0.002, False), (physical + 0.002, True)):
         d = Drive(cfg)
         d.to_aligned()
         d.contact(3, tilt=tilt)
         d.step()
-        assert (d.state == S.ABORTING) == aborts, tilt
+        assert (d.state == S.ABORTING) == aborts, math.degrees(tilt)
+    assert Drive(cfg).m.tilt_limit == pytest.approx(physical)
+
+
+def test_a_high_friction_tilt_limit_is_capped_by_max_tilt(cfg):
+    d = Drive(cfg, contact=dataclasses.replace(cfg.contact, mu_s=1.2))
+    assert d.m.tilt_limit == pytest.approx(math.radians(cfg.limits.max_tilt_deg))
 
 
 def test_allow_unsafe_keeps_only_max_tilt(cfg):

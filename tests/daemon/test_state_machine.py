@@ -422,3 +422,28 @@ def test_known_surface_normal_turns_the_reference(cfg):
     out = d.step(Request("enable"))
     a_W = out.cmd.ref.R_W_B @ np.array([0.0, 0.0, -1.0])
     np.testing.assert_allclose(a_W, -np.array(n), atol=1e-9)
+
+
+def test_a_foot_touching_in_handover_aborts_at_once_and_backs_off(cfg):
+    """At zero force nothing should touch: a vehicle that drifted onto the surface leaves it
+    through an abort (retreat, then FREE_FLIGHT), not only when HANDOVER is left."""
+    d = Drive(cfg)
+    d.to_handover()
+    p0 = d.p.copy()
+    d.contact(1)
+    d.step()
+    assert d.state == S.ABORTING and d.m.reason == "contact-in-handover"
+    d.contact(0)
+    d.run(3.0)
+    assert d.state == S.FREE_FLIGHT
+    assert -float((d.p - p0) @ np.array([0.0, 0.0, -1.0])) >= 0.8 * cfg.sequence.backoff
+
+
+def test_handover_without_a_push_times_out_to_free_flight(cfg):
+    d = Drive(cfg)
+    d.to_handover()
+    left = cfg.sequence.handover_timeout - (d.t - d.m.t_enter)
+    d.run(left - 0.01)
+    assert d.state == S.HANDOVER
+    d.run(0.02)
+    assert d.state == S.FREE_FLIGHT and any("handover-timeout" in e for e in d.events())

@@ -96,6 +96,7 @@ limits:
   max_release_rate_deg_s: 60.0    # deg/s about the released axes (roll/pitch about a): abort beyond
   control_margin: 0.2             # share of each rotor's range a push leaves free (PUSH denied beyond)
   max_twist_deg: 15.0             # deg about the EE axis from the free-flight attitude: abort beyond
+  tilt_margin_deg: 2.0            # deg: the tilt abort sits this far below where the feet slide
 
 sequence:
   tare_time: 0.4                  # s: foot tare and observer bias in free flight
@@ -106,6 +107,7 @@ sequence:
   backoff: 0.15                   # m: retreat along -a after release or abort
   abort_force_rate: 100.0         # N/s
   contact_lost_time: 0.1          # s with no foot after ALIGNED: abort; no foot this long = clear at an exit
+  handover_timeout: 30.0          # s in HANDOVER without a PUSH: back to FREE_FLIGHT
   release_timeout: 5.0            # s: a release (then an abort) must clear the surface within this
   realign_timeout: 2.0            # s in CONTACT after losing full contact while ALIGNED: abort
   max_hold: 600.0                 # s: the longest hold a PUSH may ask for

@@ -99,6 +99,7 @@ limits:
                                   # a sideways push drives four rotors towards idle: at 0.2 the envelope
                                   # is 9.1 N, below Condition 2's 11.6 N
   max_twist_deg: 15.0             # deg about the EE axis from the free-flight attitude: abort beyond
+  tilt_margin_deg: 2.0            # deg: the tilt abort sits this far below where the feet slide
 
 sequence:
   tare_time: 0.4                  # s: foot tare and observer bias in free flight
@@ -109,6 +110,7 @@ sequence:
   backoff: 0.15                   # m: retreat along -a after release or abort
   abort_force_rate: 100.0         # N/s
   contact_lost_time: 0.1          # s with no foot after ALIGNED: abort; no foot this long = clear at an exit
+  handover_timeout: 30.0          # s in HANDOVER without a PUSH: back to FREE_FLIGHT
   release_timeout: 5.0            # s: a release (then an abort) must clear the surface within this
   realign_timeout: 2.0            # s in CONTACT after losing full contact while ALIGNED: abort
   max_hold: 600.0                 # s: the longest hold a PUSH may ask for
