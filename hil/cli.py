@@ -12,13 +12,14 @@ from pathlib import Path
 from align_agent.config import ConfigError
 
 from .fc import FIRMWARES
-from .scenario import builtin_names, load_scenario, with_firmware
+from .physics.engines import ENGINES
+from .scenario import builtin_names, load_scenario, with_firmware, with_plant
 
 
 def _serve(args) -> int:
     from .sim import Harness
 
-    scn = with_firmware(load_scenario(args.scenario, args.seed), args.fc)
+    scn = with_plant(with_firmware(load_scenario(args.scenario, args.seed), args.fc), args.plant)
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f"align-hil-{scn.name}-"))
     out.mkdir(parents=True, exist_ok=True)
     h = Harness(scn, transport=args.transport, realtime=args.realtime, out_dir=out, autostart=args.autostart)
@@ -82,6 +83,7 @@ def _run(args) -> int:
         faults=faults,
         fc=args.fc,
         transport=args.transport,
+        plant=args.plant,
     )
     if args.json:
         skip = ("state_changes", "mission_log", "fc_events", "daemon_texts_after_fault", "daemon_acks_after_fault")
@@ -105,6 +107,7 @@ def _campaign(args) -> int:
             workers=args.workers,
             scheduler=args.scheduler,
             resume=args.resume,
+            plant=args.plant,
         )
     except SchedulerUnreachableError as e:
         print(f"align-hil campaign: {e}", file=sys.stderr)
@@ -120,8 +123,20 @@ def _list(args) -> int:
     return 0
 
 
+def plant_argument(s) -> None:
+    """--plant, shared by run, serve, campaign and the validation and sweep modules."""
+    s.add_argument(
+        "--plant",
+        choices=ENGINES,
+        default=None,
+        help="physics engine: python (the harness's own) or mujoco (align-agent[mujoco]); "
+        "default: the scenario's plant.engine",
+    )
+
+
 def _link_arguments(s) -> None:
-    """--transport and --fc, shared by run and serve."""
+    """--transport, --fc and --plant, shared by run and serve."""
+    plant_argument(s)
     s.add_argument("--transport", choices=("udp", "pty"), default="udp", help="companion link transport")
     s.add_argument(
         "--fc",
@@ -171,6 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scheduler", default=None, help="an existing Dask scheduler, tcp://HOST:PORT")
     s.add_argument("--out", default=None, help="results directory (default: ./campaign-NAME)")
     s.add_argument("--resume", action="store_true", help="finish a campaign in --out, skipping finished runs")
+    plant_argument(s)
     s.set_defaults(func=_campaign)
     s = sub.add_parser("list", help="built-in scenarios")
     s.set_defaults(func=_list)

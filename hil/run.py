@@ -37,7 +37,7 @@ from align_agent.wire import COMPONENT, FC_COMPONENT, PX4_OFFBOARD, Cmd
 from .faults import Fault, Injector
 from .gcs import ScriptedGcs
 from .links import mavlink2 as mav
-from .scenario import load_scenario, with_firmware
+from .scenario import load_scenario, with_firmware, with_plant
 from .sim import DAEMON_STATES, Harness
 from .truth import IDX, dcc_final, delta_over, exits_to_free_flight, force_tracking, phase_figures, pivot_figures
 
@@ -302,15 +302,17 @@ def run(
     faults: list[Fault] | None = None,
     fc: str | None = None,
     transport: str = "udp",
+    plant: str | None = None,
 ) -> dict:
     """One run; returns the outcome (also written to ``out_dir/outcome.json``).
 
     ``faults`` (see :mod:`hil.faults`) force real-time pacing.  ``fc``: the fake firmware
     (``px4-1.13`` | ``px4-1.15``; None: the scenario's); ``transport``: the companion link
-    (``udp`` | ``pty``).
+    (``udp`` | ``pty``); ``plant``: the physics engine (``python`` | ``mujoco``; None: the
+    scenario's ``plant.engine``).
     """
     faults = list(faults or [])
-    scn = with_firmware(load_scenario(scenario, seed), fc)
+    scn = with_plant(with_firmware(load_scenario(scenario, seed), fc), plant)
     if any(f.name == "no-surface" for f in faults):
         scn = dataclasses.replace(scn, surface=dataclasses.replace(scn.surface, present=False))
     realtime = realtime or bool(faults)
@@ -380,6 +382,7 @@ def run(
     outcome = {
         "scenario": scn.name,
         "seed": scn.seed,
+        "plant": scn.plant.engine,
         "fc": scn.fc.firmware,
         "transport": transport,
         "setpoints_received": fig["setpoints_received"],

@@ -25,6 +25,8 @@ from align_agent.config.reader import Node, number_list
 from .fc import FIRMWARES
 from .link_budget import LINK_KINDS
 
+ENGINES = ("python", "mujoco")  # plant.engine: the physics that solves the rigid body and the contacts
+
 DEFAULTS: dict[str, Any] = {
     "description": "",
     "config": "paper-hex",
@@ -46,6 +48,7 @@ DEFAULTS: dict[str, Any] = {
         "prop_radius": 0.165,
         "foot_protrusion": 0.015,
         "ee_rim_margin": 0.0075,
+        "engine": "python",
         "weak_rotor": -1,
         "weak_rotor_max_scale": 1.0,
     },
@@ -131,6 +134,7 @@ class PlantSpec:
     prop_radius: float  # m (hull for crash detection)
     foot_protrusion: float  # m, foot tips ahead of the EE face
     ee_rim_margin: float  # m, EE face radius beyond d_r
+    engine: str  # python | mujoco: which physics solves the rigid body and the contacts
     weak_rotor: int  # index of a rotor (from 0) that gives less than the config says; -1: none
     weak_rotor_max_scale: float  # that rotor's maximum thrust, as a share of the config's thrust_max
 
@@ -337,6 +341,7 @@ def _parse(m: dict) -> dict:
         pl.number("prop_radius", ge=0.0),
         pl.number("foot_protrusion", ge=0.0),
         pl.number("ee_rim_margin", ge=0.0),
+        pl.string("engine", choices=ENGINES),
         pl.integer("weak_rotor", ge=-1),
         pl.number("weak_rotor_max_scale", gt=0.0, le=1.0),
     )
@@ -466,6 +471,15 @@ def with_firmware(scn: Scenario, firmware: str | None) -> Scenario:
     if firmware not in FIRMWARES:
         raise ConfigError("fc.firmware", f"expected one of {', '.join(FIRMWARES)}, got {firmware!r}")
     return dataclasses.replace(scn, fc=dataclasses.replace(scn.fc, firmware=firmware))
+
+
+def with_plant(scn: Scenario, engine: str | None) -> Scenario:
+    """``scn`` flown on another physics engine (``--plant``); None keeps its own ``plant.engine``."""
+    if engine is None or engine == scn.plant.engine:
+        return scn
+    if engine not in ENGINES:
+        raise ConfigError("plant.engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
+    return dataclasses.replace(scn, plant=dataclasses.replace(scn.plant, engine=engine))
 
 
 def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario:

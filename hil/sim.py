@@ -38,7 +38,7 @@ from .links import PtyLink, UdpServerLink
 from .links import mavlink2 as mav
 from .params import default_params_dir, read_params
 from .physics.body import quat_to_rot
-from .physics.plant import Plant
+from .physics.engines import make_plant
 from .scenario import Scenario, write_daemon_config
 from .sensors import PressureSensors, StateEstimate
 from .truth import TruthLog, outcome_figures
@@ -85,7 +85,7 @@ class Harness:
         seeds = ss.spawn(6)
         r_plant, r_est, r_feet = (np.random.default_rng(s) for s in seeds[:3])
         self._ready_seeds = seeds[3:]
-        self.plant = Plant(cfg, scn, r_plant)
+        self.plant = make_plant(cfg, scn, r_plant)
         self.estimator = StateEstimate(scn.noise, r_est)
         self.pressure = PressureSensors(cfg.feet.gain_n_per_count, scn.noise, r_feet)
         rates = scn.rates
@@ -330,9 +330,7 @@ class Harness:
             self.hold_cmd = self.hold.command(p, v, quat_to_rot(q), w)
         dt = self.dt_state / self.n_phys
         if not armed:
-            plant.t += self.dt_state  # on the stand
-            plant.state.v_W[:] = 0.0
-            plant.state.w_B[:] = 0.0
+            plant.on_stand(self.dt_state)
         else:
             applied = fc.control(self.est, self.dt_state) if fc.offboard else self.hold_cmd
             plant.step(dt, applied, True, self.n_phys)

@@ -80,6 +80,17 @@ class StepTruth:
 
 
 class Plant:
+    """The Python plant: its own rigid body and contact model (module docstring).
+
+    The harness uses this interface, which :class:`hil.physics.mujoco_plant.MujocoPlant`
+    keeps: ``step``, ``on_stand``, ``state``, ``last``, ``t``, ``surface``, ``feet``
+    (geometry and per-foot :class:`FootState`), ``foot_axis_forces``, ``reference_pose``,
+    ``crashed``/``crash_reason``, ``disturbance``/``force_disturbance`` and the geometry
+    (``a_B``, ``cc_B``, ``feet_B``, ``hull_B``).
+    """
+
+    engine = "python"
+
     def __init__(self, cfg: Config, scn, rng: np.random.Generator):
         """``scn``: a :class:`hil.scenario.Scenario` (its plant, surface, disturbance,
         initial and rates sections)."""
@@ -235,6 +246,18 @@ class Plant:
             c_t=s.c_t if s.c_t is not None else 2.0 * math.sqrt(s.k_t * self.mass / 3.0),
         )
         return surf, math.radians(tilt_deg)
+
+    def place(self, p_W, q, v_W=(0.0, 0.0, 0.0), w_B=(0.0, 0.0, 0.0)) -> None:
+        """Put the true CoM at ``p_W`` with attitude ``q`` (and velocities): tests, set-ups."""
+        self.state = BodyState(np.array(p_W, dtype=float), np.array(v_W, dtype=float), tuple(q), np.array(w_B, dtype=float))
+        if self.feet is not None:
+            self.feet.reset()
+
+    def on_stand(self, dt: float) -> None:
+        """Disarmed: the vehicle rests on its stand for ``dt`` s (time passes, nothing moves)."""
+        self.t += dt
+        self.state.v_W[:] = 0.0
+        self.state.w_B[:] = 0.0
 
     def step(self, dt: float, command: np.ndarray, armed: bool, n_steps: int = 1) -> StepTruth:
         """Advance by ``n_steps`` physics steps of ``dt`` (s) with rotor ``command`` held.

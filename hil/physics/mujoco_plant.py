@@ -1,0 +1,265 @@
+"""The same vehicle in MuJoCo: a second, independently solved plant.
+
+What is shared with :class:`hil.physics.plant.Plant` is what describes the
+vehicle and the scenario, so that both plants fly the same draw of a seed:
+the mass, inertia and CoM mismatch, the rotors (:class:`RotorBank`: lag,
+thrust curve, limits, per-seed spread, the ceiling effect's gain), the
+surface's drawn tilt and position, the disturbance processes, the geometry of
+the feet and the hull.  What MuJoCo solves instead is the physics the Python
+plant writes itself: the rigid body (a free joint, MuJoCo's integrator) and
+every contact (its soft-constraint solver), including the frame's hull.
+
+Mapping (docs/mujoco.md):
+
+- world frame NED, gravity ``+9.81`` along z; the body frame is FRD about the
+  true CoM; MuJoCo's quaternion ``[w, x, y, z]`` rotates B into W, as ours;
+- rotor and disturbance wrenches enter as ``xfrc_applied`` (world frame, at
+  the CoM), recomputed every physics step;
+- feet: spheres of ``end_effector.foot_radius`` at the feet's centres; the
+  surface: a plane whose +z is the surface normal (towards the vehicle);
+- normal contact: MuJoCo's direct stiffness/damping (``solref`` negative),
+  ``k = surface.k_n`` per foot and a damping that gives the configured
+  restitution for a third of the vehicle's mass on one foot;
+- friction: elliptic cone, ``condim`` 3, one coefficient ``mu = surface.mu_s``
+  (MuJoCo has no kinetic coefficient; a sliding foot is resisted at mu_S, not
+  mu_K), ``impratio`` and ``noslip_iterations`` as in ``SOLVER`` (their stick
+  inside the cone is measured by ``tests/hil/test_plants.py``);
+- crash: any contact of a non-foot geom (arms, rotor discs, body, EE face)
+  with the surface, or a tilt beyond 70 deg.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from align_agent.config.model import Config
+
+from .body import BodyState, quat_to_rot
+from .plant import _DOWN, _NO3, _ZERO3, Plant, StepTruth
+
+# Solver settings (measured: tests/hil/test_plants.py, docs/mujoco.md).
+SOLVER = {"timestep_substeps": 2, "impratio": 10.0, "noslip_iterations": 20, "iterations": 50}
+ARM_RADIUS = 0.01  # m
+BODY_HALF = (0.08, 0.08, 0.04)  # m, the central box
+DISC_HALF_HEIGHT = 0.004  # m, a rotor disc
+SLIDE_SPEED = 0.002  # m/s: a touching foot moving faster along the surface is sliding
+
+
+def _quat_z_to(n) -> tuple[float, float, float, float]:
+    """The quaternion [w, x, y, z] turning +z onto the unit vector ``n``."""
+    n = np.asarray(n, dtype=float)
+    n = n / np.linalg.norm(n)
+    z = np.array([0.0, 0.0, 1.0])
+    c = float(z @ n)
+    if c < -1.0 + 1e-12:
+        return (0.0, 1.0, 0.0, 0.0)
+    axis = np.cross(z, n)
+    w = 1.0 + c
+    q = np.array([w, *axis])
+    return tuple((q / np.linalg.norm(q)).tolist())
+
+
+def _fmt(v) -> str:
+    return " ".join(f"{float(x):.9g}" for x in v)
+
+
+class MujocoPlant(Plant):
+    """:class:`Plant`'s interface with MuJoCo's rigid body and contact solver."""
+
+    engine = "mujoco"
+
+    def __init__(self, cfg: Config, scn, rng: np.random.Generator):
+        super().__init__(cfg, scn, rng)
+        self.model = mujoco.MjModel.from_xml_string(self._mjcf(cfg, scn))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "vehicle")
+        self._plane = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "surface") if self.surface else -1
+        self._feet_geoms = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot{j}") for j in range(3)]
+        self._foot_of = {g: j for j, g in enumerate(self._feet_geoms)}
+        mujoco.mj_forward(self.model, self.data)
+        self._f6 = np.zeros(6)
+        self._applied_surface = None
+        self._sync_surface()
+
+    # --------------------------------------------------------------- model
+    def _mjcf(self, cfg: Config, scn) -> str:
+        s = self.state
+        J = self.body.J
+        sub = SOLVER["timestep_substeps"]
+        h = 1.0 / (scn.rates.physics_hz * sub)
+        geoms = []
+        r_foot = max(cfg.end_effector.foot_radius, 1e-3)
+        for j, c in enumerate(self.feet_B - cfg.end_effector.foot_radius * self.a_B):
+            geoms.append(f'<geom name="foot{j}" type="sphere" size="{r_foot:.6g}" pos="{_fmt(c)}" friction="0 0 0"/>')
+        geoms.append(f'<geom name="hull_body" type="box" size="{_fmt(BODY_HALF)}" pos="0 0 0"/>')
+        pr = scn.plant.prop_radius
+        for i, (r, u) in enumerate(zip(self.rotors.r_B, self.rotors.u_B)):
+            geoms.append(
+                f'<geom name="hull_arm{i}" type="capsule" size="{ARM_RADIUS}" fromto="0 0 0 {_fmt(r)}"/>'
+            )
+            if pr > 0.0:
+                geoms.append(
+                    f'<geom name="hull_disc{i}" type="cylinder" size="{pr:.6g} {DISC_HALF_HEIGHT}" '
+                    f'pos="{_fmt(r)}" quat="{_fmt(_quat_z_to(u))}"/>'
+                )
+        e = cfg.end_effector
+        face = self.cc_B - scn.plant.foot_protrusion * self.a_B
+        geoms.append(
+            f'<geom name="hull_ee_face" type="cylinder" size="{e.d_r + scn.plant.ee_rim_margin:.6g} 0.002" '
+            f'pos="{_fmt(face)}" quat="{_fmt(_quat_z_to(self.a_B))}"/>'
+        )
+        mast_end = face - 0.003 * self.a_B
+        geoms.append(f'<geom name="hull_ee_mast" type="capsule" size="0.008" fromto="0 0 0 {_fmt(mast_end)}"/>')
+        world = ""
+        if self.surface is not None:
+            srf = self.surface
+            mass_foot = self.mass / 3.0
+            zeta = _damping_ratio(srf.restitution)
+            b = 2.0 * zeta * math.sqrt(srf.k_n * mass_foot)
+            world = (
+                f'<geom name="surface" type="plane" size="0 0 1" pos="{_fmt(srf.P_W)}" '
+                f'quat="{_fmt(_quat_z_to(srf.n_W))}" friction="{srf.mu_s:.6g} 0 0" condim="3" '
+                f'solref="{-srf.k_n:.6g} {-b:.6g}" solimp="0.99 0.99 0.001 0.5 2"/>'
+            )
+        full = f"{J[0, 0]:.9g} {J[1, 1]:.9g} {J[2, 2]:.9g} {J[0, 1]:.9g} {J[0, 2]:.9g} {J[1, 2]:.9g}"
+        return f"""
+<mujoco model="align-vehicle">
+  <option timestep="{h:.9g}" gravity="0 0 9.80665" cone="elliptic" integrator="implicitfast"
+          impratio="{SOLVER["impratio"]}" noslip_iterations="{SOLVER["noslip_iterations"]}"
+          iterations="{SOLVER["iterations"]}"/>
+  <default><geom contype="1" conaffinity="1" condim="3" friction="0.5 0 0"/></default>
+  <worldbody>
+    {world}
+    <body name="vehicle" pos="{_fmt(s.p_W)}" quat="{_fmt(s.q)}">
+      <freejoint/>
+      <inertial pos="0 0 0" mass="{self.mass:.9g}" fullinertia="{full}"/>
+      {" ".join(geoms)}
+    </body>
+  </worldbody>
+</mujoco>"""
+
+    def _sync_surface(self) -> None:
+        """The plane follows the Python plant's choice of facet (faceted surfaces)."""
+        if self._plane < 0 or self._applied_surface is self.surface:
+            return
+        self.model.geom_pos[self._plane] = self.surface.P_W
+        self.model.geom_quat[self._plane] = _quat_z_to(self.surface.n_W)
+        self.model.geom_friction[self._plane, 0] = self.surface.mu_s
+        self._applied_surface = self.surface
+
+    # ---------------------------------------------------------------- step
+    def place(self, p_W, q, v_W=(0.0, 0.0, 0.0), w_B=(0.0, 0.0, 0.0)) -> None:
+        super().place(p_W, q, v_W, w_B)
+        d = self.data
+        d.qpos[:3], d.qpos[3:7] = p_W, q
+        d.qvel[:3], d.qvel[3:6] = v_W, w_B
+        mujoco.mj_forward(self.model, d)
+
+    def on_stand(self, dt: float) -> None:
+        super().on_stand(dt)
+        self.data.qvel[:] = 0.0
+
+    def step(self, dt: float, command: np.ndarray, armed: bool, n_steps: int = 1) -> StepTruth:
+        target = self.rotors.target_thrust(command, armed)
+        d, m = self.data, self.model
+        R = quat_to_rot(self.state.q)
+        n_W = self.surface.n_W if self.surface else _DOWN
+        tau_d_W = self.disturbance.sample(self.t, dt * n_steps, R @ self.a_B, n_W)
+        if self.tau_const_B.any():
+            tau_d_W = tau_d_W + R @ self.tau_const_B
+        f_d_W = self.force_disturbance.sample(self.t, dt * n_steps)
+        if self.ceiling_k > 0.0:
+            self.rotors.gain = self._ceiling_gain(R)
+        sub = max(1, int(round(dt / m.opt.timestep)))
+        for _ in range(n_steps):
+            self.rotors.step(target, dt)
+            w_rot = self.rotors.wrench_B()
+            for _ in range(sub):
+                R = d.xmat[self._body].reshape(3, 3)
+                d.xfrc_applied[self._body, :3] = R @ w_rot[:3] + f_d_W
+                d.xfrc_applied[self._body, 3:] = R @ w_rot[3:] + tau_d_W
+                mujoco.mj_step(m, d)
+            self._contacts(dt)
+        self.t += dt * n_steps
+        self._read_state()
+        if self.facets and not any(f.f_n > 0.0 for f in self.feet.feet):
+            self._select_facet(self.state.p_W + quat_to_rot(self.state.q) @ self.cc_B)
+            self._sync_surface()
+        self._check_crash(quat_to_rot(self.state.q))
+        feet = self.feet.feet if self.feet is not None else None
+        f_c = sum((f.force_W for f in feet), np.zeros(3)) if feet else _ZERO3
+        self.last = StepTruth(
+            t=self.t,
+            contact_force_W=f_c,
+            feet_fn=np.array([f.f_n for f in feet]) if feet else _ZERO3,
+            feet_sliding=np.array([f.sliding for f in feet]) if feet else _NO3,
+            feet_slip_m=np.array([f.slip_m for f in feet]) if feet else _ZERO3,
+            tau_d_W=tau_d_W,
+            crashed=self.crashed,
+        )
+        return self.last
+
+    def _read_state(self) -> None:
+        d = self.data
+        q = d.qpos[3:7]
+        self.state = BodyState(
+            np.array(d.qpos[:3]), np.array(d.qvel[:3]), tuple(float(x) for x in q / np.linalg.norm(q)), np.array(d.qvel[3:6])
+        )
+
+    def _contacts(self, dt: float) -> None:
+        """Per-foot force (of the surface on the foot, W), sliding and slip; a hull contact."""
+        if self.feet is None:
+            return
+        d, m = self.data, self.model
+        forces = [np.zeros(3) for _ in range(3)]
+        hull_hit = False
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if self._plane not in (g1, g2):
+                continue
+            other = g2 if g1 == self._plane else g1
+            j = self._foot_of.get(other)
+            if j is None:
+                hull_hit = True
+                continue
+            mujoco.mj_contactForce(m, d, i, self._f6)
+            frame = c.frame.reshape(3, 3)
+            f_W = frame.T @ self._f6[:3]  # on geom2, from geom1
+            forces[j] += f_W if other == g2 else -f_W
+        R = d.xmat[self._body].reshape(3, 3)
+        v, w_W = d.qvel[:3], R @ d.qvel[3:6]
+        n = self.surface.n_W
+        for j, foot in enumerate(self.feet.feet):
+            f = forces[j]
+            f_n = float(f @ n)
+            if f_n <= 0.0:
+                foot.f_n, foot.force_W, foot.sliding = 0.0, np.zeros(3), False
+                continue
+            r = R @ (self.feet.c_B[j] - self.feet.r * (R.T @ n))  # contact point about the CoM, W
+            v_cp = v + np.cross(w_W, r)
+            v_t = v_cp - float(v_cp @ n) * n
+            speed = float(np.linalg.norm(v_t))
+            foot.f_n, foot.force_W = f_n, f
+            foot.sliding = speed > SLIDE_SPEED
+            if foot.sliding:
+                foot.slip_m += speed * dt
+        if hull_hit and not self.crashed:
+            self.crashed, self.crash_reason = True, "a non-foot part hit the surface"
+
+    def foot_axis_forces(self) -> np.ndarray:
+        if self.feet is None:
+            return _ZERO3
+        axis_W = quat_to_rot(self.state.q) @ self.a_B
+        return np.array([max(0.0, -float(f.force_W @ axis_W)) for f in self.feet.feet])
+
+
+def _damping_ratio(restitution: float) -> float:
+    """Damping ratio of a linear spring-damper contact whose restitution is ``restitution``."""
+    e = min(max(restitution, 1e-6), 0.999)
+    ln = math.log(e)
+    return -ln / math.sqrt(math.pi**2 + ln * ln)

@@ -1,0 +1,286 @@
+"""Both plants (the harness's own and MuJoCo) against closed-form numbers.
+
+Each test flies a plant without mismatch, spread, noise or disturbance, its rotors
+commanded through the daemon's own allocator for a wanted body wrench (gravity
+compensated at the attitude the plant has), and compares with mechanics worked by
+hand: the tip-over torque of three feet, Coulomb breakaway, a free pivot about one
+foot, hover, and each rotor's effectiveness column.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from align_agent.allocation import command_to_thrust, make_allocator, thrust_to_command
+from align_agent.geometry import GRAVITY_M_S2, axis_angle_to_rot, rot_to_quat
+from align_agent.vehicle import build, effectiveness
+from hil.physics.body import quat_to_rot
+from hil.physics.engines import ENGINES, make_plant
+from hil.scenario import load_scenario
+
+pytest.importorskip("mujoco", reason="the MuJoCo plant needs align-agent[mujoco] (pip install mujoco)")
+
+STATE_DT = 0.002  # s, one state period: the plant steps its physics twice in it
+
+
+def quiet(engine, scenario="paper-group2", **surface):
+    """The scenario's vehicle and surface with nothing drawn or disturbed."""
+    scn = load_scenario(scenario, 1)
+    exact = dataclasses.replace(
+        scn.plant,
+        engine=engine,
+        mass_scale=1.0,
+        inertia_scale=1.0,
+        com_error=(0.0, 0.0, 0.0),
+        thrust_scale=1.0,
+        thrust_spread=0.0,
+        axis_spread_deg=0.0,
+        ceiling_effect=False,
+    )
+    srf = dataclasses.replace(scn.surface, tilt_deg=(0.0, 0.0), **surface)
+    dist = dataclasses.replace(
+        scn.disturbance, torque_amplitude=0.0, force_amplitude=0.0, constant_torque_body=(0.0, 0.0, 0.0)
+    )
+    scn = dataclasses.replace(
+        scn, plant=exact, surface=srf, disturbance=dist, initial=dataclasses.replace(scn.initial, yaw_deg=(0.0, 0.0))
+    )
+    return scn, make_plant(scn.config, scn, np.random.default_rng(0))
+
+
+class Flyer:
+    """Commands a plant's rotors for a wanted body wrench (B, about the CoM), weight added."""
+
+    def __init__(self, scn, plant):
+        self.plant = plant
+        self.model = build(scn.config)
+        self.alloc = make_allocator(self.model)
+        self.hi = np.asarray(self.model.rotors.t_max)
+        self.k = self.model.thrust_curve_k
+        self.mass = plant.mass
+
+    def command(self, w_B):
+        R = quat_to_rot(self.plant.state.q)
+        w = np.array(w_B, dtype=float)
+        w[:3] += -self.mass * GRAVITY_M_S2 * R[2]  # R^T [0, 0, -m g]: weight held at this attitude
+        res = self.alloc.allocate(w)
+        assert not res.saturated, w
+        return thrust_to_command(res.thrust_n, self.hi, self.k)
+
+    def fly(self, seconds, wrench_of_t, settle_rotors=True):
+        """Step for ``seconds``; yields (t, plant) after each state period."""
+        p = self.plant
+        if settle_rotors:
+            p.rotors.thrust = p.rotors.target_thrust(self.command(wrench_of_t(0.0)), True)
+        t = 0.0
+        for _ in range(int(round(seconds / STATE_DT))):
+            p.step(STATE_DT / 2, self.command(wrench_of_t(t)), True, 2)
+            t += STATE_DT
+            yield t, p
+
+
+def on_surface(scn, plant, R, lowest_foot=None):
+    """Place the vehicle at attitude ``R`` with its lowest foot (or ``lowest_foot``) just
+    touching the surface plane (0.05 mm in)."""
+    srf = plant.surface
+    n = srf.n_W
+    p = np.array(plant.state.p_W)
+    centres = plant.feet.c_B @ R.T + p
+    dist = (centres - srf.P_W) @ n - plant.feet.r
+    j = int(np.argmin(dist)) if lowest_foot is None else lowest_foot
+    p = p - (dist[j] + 5e-5) * n
+    plant.place(p, tuple(rot_to_quat(R)))
+    return j
+
+
+def feet_in_E(plant):
+    """Foot contact points about the CoM in the EE frame's x/y plane (m)."""
+    E = np.column_stack((plant.E_B[:, 0], plant.E_B[:, 1]))
+    return (plant.feet_B - plant.cc_B) @ E
+
+
+# ------------------------------------------------------------------ 1. tip-over
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_tip_over_torque_on_three_feet_is_f_dr_over_2(engine):
+    """Pushing f along a on a level ceiling, a torque about an axis along one edge of the
+    feet's triangle lifts the opposite foot at f d_r / 2 (the triangle's inradius), ±5 %."""
+    scn, plant = quiet(engine)
+    on_surface(scn, plant, np.eye(3))
+    fl = Flyer(scn, plant)
+    f, d_r = 20.0, scn.config.end_effector.d_r
+    a_B = plant.a_B
+    xy = feet_in_E(plant)
+    edge = xy[2] - xy[1]  # feet 2 and 3: foot 1 lifts
+    edge_B = plant.E_B[:, 0] * edge[0] + plant.E_B[:, 1] * edge[1]
+    axis = edge_B / np.linalg.norm(edge_B)
+    tip = f * d_r / 2.0
+    ramp_s = 3.0
+    sign = None
+    for t, p in fl.fly(0.5, lambda t: np.concatenate((f * a_B, np.zeros(3)))):
+        pass
+    loads0 = p.last.feet_fn.copy()
+    assert (loads0 > 0.2 * f / 3).all(), loads0
+    for candidate in (1.0, -1.0):  # which sense of the edge axis unloads foot 1
+        _, trial = quiet(engine)
+        on_surface(scn, trial, np.eye(3))
+        ft = Flyer(scn, trial)
+        for _t, q in ft.fly(0.5, lambda t, c=candidate: np.concatenate((f * a_B, c * 0.3 * tip * axis))):
+            pass
+        if q.last.feet_fn[0] < loads0[0]:
+            sign = candidate
+            break
+    assert sign is not None
+    lift = None
+    for t, p in fl.fly(ramp_s + 0.5, lambda t: np.concatenate((f * a_B, sign * min(1.3, t / ramp_s) * tip * axis))):
+        if p.last.feet_fn[0] <= 1e-3 and lift is None:
+            lift = min(1.3, t / ramp_s) * tip
+            break
+    assert lift is not None, "foot 1 never lifted"
+    assert lift == pytest.approx(tip, rel=0.05)
+
+
+# ---------------------------------------------------------------- 2. breakaway
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_breakaway_at_mu_s_times_the_normal_force(engine):
+    """A lateral force applied at the tip centre (rotor force at the CoM plus the moment
+    that moves it there), ramped to 1.3 mu_S against a 20 N push: while the tip sticks
+    (under 0.1 mm of travel: the stick's elastic deflection is ~0.02 mm) the contact
+    transmits up to mu_S F_n (±5 %), and beyond it the tip slides."""
+    mu_s = 0.3
+    scn, plant = quiet(engine, mu_s=mu_s, mu_k=0.8 * mu_s)
+    on_surface(scn, plant, np.eye(3))
+    fl = Flyer(scn, plant)
+    f = 20.0
+    a_B, x_E, r_cc = plant.a_B, plant.E_B[:, 0], plant.cc_B
+    ramp_s = 6.0
+    top = 1.3 * mu_s * f
+
+    def wrench(t):
+        F = min(top, top * max(0.0, t - 0.5) / ramp_s) * x_E
+        return np.concatenate((f * a_B + F, np.cross(r_cc, F)))
+
+    start, held, slid = None, 0.0, False
+    n = plant.surface.n_W
+    for t, p in fl.fly(ramp_s + 1.5, wrench):
+        tip_W = p.state.p_W + quat_to_rot(p.state.q) @ r_cc
+        if t >= 0.5 and start is None:
+            start = tip_W.copy()
+        if start is None:
+            continue
+        moved = float(np.linalg.norm(tip_W - start))
+        fc = p.last.contact_force_W
+        fn = float(fc @ n)
+        if moved < 1e-4 and fn > 1.0:
+            held = max(held, float(np.linalg.norm(fc - fn * n)) / fn)
+        elif moved > 2e-3:
+            slid = True
+            break
+    assert slid, "never slid"
+    assert held == pytest.approx(mu_s, rel=0.05)
+
+
+# -------------------------------------------------------------------- 3. pivot
+
+
+def _pendulum(J, m, r_cg, force_B, theta0_axis, t_end, dt=1e-4):
+    """A rigid body rotating about a fixed point (the touching foot) under a body-fixed
+    force at the CoM: I_p th'' = (r_cg x F) . u, about the axis u (body and space)."""
+    u = theta0_axis / np.linalg.norm(theta0_axis)
+    I_p = float(u @ J @ u) + m * float(r_cg @ r_cg - (r_cg @ u) ** 2)
+    torque = float(np.cross(r_cg, force_B) @ u)
+    th, om, out = 0.0, 0.0, []
+    for k in range(int(round(t_end / dt))):
+        om += dt * torque / I_p
+        th += dt * om
+        out.append(((k + 1) * dt, th))
+    return np.array(out), I_p, torque
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_free_pivot_about_one_foot_matches_the_rigid_pendulum(engine):
+    """Tilted 5 deg with one foot on a level ceiling, the push along a and no attitude
+    control: over the first 0.3 s the rotation about the foot follows the rigid pendulum
+    about that foot (sticking) within 10 % of its angle."""
+    scn, plant = quiet(engine, mu_s=1.2, mu_k=1.0)
+    xy = feet_in_E(plant)
+    foot = 0
+    r_foot_B = plant.feet_B[foot]
+    # Tilt about the axis in the EE plane perpendicular to the foot's direction: that foot down.
+    radial_B = plant.E_B[:, 0] * xy[foot][0] + plant.E_B[:, 1] * xy[foot][1]
+    u = np.cross(plant.a_B, radial_B)
+    u /= np.linalg.norm(u)
+    R0 = None
+    for sgn in (1.0, -1.0):
+        R = axis_angle_to_rot(sgn * u, math.radians(5.0))
+        if on_surface(scn, plant, R) == foot:
+            R0 = R
+            break
+    assert R0 is not None
+    f = 10.0
+    fl = Flyer(scn, plant)
+    q0 = quat_to_rot(plant.state.q)
+    angles = []
+    for t, p in fl.fly(0.3, lambda t: np.concatenate((f * plant.a_B, np.zeros(3)))):
+        R = quat_to_rot(p.state.q)
+        E = q0.T @ R
+        ang = math.acos(max(-1.0, min(1.0, 0.5 * (np.trace(E) - 1.0))))
+        angles.append((t, ang))
+    angles = np.array(angles)
+    r_cg = -(r_foot_B - plant.feet.r * plant.a_B)  # CoM about the contact point, B
+    ref, _, torque = _pendulum(plant.body.J, plant.mass, r_cg, f * plant.a_B, u, 0.3)
+    assert abs(torque) > 0.05
+    th_ref = np.interp(angles[:, 0], ref[:, 0], np.abs(ref[:, 1]))
+    late = angles[:, 0] > 0.1
+    np.testing.assert_allclose(angles[late, 1], th_ref[late], rtol=0.10, atol=math.radians(0.2))
+    assert p.last.feet_fn[foot] > 0.0 and np.linalg.norm(p.last.feet_slip_m) < 2e-3  # it pivoted, not slid
+
+
+# -------------------------------------------------------------------- 4. hover
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_hover_thrust_is_the_configs(engine):
+    """The config's hover thrust per rotor (what the daemon allocates) holds the plant still."""
+    scn, plant = quiet(engine, "no-surface")
+    fl = Flyer(scn, plant)
+    p0 = np.array(plant.state.p_W)
+    for _t, p in fl.fly(2.0, lambda t: np.zeros(6)):
+        pass
+    assert np.linalg.norm(p.state.p_W - p0) < 1e-3 and np.linalg.norm(p.state.v_W) < 1e-3
+    assert np.linalg.norm(p.state.w_B) < 1e-3
+
+
+# ------------------------------------------------------------ 5. effectiveness
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_each_rotor_makes_the_daemons_effectiveness_column(engine):
+    scn, _ = quiet(engine, "no-surface")
+    cfg = scn.config
+    model = build(cfg)
+    r = model.rotors
+    A = effectiveness(np.asarray(r.r_B), np.asarray(r.u_B), np.asarray(r.spin), np.asarray(r.c))
+    n = len(cfg.vehicle.rotors)
+    dt = 1.0 / scn.rates.physics_hz
+
+    def wrench(cmd):
+        _, pl = quiet(engine, "no-surface")
+        pl.rotors.thrust = pl.rotors.target_thrust(cmd, True)
+        pl.rotors.tau = pl.rotors.tau_down = 1e-9  # settled: no lag within the step
+        R = quat_to_rot(pl.state.q)
+        pl.step(dt, cmd, True, 1)
+        f_W = pl.mass * (pl.state.v_W / dt - np.array([0.0, 0.0, GRAVITY_M_S2]))
+        return np.concatenate((R.T @ f_W, pl.body.J @ pl.state.w_B / dt))
+
+    base = np.zeros(n)
+    w0 = wrench(base)
+    for i in range(n):
+        cmd = base.copy()
+        cmd[i] = 0.6
+        dT = command_to_thrust(np.array([0.6]), np.array([r.t_max[i]]), model.thrust_curve_k)[0] - max(0.0, r.t_min[i])
+        np.testing.assert_allclose(wrench(cmd) - w0, A[:, i] * dT, rtol=2e-3, atol=2e-3)
