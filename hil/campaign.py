@@ -318,6 +318,8 @@ def run_task(task: dict) -> dict:
         out = work / "out"
         argv = [sys.executable, "-m", "hil.cli", "run", "--scenario", str(scn), "--seed", str(task["seed"])]
         argv += ["--out", str(out), "--json"]
+        if task.get("plant"):
+            argv += ["--plant", task["plant"]]
         env = dict(os.environ, ALIGN_HIL_SPIN_S=str(task.get("spin_s", 0.002)))
         try:
             p = subprocess.run(argv, capture_output=True, text=True, timeout=task["timeout"], env=env)
@@ -409,8 +411,12 @@ def run_campaign(
     scheduler: str | None = None,
     resume: bool = False,
     progress_stream=None,
+    plant: str | None = None,
 ) -> dict:
-    """Run (or finish) a campaign into ``out``; returns the summary figures."""
+    """Run (or finish) a campaign into ``out``; returns the summary figures.
+
+    ``plant``: the physics engine every run flies on (None: each scenario's ``plant.engine``).
+    """
     from dask.distributed import as_completed
 
     if seed is not None:
@@ -423,9 +429,10 @@ def run_campaign(
         raise ConfigError("--out", f"{out} holds a campaign already: --resume to finish it, or another --out")
     if resume and meta_path.exists():
         old = json.loads(meta_path.read_text())
-        if old["digest"] != spec.digest():
-            raise ConfigError("--resume", f"{out} holds another campaign (spec or seed differ)")
-    meta_path.write_text(json.dumps({"digest": spec.digest(), "spec": asdict(spec)}, indent=1, default=str))
+        if old["digest"] != spec.digest() or old.get("plant") != plant:
+            raise ConfigError("--resume", f"{out} holds another campaign (spec, seed or plant differ)")
+    meta = {"digest": spec.digest(), "plant": plant, "spec": asdict(spec)}
+    meta_path.write_text(json.dumps(meta, indent=1, default=str))
     rows = read_rows(rows_path) if resume else {}
     todo = [i for i in range(n) if i not in rows]
     n_workers = workers or os.cpu_count() or 1
@@ -443,6 +450,7 @@ def run_campaign(
                 text = write_scenario(spec, i, params, Path(d)).read_text()
             task = {"index": i, "seed": spec.seed * 100_000 + i, "scenario": text, "timeout": spec.timeout}
             task["spin_s"] = spin_s
+            task["plant"] = plant
             fut = client.submit(run_task, task, key=f"align-run-{spec.digest()}-{i}", retries=1, pure=False)
             futures[fut] = (i, params, task)
         with rows_path.open("a") as f:

@@ -24,6 +24,7 @@ import yaml
 
 from align_agent import conditions as cond
 
+from .cli import plant_argument
 from .run import run
 
 TILTS_DEG = (2.0, 5.0, 8.5)
@@ -70,17 +71,29 @@ def scenario(tilt_deg: float, margin: float, lateral: str) -> dict:
 
 
 def _one(args) -> dict:
-    tilt, margin, lateral, seed, out = args
+    tilt, margin, lateral, seed, out, engine = args
     path = Path(out) / f"{margin:g}-{tilt:g}-{lateral}-{seed}.yaml"
     path.write_text(yaml.safe_dump(scenario(tilt, margin, lateral), sort_keys=False))
-    o = run(str(path), seed, Path(out) / path.stem)
+    o = run(str(path), seed, Path(out) / path.stem, plant=engine)
     keys = ("aligned", "aligned_truth", "pivot_s", "aborted", "abort_reason", "crashed", "gap_at_free_flight_m")
-    return {"tilt_deg": tilt, "margin": margin, "lateral": lateral, "seed": seed, **{k: o.get(k) for k in keys}}
+    return {
+        "tilt_deg": tilt,
+        "margin": margin,
+        "lateral": lateral,
+        "seed": seed,
+        "plant": o.get("plant"),
+        **{k: o.get(k) for k in keys},
+    }
 
 
-def sweep(out: Path, seeds: int = 1, jobs: int = 2) -> list[dict]:
+def sweep(out: Path, seeds: int = 1, jobs: int = 2, plant: str | None = None) -> list[dict]:
+    """Every cell once per seed, on the ``plant`` engine (None: python)."""
     cells = [
-        (t, m, lat, s, str(out)) for t in TILTS_DEG for m in MARGINS for lat in LATERAL for s in range(1, seeds + 1)
+        (t, m, lat, s, str(out), plant)
+        for t in TILTS_DEG
+        for m in MARGINS
+        for lat in LATERAL
+        for s in range(1, seeds + 1)
     ]
     with ProcessPoolExecutor(max_workers=jobs) as ex:
         return list(ex.map(_one, cells))
@@ -151,10 +164,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=1)
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--before", help="a margin_sweep.json of an earlier daemon: print a before/after comparison")
+    plant_argument(p)
     a = p.parse_args(argv)
     out = Path(a.out) if a.out else Path(tempfile.mkdtemp(prefix="margin-sweep-"))
     out.mkdir(parents=True, exist_ok=True)
-    rows = sweep(out, a.seeds, a.jobs)
+    rows = sweep(out, a.seeds, a.jobs, a.plant)
     (out / "margin_sweep.json").write_text(json.dumps(rows, indent=1))
     print(table(rows))
     if a.before:

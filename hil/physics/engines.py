@@ -19,6 +19,8 @@ def make_plant(cfg: Config, scn, rng: np.random.Generator) -> Plant:
         try:  # an optional dependency: align-agent[mujoco]
             from .mujoco_plant import MujocoPlant
         except ImportError as e:
-            raise ConfigError("plant.engine", f"mujoco is not installed ({e}): pip install 'align-agent[mujoco]'") from None
+            raise ConfigError(
+                "plant.engine", f"mujoco is not installed ({e}): pip install 'align-agent[mujoco]'"
+            ) from None
         return MujocoPlant(cfg, scn, rng)
     return Plant(cfg, scn, rng)

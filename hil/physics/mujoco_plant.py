@@ -37,7 +37,7 @@ import numpy as np
 
 from align_agent.config.model import Config
 
-from .body import BodyState, quat_to_rot
+from .body import BodyState, cross3, quat_to_rot
 from .plant import _DOWN, _NO3, _ZERO3, Plant, StepTruth
 
 # Solver settings (measured: tests/hil/test_plants.py, docs/mujoco.md).
@@ -98,9 +98,7 @@ class MujocoPlant(Plant):
         geoms.append(f'<geom name="hull_body" type="box" size="{_fmt(BODY_HALF)}" pos="0 0 0"/>')
         pr = scn.plant.prop_radius
         for i, (r, u) in enumerate(zip(self.rotors.r_B, self.rotors.u_B)):
-            geoms.append(
-                f'<geom name="hull_arm{i}" type="capsule" size="{ARM_RADIUS}" fromto="0 0 0 {_fmt(r)}"/>'
-            )
+            geoms.append(f'<geom name="hull_arm{i}" type="capsule" size="{ARM_RADIUS}" fromto="0 0 0 {_fmt(r)}"/>')
             if pr > 0.0:
                 geoms.append(
                     f'<geom name="hull_disc{i}" type="cylinder" size="{pr:.6g} {DISC_HALF_HEIGHT}" '
@@ -183,7 +181,7 @@ class MujocoPlant(Plant):
                 d.xfrc_applied[self._body, :3] = R @ w_rot[:3] + f_d_W
                 d.xfrc_applied[self._body, 3:] = R @ w_rot[3:] + tau_d_W
                 mujoco.mj_step(m, d)
-            self._contacts(dt)
+        self._contacts(dt * n_steps)
         self.t += dt * n_steps
         self._read_state()
         if self.facets and not any(f.f_n > 0.0 for f in self.feet.feet):
@@ -207,11 +205,15 @@ class MujocoPlant(Plant):
         d = self.data
         q = d.qpos[3:7]
         self.state = BodyState(
-            np.array(d.qpos[:3]), np.array(d.qvel[:3]), tuple(float(x) for x in q / np.linalg.norm(q)), np.array(d.qvel[3:6])
+            np.array(d.qpos[:3]),
+            np.array(d.qvel[:3]),
+            tuple(float(x) for x in q / np.linalg.norm(q)),
+            np.array(d.qvel[3:6]),
         )
 
     def _contacts(self, dt: float) -> None:
-        """Per-foot force (of the surface on the foot, W), sliding and slip; a hull contact."""
+        """Per-foot force (of the surface on the foot, W), sliding and slip over the last ``dt``
+        (one state period: its last sample), and whether a hull part touches."""
         if self.feet is None:
             return
         d, m = self.data, self.model
@@ -240,8 +242,8 @@ class MujocoPlant(Plant):
             if f_n <= 0.0:
                 foot.f_n, foot.force_W, foot.sliding = 0.0, np.zeros(3), False
                 continue
-            r = R @ (self.feet.c_B[j] - self.feet.r * (R.T @ n))  # contact point about the CoM, W
-            v_cp = v + np.cross(w_W, r)
+            r = R @ self.feet.c_B[j] - self.feet.r * n  # contact point about the CoM, W
+            v_cp = v + cross3(w_W, r)
             v_t = v_cp - float(v_cp @ n) * n
             speed = float(np.linalg.norm(v_t))
             foot.f_n, foot.force_W = f_n, f

@@ -249,7 +249,9 @@ class Plant:
 
     def place(self, p_W, q, v_W=(0.0, 0.0, 0.0), w_B=(0.0, 0.0, 0.0)) -> None:
         """Put the true CoM at ``p_W`` with attitude ``q`` (and velocities): tests, set-ups."""
-        self.state = BodyState(np.array(p_W, dtype=float), np.array(v_W, dtype=float), tuple(q), np.array(w_B, dtype=float))
+        self.state = BodyState(
+            np.array(p_W, dtype=float), np.array(v_W, dtype=float), tuple(q), np.array(w_B, dtype=float)
+        )
         if self.feet is not None:
             self.feet.reset()
 

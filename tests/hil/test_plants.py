@@ -68,6 +68,12 @@ class Flyer:
         assert not res.saturated, w
         return thrust_to_command(res.thrust_n, self.hi, self.k)
 
+    def hold(self, seconds, wrench_of_t):
+        """Fly ``seconds`` and return the plant."""
+        for _ in self.fly(seconds, wrench_of_t):
+            pass
+        return self.plant
+
     def fly(self, seconds, wrench_of_t, settle_rotors=True):
         """Step for ``seconds``; yields (t, plant) after each state period."""
         p = self.plant
@@ -119,16 +125,12 @@ def test_tip_over_torque_on_three_feet_is_f_dr_over_2(engine):
     tip = f * d_r / 2.0
     ramp_s = 3.0
     sign = None
-    for t, p in fl.fly(0.5, lambda t: np.concatenate((f * a_B, np.zeros(3)))):
-        pass
-    loads0 = p.last.feet_fn.copy()
+    loads0 = fl.hold(0.5, lambda t: np.concatenate((f * a_B, np.zeros(3)))).last.feet_fn.copy()
     assert (loads0 > 0.2 * f / 3).all(), loads0
     for candidate in (1.0, -1.0):  # which sense of the edge axis unloads foot 1
         _, trial = quiet(engine)
         on_surface(scn, trial, np.eye(3))
-        ft = Flyer(scn, trial)
-        for _t, q in ft.fly(0.5, lambda t, c=candidate: np.concatenate((f * a_B, c * 0.3 * tip * axis))):
-            pass
+        q = Flyer(scn, trial).hold(0.5, lambda t, c=candidate: np.concatenate((f * a_B, c * 0.3 * tip * axis)))
         if q.last.feet_fn[0] < loads0[0]:
             sign = candidate
             break
@@ -249,8 +251,7 @@ def test_hover_thrust_is_the_configs(engine):
     scn, plant = quiet(engine, "no-surface")
     fl = Flyer(scn, plant)
     p0 = np.array(plant.state.p_W)
-    for _t, p in fl.fly(2.0, lambda t: np.zeros(6)):
-        pass
+    p = fl.hold(2.0, lambda t: np.zeros(6))
     assert np.linalg.norm(p.state.p_W - p0) < 1e-3 and np.linalg.norm(p.state.v_W) < 1e-3
     assert np.linalg.norm(p.state.w_B) < 1e-3
 
