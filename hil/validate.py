@@ -34,6 +34,8 @@ PAPER = {
     "wall": ("wall [0, 4]", 0.8, "(not in the paper) front-mounted EE"),
     "incline-45": ("[0, 4]", 0.8, "(not in the paper) EE 45 deg between forward and up"),
     "paper-unsafe-c2": ("2 deg", 0.2, "(not in the paper) Condition 2 short by 17 %"),
+    "paper-unsafe-c2-strong": ("2 deg", 0.2, "(not in the paper) Condition 2 broken harder: it tips"),
+    "wall-saturation": ("wall 4", 0.7, "(not in the paper) 20 N, envelope off: saturation abort"),
 }
 
 
@@ -58,6 +60,9 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="runs at once (each is two processes: harness, daemon)")
     plant_argument(ap)
     ap.add_argument(
+        "--both", action="store_true", help="fly the grid on both plants and write plants.md, the side-by-side table"
+    )
+    ap.add_argument(
         "--modes",
         action="store_true",
         help="fly the paper scenarios against both fakes (px4-1.13 actuator_controls, px4-1.15 attitude_thrust) "
@@ -70,51 +75,111 @@ def main(argv=None) -> int:
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix="align-validate-"))
-    results: dict[str, list[dict]] = {}
-    engine = args.plant or "python"
+    engines = ("python", "mujoco") if args.both else (args.plant or "python",)
     cells = [
-        (name, seed, work / f"{name}-{seed}", None, "udp", engine)
+        (name, seed, work / f"{engine}-{name}-{seed}", None, "udp", engine)
+        for engine in engines
         for name in args.scenarios
         for seed in range(1, args.seeds + 1)
     ]
+    by_plant: dict[str, dict[str, list[dict]]] = {e: {} for e in engines}
     with ProcessPoolExecutor(max_workers=args.jobs) as ex:
-        done = ex.map(_run_one, cells)
-        for (name, _, _), o in zip(cells, done):
-            results.setdefault(name, []).append(o)
-            print(
-                json.dumps(
-                    {
-                        k: o[k]
-                        for k in (
-                            "scenario",
-                            "seed",
-                            "aligned",
-                            "aligned_truth",
-                            "pivot_s",
-                            "slipped",
-                            "slip_detected",
-                            "aborted",
-                            "abort_reason",
-                            "crashed",
-                            "mu_max",
-                            "delta",
-                            "dcc_final_m",
-                            "realtime_factor",
-                        )
-                    }
-                ),
-                flush=True,
+        for cell, o in zip(cells, ex.map(_run_one, cells)):
+            by_plant[cell[5]].setdefault(cell[0], []).append(o)
+            print(json.dumps({"plant": cell[5], **{k: o.get(k) for k in SUMMARY_KEYS}}), flush=True)
+    for engine, results in by_plant.items():
+        stem = "validation" if engine == "python" else f"validation-{engine}"
+        if engine == "python":
+            _figures(results, figs)
+        _write(results, out / f"{stem}.md", args.seeds, engine)
+        (out / f"{stem}.json").write_text(
+            json.dumps(
+                {k: [{kk: vv for kk, vv in o.items() if kk != "_dir"} for o in v] for k, v in results.items()},
+                indent=1,
             )
-    stem = "validation" if engine == "python" else f"validation-{engine}"
-    if engine == "python":
-        _figures(results, figs)
-    _write(results, out / f"{stem}.md", args.seeds, engine)
-    (out / f"{stem}.json").write_text(
-        json.dumps(
-            {k: [{kk: vv for kk, vv in o.items() if kk != "_dir"} for o in v] for k, v in results.items()}, indent=1
         )
-    )
+    if args.both:
+        (out / "plants.md").write_text(side_by_side(by_plant["python"], by_plant["mujoco"], args.seeds))
     return 0
+
+
+SUMMARY_KEYS = (
+    "scenario",
+    "seed",
+    "aligned",
+    "aligned_truth",
+    "pivot_s",
+    "slipped",
+    "slip_detected",
+    "aborted",
+    "abort_reason",
+    "crashed",
+    "mu_max",
+    "delta",
+    "dcc_final_m",
+    "realtime_factor",
+)
+
+
+def outcome_class(o: dict) -> str:
+    """One class per run from ground truth: crashed, slipped, aligned, or how it ended."""
+    if o.get("crashed"):
+        return "crashed"
+    if o.get("slipped"):
+        return "slipped"
+    end = o.get("abort_reason") or "released"
+    return ("aligned, " if o.get("aligned_truth") else "not aligned, ") + end
+
+
+def _exit_ok(o: dict) -> bool:
+    """Every FREE_FLIGHT after an exit with no foot touching and 80 % of the backoff."""
+    return all(e["feet_touching"] == 0 and e["gap_m"] >= 0.8 * o["backoff_m"] for e in o.get("exits") or [])
+
+
+def side_by_side(py: dict, mj: dict, seeds: int) -> str:
+    """``plants.md``: the grid on both plants, and every run whose outcome class differs."""
+    lines = [
+        "# The grid on both plants",
+        "",
+        f"Generated by `python -m hil.validate --both` ({seeds} seeds per scenario, the same draws on both plants:"
+        " surface tilt, rotor spread, disturbance and sensor noise come from the seed, the rigid body and the"
+        " contacts from the plant). Classes from ground truth.",
+        "",
+        "| scenario | aligned (truth) python / mujoco | aborted python / mujoco | crashed python / mujoco"
+        " | exits clear python / mujoco | pivot s (mean) python / mujoco | delta (mean) python / mujoco |",
+        "|---|---|---|---|---|---|---|",
+    ]
+
+    def mean(xs):
+        xs = [x for x in xs if x is not None]
+        return statistics.fmean(xs) if xs else None
+
+    for name in py:
+        a, b = py[name], mj.get(name, [])
+        cols = []
+        for f in (
+            lambda rs: f"{sum(bool(o['aligned_truth']) for o in rs)}/{len(rs)}",
+            lambda rs: f"{sum(bool(o['aborted']) for o in rs)}/{len(rs)}",
+            lambda rs: f"{sum(bool(o['crashed']) for o in rs)}/{len(rs)}",
+            lambda rs: f"{sum(_exit_ok(o) for o in rs)}/{len(rs)}",
+            lambda rs: _fmt(mean([o.get("pivot_s") for o in rs])),
+            lambda rs: _fmt(mean([o.get("delta") for o in rs])),
+        ):
+            cols.append(f"{f(a)} / {f(b)}")
+        lines.append(f"| {name} | " + " | ".join(cols) + " |")
+    lines += ["", "Runs whose outcome class differs between the plants:", ""]
+    diffs = 0
+    for name in py:
+        for oa, ob in zip(py[name], mj.get(name, [])):
+            ca, cb = outcome_class(oa), outcome_class(ob)
+            if ca != cb:
+                diffs += 1
+                lines.append(f"- {name} seed {oa['seed']}: python {ca}, mujoco {cb}")
+    if not diffs:
+        lines.append("- none")
+    total = sum(len(v) for v in py.values())
+    lines += ["", f"{diffs} of {total} runs differ in class."]
+    return "\n".join(lines) + "\n"
 
 
 def _run_one(cell) -> dict:

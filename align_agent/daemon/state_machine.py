@@ -736,10 +736,12 @@ class Machine:
             self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
             self.f_ref = 0.0
         elif st == S.HANDOVER:
+            # Full pose control until a PUSH: with z_E released at zero force nothing holds
+            # the vehicle along a, and a model error walks it onto the surface or away.
+            # z_E is handed over to force control in APPROACH, while the force ramps from 0.
             self.s_ang = 0.0
             self.f_ref = 0.0
-            if not self.tare_pending:
-                self.s_lin = _ramp(self.s_lin, 1.0, lin_rate, dt)
+            self.s_lin = _ramp(self.s_lin, 0.0, lin_rate, dt)
         elif st == S.APPROACH:
             self.s_lin = _ramp(self.s_lin, 1.0, lin_rate, dt)
             self.f_ref = _ramp(self.f_ref, self.f_target, self.ramp, dt)

@@ -3,6 +3,9 @@ description: "Ceiling plate inclined 20 deg about the body y axis, orientation k
 config: paper-hex
 config_overrides:
   contact: {surface_normal: [0.34202014, 0.0, 0.93969262]}
+  # Facing the 20-deg plate the hex hovers with 10 % of its lowest rotor's range left, and the
+  # 20 N push leaves 6 %: at the default limits.control_margin (0.2) every push is DENIED.
+  limits: {control_margin: 0.05}
 duration: 60.0
 surface:
   gap: 0.30

@@ -1,7 +1,7 @@
 name: wall-envelope
-description: "wall: a 20 N push is inside limits.max_force (21 N) and both conditions, but leaves the rotors no headroom (limits.control_margin), so it is DENIED; the default push that follows is flown and released."
+description: "wall: a 20 N push is inside limits.max_force (21 N) and both conditions, but leaves the rotors no headroom (limits.control_margin), so it is DENIED; the vehicle waits 10 s in HANDOVER at zero force (it must not drift onto the wall), then the default push is flown and released."
 config: wall-hex
-duration: 30.0
+duration: 40.0
 surface:
   gap: 0.25
   tilt_deg: [0.0, 4.0]
@@ -23,7 +23,7 @@ mission:
   - {at: 1.0, do: offboard}
   - {at: 3.0, do: enable}
   - {at: 5.0, do: push, force: 20.0}
-  - {do: hold, duration: 1.0}
+  - {do: hold, duration: 10.0}
   - {do: push}
   - {do: wait_state, state: CONTACT, timeout: 10.0}
   - {do: hold, duration: 2.0}

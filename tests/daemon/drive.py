@@ -3,7 +3,6 @@
 import dataclasses
 
 import numpy as np
-import pytest
 
 from align_agent.control.core import Indicators
 from align_agent.control.state import VehicleState
@@ -75,7 +74,7 @@ class Drive:
         out = self.step(Request("enable"))
         assert out.ack == (ACCEPTED, "") and self.state == S.HANDOVER and out.tare and out.bias == "start"
         out = self.run(self.cfg.sequence.tare_time + self.cfg.sequence.handover_time + 0.05)
-        assert self.m.s_lin == pytest.approx(1.0)
+        assert self.m.s_lin == 0.0  # z_E held by position control until a PUSH
 
     def to_approach(self, force=0.0):
         self.to_handover()

@@ -55,18 +55,26 @@ def test_push_before_enable_is_temporarily_rejected(cfg):
     assert d.step(Request("push", force=20)).ack[0] == TEMPORARILY_REJECTED
 
 
-def test_handover_is_bumpless_at_zero_force(cfg):
+def test_handover_holds_the_pose_and_the_approach_hands_z_e_over_bumplessly(cfg):
+    """HANDOVER tares at zero force with full pose control (nothing would hold the vehicle
+    along a with z_E released); APPROACH fades z_E motion control out over handover_time
+    while the force ramps from zero."""
     d = Drive(cfg)
     d.to_free_flight()
     d.step(Request("enable"))
-    s_lins = []
     for _ in range(int((cfg.sequence.tare_time + cfg.sequence.handover_time) / DT) + 10):
         out = d.step()
-        assert out.cmd.f_ref == 0.0 and out.cmd.s_ang == 0.0  # attitude held, no force
-        s_lins.append(out.cmd.s_lin)
-    assert s_lins[0] == 0.0 and s_lins[-1] == 1.0
-    assert max(np.diff(s_lins)) <= DT / cfg.sequence.handover_time + 1e-12  # a ramp, not a step
+        assert out.cmd.f_ref == 0.0 and out.cmd.s_ang == 0.0 and out.cmd.s_lin == 0.0
     assert any(o.bias == "freeze" for o in d.outs)
+    d.step(Request("push"))
+    s_lins, forces = [], []
+    for _ in range(int(cfg.sequence.handover_time / DT) + 10):
+        out = d.step()
+        s_lins.append(out.cmd.s_lin)
+        forces.append(out.cmd.f_ref)
+    assert s_lins[0] > 0.0 and s_lins[-1] == 1.0
+    assert max(np.diff(s_lins)) <= DT / cfg.sequence.handover_time + 1e-12  # a ramp, not a step
+    assert forces[0] <= cfg.force.ramp * 2 * DT + 1e-9  # the push starts from zero
 
 
 def test_enable_is_idempotent_and_disable_returns(cfg):
@@ -183,7 +191,7 @@ def test_saturation_abort_drops_the_push_and_restarts_the_reference_where_the_ve
 def test_approach_keeps_attitude_and_limits_speed(cfg):
     d = Drive(cfg)
     d.to_approach()
-    out = d.run(0.2)
+    out = d.run(cfg.sequence.handover_time + 0.01)
     assert out.cmd.s_ang == 0.0 and out.cmd.s_lin == 1.0
     assert out.cmd.approach_speed == cfg.approach.speed
     assert 0.0 < out.cmd.f_ref <= cfg.force.target

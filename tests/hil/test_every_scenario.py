@@ -1,20 +1,29 @@
-"""Every scenario the harness ships, flown once in lockstep and judged by ground truth:
-no run crashes, and every time the daemon reports FREE_FLIGHT after a release or an
-abort no foot touches and the tip circle is at least 80 % of ``sequence.backoff``
-from the surface."""
+"""Every scenario the harness ships, flown once in lockstep on each plant (the harness's
+own and MuJoCo) and judged by ground truth: no run crashes, and every time the daemon
+reports FREE_FLIGHT after a release or an abort no foot touches and the tip circle is at
+least 80 % of ``sequence.backoff`` from the surface.
+
+The runs are flown two at a time, up front, the first time the module needs one."""
 
 import json
+from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
 from align_agent.daemon.state_machine import BACKOFF_FRACTION
 from hil.run import run
-from hil.scenario import builtin_names
+from hil.scenario import ENGINES, builtin_names
 
 pytestmark = pytest.mark.sitl
 
 # Scenarios that push: each must leave its push through an exit the harness sees.
 NO_SURFACE = {"no-surface"}
+CELLS = [(name, plant) for plant in ENGINES for name in builtin_names()]
+
+
+def _fly(cell_root):
+    (name, plant), root = cell_root
+    return run(name, 1, root / f"{plant}-{name}", plant=plant)
 
 
 @pytest.fixture(scope="module")
@@ -23,16 +32,17 @@ def outcomes(tmp_path_factory):
     return {}, root
 
 
-def _outcome(outcomes, name):
+def _outcome(outcomes, name, plant="python"):
     cache, root = outcomes
-    if name not in cache:
-        cache[name] = run(name, 1, root / name)
-    return cache[name]
+    if not cache:
+        with ProcessPoolExecutor(max_workers=2) as ex:
+            cache.update(zip(CELLS, ex.map(_fly, [(c, root) for c in CELLS])))
+    return cache[(name, plant)]
 
 
-@pytest.mark.parametrize("name", builtin_names())
-def test_no_scenario_crashes_and_every_exit_ends_clear(outcomes, name):
-    o = _outcome(outcomes, name)
+@pytest.mark.parametrize(("name", "plant"), CELLS)
+def test_no_scenario_crashes_and_every_exit_ends_clear(outcomes, name, plant):
+    o = _outcome(outcomes, name, plant)
     assert not o["crashed"], o["crash_reason"]
     assert o["control_cycles"], "the daemon never controlled"
     if name in NO_SURFACE:
@@ -69,7 +79,7 @@ def test_inspection_ceiling_measures_each_point_or_says_why(outcomes):
     """The faceted ceiling, a measurement window per point, the command trigger's fake
     instrument (it fails point 3), scored against ground truth."""
     o = _outcome(outcomes, "inspection-ceiling")
-    out = outcomes[1] / "inspection-ceiling"
+    out = outcomes[1] / "python-inspection-ceiling"
     pts = o["points"]
     assert [p["index"] for p in pts] == [1, 2, 3, 4]
     assert [p["facet"] for p in pts] == [0, 1, 2, 3]  # a different plane under each point
@@ -93,19 +103,35 @@ def test_inspection_ceiling_measures_each_point_or_says_why(outcomes):
     assert [p["measurement"]["measured"] for p in pushes] == [p["measured"] for p in pts]
 
 
-def test_a_wall_push_without_rotor_headroom_is_refused(outcomes):
+@pytest.mark.parametrize("plant", ENGINES)
+def test_a_wall_push_without_rotor_headroom_is_refused_and_handover_holds(outcomes, plant):
     """20 N against the wall is inside limits.max_force and both conditions, but leaves the
     busiest rotor about 3 % of its range: DENIED by the daemon process, with the largest
-    force it would take; the default push that follows is flown."""
-    o = _outcome(outcomes, "wall-envelope")
+    force it would take. The vehicle then waits 10 s in HANDOVER at zero force: by ground
+    truth no foot touches and the tip drifts less than 20 mm towards the wall (a model error
+    along the released axis once crept it into the wall). The default push follows."""
+    import numpy as np
+
+    from hil.sim import DAEMON_STATES
+    from hil.truth import IDX
+
+    o = _outcome(outcomes, "wall-envelope", plant)
     assert len(o["denials"]) == 1, o["denials"]
     why = o["denials"][0]
     assert why.startswith("PUSH denied: 20.0 N leaves rotor") and "limits.control_margin 12 %: at most" in why
     approaches = [s for s in o["state_changes"] if s.startswith("HANDOVER -> APPROACH")]
     assert approaches and all(s.endswith("push 13.0 N") for s in approaches)
+    d = np.load(outcomes[1] / f"{plant}-wall-envelope" / "truth.npz")["data"]
+    hand = d[:, IDX["dstate"]] == DAEMON_STATES["HANDOVER"]
+    assert hand.sum() * 0.002 > 10.0
+    feet = d[hand][:, [IDX["fn1"], IDX["fn2"], IDX["fn3"]]]
+    assert (feet == 0.0).all()
+    gap = d[hand, IDX["gap"]]
+    assert gap[0] - gap.min() < 0.02, f"crept {1000 * (gap[0] - gap.min()):.1f} mm towards the wall"
 
 
-def test_a_saturation_abort_ends_clear_with_a_bounded_command(outcomes):
+@pytest.mark.parametrize("plant", ENGINES)
+def test_a_saturation_abort_ends_clear_with_a_bounded_command(outcomes, plant):
     """The push envelope switched off and 20 N asked: the rotors saturate at the wall, the
     push aborts for saturation and ends clear without capsize; over the whole flight the
     commanded wrench stays within the rotors' reach on top of hover (force components
@@ -119,13 +145,13 @@ def test_a_saturation_abort_ends_clear_with_a_bounded_command(outcomes):
     from align_agent.vehicle import build
     from hil.scenario import load_scenario
 
-    o = _outcome(outcomes, "wall-saturation")
+    o = _outcome(outcomes, "wall-saturation", plant)
     assert o["abort_reason"] == "saturation", o["state_changes"]
     assert not o["crashed"] and o["final_state"] == "FREE_FLIGHT"
     cfg = load_scenario("wall-saturation").config
     model = build(cfg)
     below, above = wrench_reach(model)
-    tlog = sorted((outcomes[1] / "wall-saturation" / "daemon").glob("*.tlog"))[-1]
+    tlog = sorted((outcomes[1] / f"{plant}-wall-saturation" / "daemon").glob("*.tlog"))[-1]
     rows = read_align_rows(tlog, ALIGN_LAYOUT)
     forces = np.column_stack([rows[k] for k in ("wa_fx", "wa_fy", "wa_fz")])
     torques = np.column_stack([rows[k] for k in ("wa_tx", "wa_ty", "wa_tz")])
