@@ -131,6 +131,7 @@ class CampaignSpec:
     parameters: tuple[tuple[str, Distribution], ...]
     mission: tuple | None  # raw mission steps overriding the base scenario's
     source: str
+    interlocks: bool = False  # True: the daemon keeps its PUSH interlocks (allow_unsafe false)
 
     def digest(self) -> str:
         """What makes two campaigns the same runs (not runs/seed of the command line)."""
@@ -211,11 +212,13 @@ def load_spec(name_or_path: str) -> CampaignSpec:
         parameters=tuple(params),
         mission=tuple(mission) if mission is not None else None,
         source=str(p),
+        interlocks=top.boolean("interlocks", False),
     )
     for k in raw:
         if k not in {"name", "description", "base", "runs", "seed", "timeout", "duration", "gm_sigma_deg"} | {
             "parameters",
             "mission",
+            "interlocks",
         }:
             raise ConfigError(k, "unknown campaign key")
     # Build the first run's scenario now: a bad combination fails before any worker starts.
@@ -243,7 +246,8 @@ def _base_raw(spec: CampaignSpec) -> dict:
 def write_scenario(spec: CampaignSpec, index: int, params: dict, out_dir: Path) -> Path:
     """The scenario file of run ``index``: the base with its drawn parameters applied."""
     raw = _base_raw(spec)
-    patch: dict = {"config_overrides": {"interlocks": {"allow_unsafe": True}}}  # the conditions are under test
+    # The conditions are under test: the daemon's interlocks are off unless the spec keeps them.
+    patch: dict = {"config_overrides": {"interlocks": {"allow_unsafe": not spec.interlocks}}}
     for name, value in params.items():
         PARAMETERS[name][2](patch, value)
     raw = deep_merge(raw, patch)
