@@ -58,7 +58,7 @@ class Flyer:
         self.alloc = make_allocator(self.model)
         self.hi = np.asarray(self.model.rotors.t_max)
         self.k = self.model.thrust_curve_k
-        self.mass = plant.mass
+        self.mass = self.model.mass  # the config's: a plant whose mass is off must show it
 
     def command(self, w_B):
         R = quat_to_rot(self.plant.state.q)
@@ -234,7 +234,8 @@ def test_free_pivot_about_one_foot_matches_the_rigid_pendulum(engine):
         angles.append((t, ang))
     angles = np.array(angles)
     r_cg = -(r_foot_B - plant.feet.r * plant.a_B)  # CoM about the contact point, B
-    ref, _, torque = _pendulum(plant.body.J, plant.mass, r_cg, f * plant.a_B, u, 0.3)
+    model = build(scn.config)  # the config's mass and inertia, not the plant's own
+    ref, _, torque = _pendulum(np.asarray(model.J), model.mass, r_cg, f * plant.a_B, u, 0.3)
     assert abs(torque) > 0.05
     th_ref = np.interp(angles[:, 0], ref[:, 0], np.abs(ref[:, 1]))
     late = angles[:, 0] > 0.1
@@ -275,8 +276,8 @@ def test_each_rotor_makes_the_daemons_effectiveness_column(engine):
         pl.rotors.tau = pl.rotors.tau_down = 1e-9  # settled: no lag within the step
         R = quat_to_rot(pl.state.q)
         pl.step(dt, cmd, True, 1)
-        f_W = pl.mass * (pl.state.v_W / dt - np.array([0.0, 0.0, GRAVITY_M_S2]))
-        return np.concatenate((R.T @ f_W, pl.body.J @ pl.state.w_B / dt))
+        f_W = model.mass * (pl.state.v_W / dt - np.array([0.0, 0.0, GRAVITY_M_S2]))
+        return np.concatenate((R.T @ f_W, np.asarray(model.J) @ pl.state.w_B / dt))
 
     base = np.zeros(n)
     w0 = wrench(base)
