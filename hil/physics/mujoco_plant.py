@@ -38,7 +38,7 @@ import numpy as np
 from align_agent.config.model import Config
 
 from .body import BodyState, cross3, quat_to_rot
-from .plant import _DOWN, _NO3, _ZERO3, Plant, StepTruth
+from .plant import _ZERO3, Plant, StepTruth
 
 # Solver settings (measured: tests/hil/test_plants.py, docs/mujoco.md).
 SOLVER = {"timestep_substeps": 2, "impratio": 10.0, "noslip_iterations": 20, "iterations": 50}
@@ -164,14 +164,7 @@ class MujocoPlant(Plant):
     def step(self, dt: float, command: np.ndarray, armed: bool, n_steps: int = 1) -> StepTruth:
         target = self.rotors.target_thrust(command, armed)
         d, m = self.data, self.model
-        R = quat_to_rot(self.state.q)
-        n_W = self.surface.n_W if self.surface else _DOWN
-        tau_d_W = self.disturbance.sample(self.t, dt * n_steps, R @ self.a_B, n_W)
-        if self.tau_const_B.any():
-            tau_d_W = tau_d_W + R @ self.tau_const_B
-        f_d_W = self.force_disturbance.sample(self.t, dt * n_steps)
-        if self.ceiling_k > 0.0:
-            self.rotors.gain = self._ceiling_gain(R)
+        tau_d_W, f_d_W = self._loads(dt * n_steps, quat_to_rot(self.state.q))
         sub = max(1, int(round(dt / m.opt.timestep)))
         for _ in range(n_steps):
             self.rotors.step(target, dt)
@@ -190,16 +183,7 @@ class MujocoPlant(Plant):
         self._check_crash(quat_to_rot(self.state.q))
         feet = self.feet.feet if self.feet is not None else None
         f_c = sum((f.force_W for f in feet), np.zeros(3)) if feet else _ZERO3
-        self.last = StepTruth(
-            t=self.t,
-            contact_force_W=f_c,
-            feet_fn=np.array([f.f_n for f in feet]) if feet else _ZERO3,
-            feet_sliding=np.array([f.sliding for f in feet]) if feet else _NO3,
-            feet_slip_m=np.array([f.slip_m for f in feet]) if feet else _ZERO3,
-            tau_d_W=tau_d_W,
-            crashed=self.crashed,
-        )
-        return self.last
+        return self._truth(f_c, tau_d_W)
 
     def _read_state(self) -> None:
         d = self.data

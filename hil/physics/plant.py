@@ -272,12 +272,7 @@ class Plant:
         s = self.state
         R = quat_to_rot(s.q)
         n_W = self.surface.n_W if self.surface else _DOWN
-        tau_d_W = self.disturbance.sample(self.t, dt * n_steps, R @ self.a_B, n_W)
-        if self.tau_const_B.any():
-            tau_d_W = tau_d_W + R @ self.tau_const_B
-        f_d_W = self.force_disturbance.sample(self.t, dt * n_steps)
-        if self.ceiling_k > 0.0:
-            self.rotors.gain = self._ceiling_gain(R)
+        tau_d_W, f_d_W = self._loads(dt * n_steps, R)
         near = self.surface is not None and float(((self.feet.c_B @ R.T + s.p_W - self.surface.P_W) @ n_W).min()) < 0.02
         k = self.substeps if near else 1
         h = dt / k
@@ -299,6 +294,22 @@ class Plant:
             if self.facets:  # no foot can touch: the plane under the tip may change
                 self._select_facet(s.p_W + quat_to_rot(s.q) @ self.cc_B)
         self._check_crash(quat_to_rot(s.q))
+        return self._truth(f_c, tau_d_W)
+
+    def _loads(self, period: float, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The disturbance torque and force (W) for the next ``period`` s, and the rotors'
+        ceiling-effect gain at attitude ``R``: what acts on the body besides rotors and contacts."""
+        n_W = self.surface.n_W if self.surface else _DOWN
+        tau_d_W = self.disturbance.sample(self.t, period, R @ self.a_B, n_W)
+        if self.tau_const_B.any():
+            tau_d_W = tau_d_W + R @ self.tau_const_B
+        f_d_W = self.force_disturbance.sample(self.t, period)
+        if self.ceiling_k > 0.0:
+            self.rotors.gain = self._ceiling_gain(R)
+        return tau_d_W, f_d_W
+
+    def _truth(self, f_c: np.ndarray, tau_d_W: np.ndarray) -> StepTruth:
+        """The ground truth of the step just taken (``self.last``)."""
         feet = self.feet.feet if self.feet is not None else None
         self.last = StepTruth(
             t=self.t,
