@@ -5,6 +5,7 @@ least 80 % of ``sequence.backoff`` from the surface.
 
 The runs are flown two at a time, up front, the first time the module needs one."""
 
+import importlib.util
 import json
 from concurrent.futures import ProcessPoolExecutor
 
@@ -18,7 +19,17 @@ pytestmark = pytest.mark.sitl
 
 # Scenarios that push: each must leave its push through an exit the harness sees.
 NO_SURFACE = {"no-surface"}
-CELLS = [(name, plant) for plant in ENGINES for name in builtin_names()]
+HAVE_MUJOCO = importlib.util.find_spec("mujoco") is not None
+PLANTS = [p for p in ENGINES if p != "mujoco" or HAVE_MUJOCO]
+CELLS = [(name, plant) for plant in PLANTS for name in builtin_names()]
+NO_MUJOCO = "the MuJoCo plant needs align-agent[mujoco] (pip install mujoco; the [test] extra brings it)"
+
+
+def _plants():
+    """Both plants as parameters; the MuJoCo one skipped, with the reason, where it is not installed."""
+    return [
+        pytest.param(p, marks=pytest.mark.skipif(p == "mujoco" and not HAVE_MUJOCO, reason=NO_MUJOCO)) for p in ENGINES
+    ]
 
 
 def _fly(cell_root):
@@ -40,7 +51,8 @@ def _outcome(outcomes, name, plant="python"):
     return cache[(name, plant)]
 
 
-@pytest.mark.parametrize(("name", "plant"), CELLS)
+@pytest.mark.parametrize("plant", _plants())
+@pytest.mark.parametrize("name", builtin_names())
 def test_no_scenario_crashes_and_every_exit_ends_clear(outcomes, name, plant):
     o = _outcome(outcomes, name, plant)
     assert not o["crashed"], o["crash_reason"]
@@ -103,7 +115,7 @@ def test_inspection_ceiling_measures_each_point_or_says_why(outcomes):
     assert [p["measurement"]["measured"] for p in pushes] == [p["measured"] for p in pts]
 
 
-@pytest.mark.parametrize("plant", ENGINES)
+@pytest.mark.parametrize("plant", _plants())
 def test_a_wall_push_without_rotor_headroom_is_refused_and_handover_holds(outcomes, plant):
     """20 N against the wall is inside limits.max_force and both conditions, but leaves the
     busiest rotor about 3 % of its range: DENIED by the daemon process, with the largest
@@ -130,7 +142,7 @@ def test_a_wall_push_without_rotor_headroom_is_refused_and_handover_holds(outcom
     assert gap[0] - gap.min() < 0.02, f"crept {1000 * (gap[0] - gap.min()):.1f} mm towards the wall"
 
 
-@pytest.mark.parametrize("plant", ENGINES)
+@pytest.mark.parametrize("plant", _plants())
 def test_a_saturation_abort_ends_clear_with_a_bounded_command(outcomes, plant):
     """The push envelope switched off and 20 N asked: the rotors saturate at the wall, the
     push aborts for saturation and ends clear without capsize; over the whole flight the
