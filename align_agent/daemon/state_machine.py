@@ -18,14 +18,15 @@ phases, so that FREE_FLIGHT always starts clear of the surface:
 2. ``retreat``: attitude held as it is while a foot touches (restoring the
    pre-push attitude with the feet still on a tilted surface drags the tip
    sideways), position control along the EE axis restored over
-   ``sequence.restore_time`` towards the point ``sequence.backoff`` back
-   along -a from where the exit started.
+   ``sequence.restore_time`` towards the pose that, at the free-flight
+   attitude, puts the EE tip ``sequence.backoff`` back along -a from where
+   the tip was when the exit started.
 3. ``restore``: once no foot has touched for ``sequence.contact_lost_time``,
    the attitude turns back to the free-flight one (over
    ``sequence.restore_time`` when releasing, ``sequence.release_axes_time``
    when aborting) while the retreat goes on; FREE_FLIGHT, holding the
-   backed-off pose, follows once the vehicle has also retreated at least
-   ``BACKOFF_FRACTION`` of the backoff.
+   backed-off pose, follows once the tip has also retreated at least
+   ``RETREAT_FRACTION`` of the backoff along -a.
 
 An exit tilted more than ``EXIT_ATTITUDE_FIRST_DEG`` beyond the free-flight
 attitude restores the attitude as soon as no foot touches, without waiting for
@@ -91,8 +92,8 @@ EXITS = (S.RELEASING, S.ABORTING)
 FREE = (S.BOOT, S.IDLE, S.FREE_FLIGHT, S.FAULT)
 
 BACKOFF_FRACTION = 0.8  # of sequence.backoff: the tip's distance from the surface an exit must leave
-# The machine measures the retreat along -a (the normal may be unknown), so it asks for more:
-# with the EE axis up to 27 deg off the normal, 0.9 along -a is still 0.8 along the normal.
+# The machine measures the retreat along the approach's EE axis (the normal may be unknown),
+# so it asks for more: with that axis up to 27 deg off the normal, 0.9 is still 0.8 along it.
 RETREAT_FRACTION = 0.9
 # An exit tilted this much beyond the free-flight attitude puts attitude before position: the
 # lateral reference follows the vehicle while the retreat along -a goes on, and the attitude
@@ -219,6 +220,7 @@ class Machine:
         self.rate_limit = math.radians(cfg.limits.max_release_rate_deg_s)
         self.envelope = PushEnvelope(build(cfg), cfg.limits.control_margin)
         self.twist_limit = math.radians(cfg.limits.max_twist_deg)
+        self.r_cc_B = np.array(self.envelope.model.ee.r_cc_B)  # the EE tip-circle centre, B
         self.state = S.BOOT
         self.t_enter = 0.0
         self.t_prev: float | None = None
@@ -246,6 +248,8 @@ class Machine:
         self.exit_phase = ExitPhase.NONE
         self.exit_t0 = 0.0
         self.exit_p0: np.ndarray | None = None  # position at the start of the exit
+        self.exit_tip0: np.ndarray | None = None  # EE tip (tip-circle centre) in W at the start of the exit
+        self.exit_R_end: np.ndarray | None = None  # the attitude the exit ends with
         self.exit_a_W: np.ndarray | None = None  # EE axis in W at the start of the exit
         self.R_hold: np.ndarray | None = None  # attitude held during the retreat
         self.restore_s = 0.0
@@ -277,14 +281,20 @@ class Machine:
         return MotionReference(p_W=ref.p_W, R_W_B=axis_angle_to_rot(axis / s, math.atan2(s, c)) @ ref.R_W_B)
 
     def _backoff_point(self) -> np.ndarray:
-        """Where an exit retreats to: ``sequence.backoff`` back along -a from where it began."""
-        return self.exit_p0 - self.cfg.sequence.backoff * self.exit_a_W
+        """Where an exit retreats to: the position that puts the EE tip ``sequence.backoff``
+        back along the approach's EE axis from where it was when the exit began, at the
+        attitude the exit ends with.  The tip, not the CoM, and that axis, not the tilted
+        one: turning a vehicle tilted 18 deg back level swings its tip (0.3 m from the CoM)
+        1.5 cm towards the surface."""
+        tip = self.exit_tip0 - self.cfg.sequence.backoff * self.exit_a_W
+        return tip - self.exit_R_end @ self.r_cc_B
 
     def retreated(self, st: VehicleState) -> float:
-        """m moved along -a since the exit started (0 outside an exit)."""
+        """m the EE tip is back along the approach's EE axis from where it was when the exit
+        started, with the vehicle at the attitude the exit ends with (0 outside an exit)."""
         if self.exit_p0 is None:
             return 0.0
-        return -float(self.exit_a_W @ (st.p_W - self.exit_p0))
+        return -float(self.exit_a_W @ (st.p_W + self.exit_R_end @ self.r_cc_B - self.exit_tip0))
 
     def _start_exit(self, out: Output, inp: Inputs, new: S, reason: str, text: str, severity: int) -> None:
         """Enter RELEASING or ABORTING.  An abort during a release keeps the release's start."""
@@ -293,7 +303,11 @@ class Machine:
             st = inp.state
             self.exit_t0 = inp.t
             self.exit_p0 = np.array(st.p_W)
-            self.exit_a_W = st.R_W_B @ self.a_B
+            # Back off along the EE axis the approach kept (the best proxy for the surface
+            # normal the machine has), not along a pivot's tilt of it.
+            self.exit_a_W = (self.R_free if self.R_free is not None else st.R_W_B) @ self.a_B
+            self.exit_tip0 = st.p_W + st.R_W_B @ self.r_cc_B
+            self.exit_R_end = self.R_free if self.R_free is not None else _level(st.R_W_B)
         self.exit_phase = ExitPhase.UNLOAD
         self.R_hold = np.array(inp.state.R_W_B)
         self.restore_s = 0.0
@@ -321,7 +335,7 @@ class Machine:
             self.push = None
 
     def _end_interaction(self) -> None:
-        self.exit_p0 = self.exit_a_W = self.R_hold = None
+        self.exit_p0 = self.exit_a_W = self.R_hold = self.exit_tip0 = self.exit_R_end = None
         self.exit_phase = ExitPhase.NONE
 
     def _leave_handover(self, out: Output, inp: Inputs, why: str, severity: int = SEV_INFO) -> None:
@@ -653,8 +667,7 @@ class Machine:
         sev = SEV_INFO if self.state == S.RELEASING else SEV_WARNING
         self._finish_push(out, inp, self.reason or "release")
         # Hold the backed-off pose with the free-flight attitude, not wherever the vehicle is.
-        R = self.R_free if self.R_free is not None else _level(inp.state.R_W_B)
-        self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=R)
+        self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=self.exit_R_end)
         self._end_interaction()
         self._go(out, S.FREE_FLIGHT, inp.t, why, sev)
 
@@ -768,12 +781,12 @@ class Machine:
                 # target along -a stays), and the free-flight attitude comes back now rather
                 # than once the feet have been off for contact_lost_time.
                 attitude_first = True
+                if self.exit_phase != ExitPhase.RESTORE and inp.ind.n_contact == 0:
+                    self._enter_phase(ExitPhase.RESTORE, inp)
                 p = np.asarray(inp.state.p_W, dtype=float)
                 a = self.exit_a_W
                 along = float(a @ (self.ref.p_W - p))
                 self.ref = MotionReference(p_W=p + along * a, R_W_B=self.ref.R_W_B)
-                if self.exit_phase != ExitPhase.RESTORE and inp.ind.n_contact == 0:
-                    self._enter_phase(ExitPhase.RESTORE, inp)
             self.f_ref = _ramp(self.f_ref, 0.0, q.abort_force_rate if aborting else self.ramp, dt)
             if aborting or self.exit_phase != ExitPhase.UNLOAD:
                 self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)

@@ -149,15 +149,16 @@ def test_an_abort_tilted_beyond_free_flight_puts_attitude_first(cfg):
 
 def _tilted_exit_with_feet_off_at_once(cfg, exit_kind, deg):
     """A pivot tilts the vehicle ``deg`` about x, the exit starts, and the feet leave the
-    surface on the same sample: the exit's end state and m retreated along -a (the EE axis
-    when the exit began, as the machine measures it)."""
+    surface on the same sample: the exit's end state and how far the EE tip is back along
+    the approach's EE axis (the level ceiling's normal here)."""
     d = Drive(cfg)
     d.to_approach(20.0)
     d.run(0.3)
     d.contact(1)
     d.run(0.05)
     d.R = euler_to_rot(math.radians(deg), 0.0, 0.0)
-    p0, a_W = d.p.copy(), d.R @ A_TOP
+    r_cc = d.m.r_cc_B
+    tip0 = d.p + d.R @ r_cc
     if exit_kind == "abort":
         d.ind.tilt = d.m.tilt_limit + math.radians(0.5)  # the indicator crosses the runtime limit
         d.step()
@@ -171,7 +172,7 @@ def _tilted_exit_with_feet_off_at_once(cfg, exit_kind, deg):
         d.step()
         if d.state in (S.FREE_FLIGHT, S.FAULT):
             break
-    return d, -float((d.p - p0) @ a_W)
+    return d, -float((d.p + d.R @ r_cc - tip0) @ A_TOP)
 
 
 @pytest.mark.parametrize("exit_kind", ["abort", "release"])

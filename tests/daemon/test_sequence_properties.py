@@ -185,9 +185,10 @@ def test_every_exit_of_a_following_vehicle_ends_in_free_flight(
     start, tilt_deg, tilt_about, trigger, feet_off_at_once, lift_mm, attitude_follows, n_touching
 ):
     """Invariant: a vehicle that follows its reference position (and, or not, its attitude)
-    and whose feet lift once the force is gone and it has backed ``lift_mm`` off, ends every
-    exit (release or any abort, tilted or not) in FREE_FLIGHT, clear and retreated, within
-    two ``sequence.release_timeout`` (a release that turns into an abort), never in FAULT.
+    and whose feet lift once the force is gone and its tip has backed ``lift_mm`` off, ends
+    every exit (release or any abort, tilted or not) in FREE_FLIGHT within two
+    ``sequence.release_timeout`` (a release that turns into an abort), never in FAULT, with
+    the EE tip 80 % of the backoff from where it was, along the surface's normal.
 
     Must fail: an exit path into the restore phase that skips setting the retreat target
     (the attitude-first exit with the feet off at once ended in FAULT ``abort-stuck``)."""
@@ -203,7 +204,12 @@ def test_every_exit_of_a_following_vehicle_ends_in_free_flight(
         assert d.state == S.CONTACT
     tilt = math.radians(tilt_deg)
     d.R = euler_to_rot(tilt_about[0] * tilt, tilt_about[1] * tilt, 0.0)
-    p0, a_W = d.p.copy(), d.R @ A_TOP
+    r_cc = d.m.r_cc_B
+
+    def tip_back():  # m the EE tip is back along the level ceiling's normal since the exit began
+        return -float((d.p + d.R @ r_cc - tip0) @ A_TOP)
+
+    tip0 = d.p + d.R @ r_cc
     d.ind.tilt = _tilt_of(d.R)
     request = None
     if trigger == "release":
@@ -224,8 +230,7 @@ def test_every_exit_of_a_following_vehicle_ends_in_free_flight(
         d.contact(0)
     limit = int(2 * q.release_timeout / DT) + 10
     for _ in range(limit):
-        retreat = -float((d.p - p0) @ a_W)
-        if d.ind.n_contact and out.cmd.f_ref <= 0.0 and retreat >= lift_mm * 1e-3:
+        if d.ind.n_contact and out.cmd.f_ref <= 0.0 and tip_back() >= lift_mm * 1e-3:
             d.contact(0)  # the force is gone and the vehicle has backed off: the feet lift
         d.ind.tilt = _tilt_of(d.R)
         out = d.step()
@@ -233,4 +238,4 @@ def test_every_exit_of_a_following_vehicle_ends_in_free_flight(
             break
     assert d.state == S.FREE_FLIGHT, f"{d.state.name}: {d.events()[-4:]}"
     assert d.ind.n_contact == 0
-    assert -float((d.p - p0) @ a_W) >= BACKOFF_FRACTION * q.backoff
+    assert tip_back() >= BACKOFF_FRACTION * q.backoff

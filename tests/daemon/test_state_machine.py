@@ -250,8 +250,11 @@ def test_release_retreats_holding_the_tilt_then_restores_the_free_flight_attitud
     d.run(cfg.force.target / cfg.force.ramp + 0.01)  # unloaded: the retreat has begun
     out = d.step()
     assert d.m.exit_phase == ExitPhase.RETREAT
-    a_W0 = d.R @ np.array([0.0, 0.0, -1.0])
-    np.testing.assert_allclose(out.cmd.ref.p_W, p0 - cfg.sequence.backoff * a_W0, atol=1e-9)
+    # The EE tip backed off along the approach's EE axis (up) from where it was, at the
+    # free-flight (level) attitude.
+    r_cc = d.m.r_cc_B
+    tip_back = p0 + d.R @ r_cc - cfg.sequence.backoff * np.array([0.0, 0.0, -1.0])
+    np.testing.assert_allclose(out.cmd.ref.p_W, tip_back - r_cc, atol=1e-9)
     np.testing.assert_allclose(out.cmd.ref.R_W_B, d.R, atol=1e-12)  # the tilt is held while touching
     d.contact(0)
     d.run(1.5)
