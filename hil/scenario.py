@@ -464,22 +464,24 @@ def _facets(su: Node) -> tuple:
     return tuple(out)
 
 
+def _with(scn: Scenario, section: str, key: str, value: str | None, choices: tuple[str, ...]) -> Scenario:
+    """``scn`` with ``section.key`` set to ``value`` (a command-line override); None keeps it."""
+    spec = getattr(scn, section)
+    if value is None or value == getattr(spec, key):
+        return scn
+    if value not in choices:
+        raise ConfigError(f"{section}.{key}", f"expected one of {', '.join(choices)}, got {value!r}")
+    return dataclasses.replace(scn, **{section: dataclasses.replace(spec, **{key: value})})
+
+
 def with_firmware(scn: Scenario, firmware: str | None) -> Scenario:
     """``scn`` flown against another fake firmware (``align-hil --fc``); None keeps its own."""
-    if firmware is None or firmware == scn.fc.firmware:
-        return scn
-    if firmware not in FIRMWARES:
-        raise ConfigError("fc.firmware", f"expected one of {', '.join(FIRMWARES)}, got {firmware!r}")
-    return dataclasses.replace(scn, fc=dataclasses.replace(scn.fc, firmware=firmware))
+    return _with(scn, "fc", "firmware", firmware, FIRMWARES)
 
 
 def with_plant(scn: Scenario, engine: str | None) -> Scenario:
     """``scn`` flown on another physics engine (``--plant``); None keeps its own ``plant.engine``."""
-    if engine is None or engine == scn.plant.engine:
-        return scn
-    if engine not in ENGINES:
-        raise ConfigError("plant.engine", f"expected one of {', '.join(ENGINES)}, got {engine!r}")
-    return dataclasses.replace(scn, plant=dataclasses.replace(scn.plant, engine=engine))
+    return _with(scn, "plant", "engine", engine, ENGINES)
 
 
 def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario:

@@ -183,8 +183,8 @@ def side_by_side(py: dict, mj: dict, seeds: int) -> str:
 
 
 def _run_one(cell) -> dict:
-    name, seed, d, *link = cell
-    fc, transport, engine = (list(link) + [None, "udp", None][len(link) :]) if link else (None, "udp", None)
+    name, seed, d, fc, transport, *engine = cell  # (the output-modes cells carry no engine)
+    engine = engine[0] if engine else None
     o = run(name, seed, d, fc=fc, transport=transport, plant=engine)
     o["_dir"] = str(d)
     return o

@@ -3,18 +3,13 @@ penetration, restitution, energy, Coulomb friction for fast and slow loads,
 and each output channel's wrench against the daemon's effectiveness column.
 Plant level: no MAVLink, no daemon."""
 
-import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from align_agent.allocation.thrust_curve import command_to_thrust
-from align_agent.vehicle import build, effectiveness
 from hil.physics.body import BodyState, RigidBody, quat_to_rot, rot_to_quat
 from hil.physics.feet import FeetContact, Surface
-from hil.physics.plant import Plant
-from hil.scenario import load_scenario
 
 UP_N = np.array([0.0, 0.0, -1.0])  # a floor's normal, NED
 H = 0.0005  # s: the harness's contact sub-step (1 kHz physics, 2 sub-steps)
@@ -146,42 +141,3 @@ def test_breakaway_within_2_percent_then_kinetic_then_resticks():
     for _ in range(int(0.5 / H)):
         b.step([0.5 * mu_s * push, 0.0, push])
     assert np.linalg.norm(b.contact_point() - x1) < 1e-5
-
-
-def test_each_output_channel_makes_the_daemons_effectiveness_column():
-    """Drive each rotor alone through the plant's own step (its geometry recomputed from
-    the config by the harness) and measure the body wrench from the accelerations;
-    compare with the daemon's effectiveness column: a spin-direction, frame or
-    channel-order error in either would show."""
-    scn = load_scenario("no-surface")
-    exact = dataclasses.replace(
-        scn.plant,
-        mass_scale=1.0,
-        inertia_scale=1.0,
-        com_error=(0.0, 0.0, 0.0),
-        thrust_scale=1.0,
-        thrust_spread=0.0,
-        axis_spread_deg=0.0,
-    )
-    scn = dataclasses.replace(scn, plant=exact, disturbance=dataclasses.replace(scn.disturbance, torque_amplitude=0.0))
-    cfg = scn.config
-    model = build(cfg)
-    r = model.rotors
-    A = effectiveness(np.asarray(r.r_B), np.asarray(r.u_B), np.asarray(r.spin), np.asarray(r.c))
-    n, dt = len(cfg.vehicle.rotors), 1e-5
-    base = np.zeros(n)
-
-    def wrench(cmd):
-        pl = Plant(cfg, scn, np.random.default_rng(0))
-        pl.rotors.thrust = pl.rotors.target_thrust(cmd, True)  # settled: no lag in the step
-        R = quat_to_rot(pl.state.q)
-        pl.step(dt, cmd, True, 1)
-        f_W = pl.body.m * (pl.state.v_W / dt - np.array([0.0, 0.0, 9.80665]))
-        return np.concatenate((R.T @ f_W, pl.body.J @ pl.state.w_B / dt))
-
-    w0 = wrench(base)
-    for i in range(n):
-        cmd = base.copy()
-        cmd[i] = 0.6
-        dT = command_to_thrust(np.array([0.6]), np.array([r.t_max[i]]), model.thrust_curve_k)[0] - max(0.0, r.t_min[i])
-        np.testing.assert_allclose(wrench(cmd) - w0, A[:, i] * dT, rtol=1e-3, atol=1e-4)

@@ -285,4 +285,4 @@ def test_each_rotor_makes_the_daemons_effectiveness_column(engine):
         cmd = base.copy()
         cmd[i] = 0.6
         dT = command_to_thrust(np.array([0.6]), np.array([r.t_max[i]]), model.thrust_curve_k)[0] - max(0.0, r.t_min[i])
-        np.testing.assert_allclose(wrench(cmd) - w0, A[:, i] * dT, rtol=2e-3, atol=2e-3)
+        np.testing.assert_allclose(wrench(cmd) - w0, A[:, i] * dT, rtol=1e-3, atol=1e-4)
