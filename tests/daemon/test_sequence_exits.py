@@ -147,7 +147,7 @@ def test_an_abort_tilted_beyond_free_flight_puts_attitude_first(cfg):
             np.testing.assert_allclose(lateral - (lateral @ a) * a, 0.0, atol=1e-12)  # follows across a
 
 
-def _tilted_exit_with_feet_off_at_once(cfg, exit_kind, deg):
+def _tilted_exit_with_feet_off_at_once(cfg, exit_kind, deg, follow_attitude=False):
     """A pivot tilts the vehicle ``deg`` about x, the exit starts, and the feet leave the
     surface on the same sample: the exit's end state and how far the EE tip is back along
     the approach's EE axis (the level ceiling's normal here)."""
@@ -168,6 +168,7 @@ def _tilted_exit_with_feet_off_at_once(cfg, exit_kind, deg):
         assert d.state == S.RELEASING
     d.contact(0)
     d.ind.tilt = 0.0
+    d.follow_attitude = follow_attitude
     for _ in range(int(2.5 * cfg.sequence.release_timeout / DT)):
         d.step()
         if d.state in (S.FREE_FLIGHT, S.FAULT):
@@ -189,6 +190,18 @@ def test_a_tilted_exit_whose_feet_come_off_at_once_still_retreats(cfg, exit_kind
     assert retreat >= RETREAT_FRACTION * cfg.sequence.backoff - 1e-9
     record = next(o.push_record for o in d.outs if o.push_record is not None)
     assert record.end_reason == ("tilt" if exit_kind == "abort" else "release")
+
+
+@pytest.mark.parametrize("exit_kind", ["abort", "release"])
+def test_levelling_after_a_tilted_exit_keeps_the_tip_backed_off(cfg, exit_kind):
+    """20 deg tilted, the vehicle levels as told: levelling swings the tip (0.3 m from the
+    CoM) 1.8 cm back towards the ceiling, so clearance is judged at the tip, at the attitude
+    the exit ends with. Must fail: clearance measured at the CoM (never clear: FAULT)."""
+    from align_agent.daemon.state_machine import RETREAT_FRACTION
+
+    d, tip_back = _tilted_exit_with_feet_off_at_once(cfg, exit_kind, 20.0, follow_attitude=True)
+    assert d.state == S.FREE_FLIGHT, d.events()
+    assert tip_back >= RETREAT_FRACTION * cfg.sequence.backoff - 2e-3  # (the attitude lags its reference)
 
 
 def test_attitude_first_allocation_keeps_the_torque_when_saturated(cfg):
