@@ -80,6 +80,8 @@ PARAMETERS: dict[str, tuple[str, str, Any]] = {
 OUTCOME_KEYS = (
     "aligned_truth",
     "aligned",
+    "aligned_truth_share",
+    "claim_confirmed",
     "pivot_s",
     "slipped",
     "slip_detected",
@@ -132,6 +134,7 @@ class CampaignSpec:
     mission: tuple | None  # raw mission steps overriding the base scenario's
     source: str
     interlocks: bool = False  # True: the daemon keeps its PUSH interlocks (allow_unsafe false)
+    config_overrides: str = "{}"  # JSON of config keys set in every run (e.g. control.foot_balance)
 
     def digest(self) -> str:
         """What makes two campaigns the same runs (not runs/seed of the command line)."""
@@ -213,18 +216,30 @@ def load_spec(name_or_path: str) -> CampaignSpec:
         mission=tuple(mission) if mission is not None else None,
         source=str(p),
         interlocks=top.boolean("interlocks", False),
+        config_overrides=json.dumps(_overrides(raw.get("config_overrides")), sort_keys=True),
     )
     for k in raw:
         if k not in {"name", "description", "base", "runs", "seed", "timeout", "duration", "gm_sigma_deg"} | {
             "parameters",
             "mission",
             "interlocks",
+            "config_overrides",
         }:
             raise ConfigError(k, "unknown campaign key")
     # Build the first run's scenario now: a bad combination fails before any worker starts.
     with tempfile.TemporaryDirectory() as d:
         load_scenario(write_scenario(spec, 0, draw_params(spec, 0), Path(d)))
     return spec
+
+
+def _overrides(v) -> dict:
+    """The spec's ``config_overrides``: a mapping of config sections (checked, with the rest
+    of the config, when the first run's scenario is built)."""
+    if v is None:
+        return {}
+    if not isinstance(v, dict) or not all(isinstance(x, dict) for x in v.values()):
+        raise ConfigError("config_overrides", "expected a mapping of config sections, e.g. {control: {foot_balance: off}}")
+    return v
 
 
 def draw_params(spec: CampaignSpec, index: int) -> dict[str, float]:
@@ -247,7 +262,8 @@ def write_scenario(spec: CampaignSpec, index: int, params: dict, out_dir: Path) 
     """The scenario file of run ``index``: the base with its drawn parameters applied."""
     raw = _base_raw(spec)
     # The conditions are under test: the daemon's interlocks are off unless the spec keeps them.
-    patch: dict = {"config_overrides": {"interlocks": {"allow_unsafe": not spec.interlocks}}}
+    fixed = json.loads(spec.config_overrides)
+    patch: dict = {"config_overrides": deep_merge(fixed, {"interlocks": {"allow_unsafe": not spec.interlocks}})}
     for name, value in params.items():
         PARAMETERS[name][2](patch, value)
     raw = deep_merge(raw, patch)
@@ -542,6 +558,14 @@ def summarise(rows: list[dict]) -> dict:
     # The daemon's own claim beside ground truth: runs it reported ALIGNED whose feet
     # did not stay loaded for 1 s (one of them dipping under 0.5 N).
     out["daemon_aligned_not_truth"] = sum(1 for r in rows if r.get("aligned") and r["class"] == "not-aligned")
+    # Of the runs the daemon called ALIGNED, those whose claim ground truth confirms
+    # (three true loads >= 0.5 N over >= 98 % of its ALIGNED time).
+    said = [r for r in rows if r.get("claim_confirmed") is not None]
+    out["daemon_aligned_runs"] = len(said)
+    out["claim_confirmed_runs"] = sum(1 for r in said if r["claim_confirmed"])
+    out["claim_confirmed_rate"] = out["claim_confirmed_runs"] / len(said) if said else None
+    deltas = sorted(r["delta"] for r in rows if r["class"] == "aligned" and r.get("delta") is not None)
+    out["aligned_delta_median"] = float(np.median(deltas)) if deltas else None
     return out
 
 
@@ -576,6 +600,15 @@ def write_summary(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path
         "",
         f"`not-aligned` runs the daemon reported ALIGNED (a foot dipped under 0.5 N within every second of "
         f"the hold): {summary['daemon_aligned_not_truth']}.",
+        "",
+        f"The daemon said ALIGNED in {summary['daemon_aligned_runs']} runs; ground truth confirms the claim "
+        f"(three feet >= 0.5 N over >= 98 % of its ALIGNED time) in {summary['claim_confirmed_runs']}"
+        + (f" ({summary['claim_confirmed_rate']:.2f})." if summary["claim_confirmed_rate"] is not None else ".")
+        + (
+            f" Median delta of the aligned runs: {summary['aligned_delta_median']:.3f}."
+            if summary["aligned_delta_median"] is not None
+            else ""
+        ),
     ]
     lines += ["", *[f"![{f.stem}]({f.name})" for f in figs], ""]
     by_class_reason: dict[str, int] = {}

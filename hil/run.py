@@ -39,7 +39,16 @@ from .gcs import ScriptedGcs
 from .links import mavlink2 as mav
 from .scenario import load_scenario, with_firmware, with_plant
 from .sim import DAEMON_STATES, Harness
-from .truth import IDX, dcc_final, delta_over, exits_to_free_flight, force_tracking, phase_figures, pivot_figures
+from .truth import (
+    IDX,
+    claim_figures,
+    dcc_final,
+    delta_over,
+    exits_to_free_flight,
+    force_tracking,
+    phase_figures,
+    pivot_figures,
+)
 
 STATE_NAMES = {v: k for k, v in DAEMON_STATES.items()}
 # The scripted ground station's commands: (target component, command id).
@@ -420,6 +429,7 @@ def run(
             d, h.plant.surface.n_W if h.plant.surface is not None else None, DAEMON_STATES, push.get("target_force_n")
         ),
         "aligned_truth": piv["aligned_truth"],
+        **claim_figures(d, DAEMON_STATES["ALIGNED"]),
         "pivot_s": piv["pivot_s"],
         "final_gap_m": final_gap,
         "gap_at_free_flight_m": min(gaps) if gaps else None,

@@ -200,6 +200,24 @@ def pivot_figures(d: np.ndarray) -> dict:
     return out
 
 
+CLAIM_CONFIRMED_SHARE = 0.98  # of the daemon's ALIGNED time with three feet truly loaded
+
+
+def claim_figures(d: np.ndarray, aligned_state: int) -> dict:
+    """Is the daemon's ALIGNED true?  ``aligned_truth_share``: the share of the rows the
+    daemon reported ALIGNED on which every true foot load was at least ``FOOT_LOADED_N``;
+    ``claim_confirmed``: that share is at least :data:`CLAIM_CONFIRMED_SHARE`.  Both None
+    when the daemon never said ALIGNED (rows are state ticks: a share of rows is of time)."""
+    if not len(d):
+        return {"aligned_truth_share": None, "claim_confirmed": None}
+    said = d[:, IDX["dstate"]] == aligned_state
+    if not said.any():
+        return {"aligned_truth_share": None, "claim_confirmed": None}
+    fn = d[said][:, [IDX["fn1"], IDX["fn2"], IDX["fn3"]]]
+    share = float((fn >= FOOT_LOADED_N).all(axis=1).mean())
+    return {"aligned_truth_share": share, "claim_confirmed": share >= CLAIM_CONFIRMED_SHARE}
+
+
 PHASES = ("impact", "pivot", "aligned", "release")
 IMPACT_S = 0.1  # s after each touchdown that count as the impact
 

@@ -61,6 +61,7 @@ class ContactConfig:
     beta_max_deg: float  # largest expected |beta|
     tau_d_max: float  # N m, largest expected disturbance torque
     surface_normal: Vec3 | None  # unit, W, from the surface towards the vehicle; None = learn
+    aligned_min_share: float  # ALIGNED needs every foot at this share of f/3 or more (f: the feet's sum)
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,11 @@ class ControlConfig:
     motion: MotionGains
     observer: ObserverConfig
     contact_lateral: str  # CONTACT: lateral reference "follow"s the vehicle (damping only) or "hold"s (paper's law)
+    foot_balance: str | None  # ALIGNED: "on" drives the centre of pressure to the tip centre; None = from fc_output
+    foot_balance_max: float  # its torque bound, a share of f d_r / 2 (the three-foot tip-over torque)
+    foot_balance_kp: float  # its proportional gain on the contact torque the feet measure (N m / N m)
+    foot_balance_ti: float  # s, its integral time
+    foot_balance_kd: float  # N m s/rad, rate damping on the released axes while it acts
 
 
 @dataclass(frozen=True)
@@ -146,6 +152,7 @@ class SequenceConfig:
     release_timeout: float  # s: RELEASING (then ABORTING) must have cleared the surface within this
     realign_timeout: float  # s in CONTACT after losing full contact (ALIGNED -> CONTACT): abort
     max_hold: float  # s, the longest hold a PUSH may ask for
+    aligned_dwell: float  # s the feet's load share must hold (or stay lost) before ALIGNED is entered (or left)
 
 
 @dataclass(frozen=True)
@@ -166,6 +173,7 @@ class LinksConfig:
 
 
 FC_OUTPUTS = ("actuator_controls", "attitude_thrust")
+FOOT_BALANCE = ("off", "on")
 FC_STATES = ("odometry", "quaternion_position")
 
 
@@ -274,6 +282,21 @@ def parse(raw: object, source: str = "") -> Config:
     top.finish()
     if cfg.links.fc_output is None:
         cfg = replace(cfg, links=replace(cfg.links, fc_output=default_fc_output(cfg.firmware.params_file)))
+    return _resolve_foot_balance(cfg)
+
+
+def _resolve_foot_balance(cfg: Config) -> Config:
+    """``control.foot_balance`` unset: ``on`` where the daemon makes the torques
+    (``actuator_controls``), ``off`` where PX4's attitude loop does (``attitude_thrust``
+    carries an attitude, not a torque, so the balance has nothing to act through)."""
+    fb, out = cfg.control.foot_balance, cfg.links.fc_output
+    if fb == "on" and out == "attitude_thrust":
+        raise ConfigError(
+            "control.foot_balance", "on needs links.fc_output actuator_controls (attitude_thrust sends no torque)"
+        )
+    if fb is None:
+        fb = "on" if out == "actuator_controls" else "off"
+        cfg = replace(cfg, control=replace(cfg.control, foot_balance=fb))
     return cfg
 
 
@@ -401,6 +424,7 @@ def _contact(n: Node) -> ContactConfig:
         beta_max_deg=n.number("beta_max_deg", ge=0.0, lt=math.degrees(BETA_DOMAIN_RAD)),
         tau_d_max=n.number("tau_d_max", ge=0.0),
         surface_normal=n.vector("surface_normal", 3, None, unit=True),
+        aligned_min_share=n.number("aligned_min_share", 0.2, gt=0.0, le=1.0),
     )
     n.finish()
     return c
@@ -452,6 +476,11 @@ def _control(n: Node) -> ControlConfig:
         motion=motion,
         observer=obs,
         contact_lateral=n.string("contact_lateral", "follow", choices=("follow", "hold")),
+        foot_balance=n.string("foot_balance", None, choices=FOOT_BALANCE, allow_none=True),
+        foot_balance_max=n.number("foot_balance_max", 0.5, gt=0.0, le=1.0),
+        foot_balance_kp=n.number("foot_balance_kp", 0.0, ge=0.0, le=1.0),
+        foot_balance_ti=n.number("foot_balance_ti", 0.3, gt=0.0),
+        foot_balance_kd=n.number("foot_balance_kd", 5.0, ge=0.0),
     )
     n.finish()
     return c
@@ -519,6 +548,7 @@ def _sequence(n: Node) -> SequenceConfig:
         release_timeout=n.number("release_timeout", 5.0, gt=0.0, le=60.0),
         realign_timeout=n.number("realign_timeout", 2.0, gt=0.0),
         max_hold=n.number("max_hold", 600.0, gt=0.0),
+        aligned_dwell=n.number("aligned_dwell", 0.15, gt=0.0, le=5.0),
     )
     n.finish()
     return q

@@ -14,6 +14,7 @@ from ..allocation import AllocationResult, make_allocator
 from ..allocation.envelope import wrench_reach
 from ..config.model import Config
 from ..vehicle import VehicleModel, build
+from .balance import FootBalance, load_figures
 from .contact import DeltaWindow, FootContactDetector, SlipMonitor, SurfaceNormal, beta_from_axis, dcc_of
 from .dynamics import bias_wrench
 from .law import HybridController
@@ -38,6 +39,8 @@ class Command:
     ``approach_speed``: m/s speed limit while no foot touches (None = off);
     ``attitude_first``: when the allocation saturates, roll/pitch torques come
     before the force along the EE axis (an exit that must turn back level).
+    ``balance``: in [0, 1], the fade of the foot-balancing torque (0 = off, the
+    paper's passive law; :mod:`align_agent.control.balance`).
     """
 
     ref: MotionReference
@@ -46,6 +49,7 @@ class Command:
     f_ref: float = 0.0
     approach_speed: float | None = None
     attitude_first: bool = False
+    balance: float = 0.0
 
 
 @dataclass
@@ -64,6 +68,8 @@ class Indicators:
     slipped: bool = False
     observer_valid: bool = False
     v_axis: float = 0.0  # m/s, CoM velocity along a (towards the surface)
+    foot_min_share: float = math.nan  # least-loaded foot / (f_feet / 3) (NaN: under 1 N in all)
+    cop_mm: float = math.nan  # mm, the feet's centre of pressure from the tip-circle centre
 
 
 class ControlCore:
@@ -73,9 +79,10 @@ class ControlCore:
        R_W_B, rad/s in B) and ``feet_n`` the three foot forces (N).  It advances the
        momentum observer with the wrench applied since the previous sample and returns
        :class:`Indicators` (``f_est`` N along a, ``n_contact``, ``beta``/``tilt``/``dcc``
-       in rad and m, slip, ``observer_valid``).
+       in rad and m, slip, ``observer_valid``, ``foot_min_share`` and ``cop_mm``).
     2. The caller (the state machine) chooses a :class:`Command` from them.
-    3. ``act(state, cmd)`` with the *same* sample: hybrid law, then allocation.  It
+    3. ``act(state, cmd)`` with the *same* sample: hybrid law (plus the foot-balancing
+       torque, N m, faded by ``cmd.balance``), then allocation.  It
        returns the :class:`AllocationResult` (thrusts N, normalised commands, tilts)
        and remembers the achieved wrench for the next ``sense``.
 
@@ -100,6 +107,10 @@ class ControlCore:
         self.normal = SurfaceNormal(cfg.contact.surface_normal)
         self.slip = SlipMonitor(cfg.limits.slip_distance, cfg.limits.slip_window)
         self.delta = DeltaWindow(size=int(cfg.control.state_rate_hz))  # the last second
+        cc = cfg.control
+        self.balance = FootBalance(self.a_B, cfg.end_effector.d_r, cc.foot_balance_max, cc.foot_balance_kp, cc.foot_balance_ti)
+        self.cop_B = np.zeros(3)  # m, B: the centre of pressure's offset from the tip-circle centre
+        self._kd_rock = float(cc.foot_balance_kd)  # N m s/rad
         self.law = HybridController(
             m.mass, m.J, ee.R_B_E, cfg.control.motion, cfg.force, cfg.limits.max_force, wrench_reach(m)
         )
@@ -128,6 +139,7 @@ class ControlCore:
         self.normal.forget()
         self.slip.reset()
         self.delta.reset()
+        self.balance.reset()
 
     def sense(self, state: VehicleState, feet_n: np.ndarray) -> Indicators:
         """Observer and contact indicators for a new state sample and foot forces (N)."""
@@ -143,6 +155,9 @@ class ControlCore:
         ind.f_est = ee_force_on_surface(w_e, self.a_B)
         f1, f2, f3 = feet_n.tolist()
         ind.f_feet = f1 + f2 + f3
+        share, self.cop_B = load_figures(feet_n, self.r_feet_B, self.r_cc_B, self.a_B)
+        ind.foot_min_share = share
+        ind.cop_mm = 1000.0 * float(np.linalg.norm(self.cop_B)) if share == share else math.nan
         ind.observer_valid = self.observer.valid
         R = state.R_W_B
         self.normal.observe(R, self.a_B, n)
@@ -187,6 +202,13 @@ class ControlCore:
             f_ff=0.0 if self.observer.learning_bias else -float(self.a_B @ self.observer.bias[:3]),
             f_valid=self.ind.observer_valid,
         )
+        tau = self.balance.update(self.ind.f_feet, self.cop_B, dt, cmd.balance > 0.0)
+        if cmd.balance > 0.0:
+            # With three feet down the released axes can only rock on the feet's compliance,
+            # a mode the contact damps little: rate damping on them (no stiffness) with the balance.
+            w = state.w_B
+            w_perp = w - float(w @ self.a_B) * self.a_B
+            w_a[3:] += cmd.balance * (tau - self._kd_rock * w_perp)
         up_B = -state.R_W_B[2, :]
         self.allocator.attitude_first = cmd.attitude_first
         res = self.allocator.allocate(w_a, up_B)

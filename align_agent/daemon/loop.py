@@ -548,6 +548,8 @@ class Daemon:
                     (b"beta_deg", math.degrees(ind.beta)),
                     (b"dcc_mm", ind.dcc * 1000.0),
                     (b"delta", self.core.delta.delta()),
+                    (b"foot_share", ind.foot_min_share),
+                    (b"cop_mm", ind.cop_mm),
                     (b"loop_p99", self.timing.answer.quantile(0.99) or 0.0),
                     (b"loop_max", self.timing.window_max()),
                 ),

@@ -48,6 +48,7 @@ from enum import Enum
 import numpy as np
 
 from ..allocation.envelope import PushEnvelope
+from ..control.balance import HoldQuality
 from ..config.model import Config
 from ..control.core import Command, Indicators
 from ..control.state import MotionReference, VehicleState
@@ -182,6 +183,11 @@ class PushRecord:
     t_end: float | None = None  # when the push ended (the exit finished, or FAULT / IDLE)
     retreat_m: float | None = None  # m retreated along -a when the exit ended
     exit_s: float | None = None  # s from the start of the exit to its end
+    # The hold, from the first ALIGNED to the start of the exit (None: never ALIGNED):
+    aligned_share: float | None = None  # share of that time the daemon said ALIGNED
+    foot_min_share_p5: float | None = None  # 5th percentile of the least-loaded foot / (f/3)
+    cop_mm_p95: float | None = None  # mm, 95th percentile of the centre of pressure's offset
+    delta_mean: float | None = None  # the paper's delta over that time
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -238,6 +244,10 @@ class Machine:
         self.ever_aligned = False  # this push has been ALIGNED (re-alignments time from their CONTACT entry)
         self.t_no_contact: float | None = None  # CONTACT: since when no foot touches (bounce)
         self.t_lost: float | None = None  # ALIGNED: since when no foot touches
+        self.t_even: float | None = None  # CONTACT: since when every foot carries its share
+        self.t_uneven: float | None = None  # ALIGNED: since when a foot is under half its share
+        self.s_bal = 0.0  # fade of the foot-balancing torque
+        self.quality = HoldQuality()
         self.t_last_touch = -math.inf  # last sample with a foot touching
         self.t_sat: float | None = None
         self.p_approach: np.ndarray | None = None
@@ -314,7 +324,7 @@ class Machine:
         if new == S.ABORTING:
             # Attitude control is re-engaged at once, about the attitude the vehicle has now.
             self.ref = MotionReference(p_W=np.array(self.ref.p_W), R_W_B=self.R_hold)
-        self.t_sat = self.t_lost = self.t_no_contact = None
+        self.t_sat = self.t_lost = self.t_no_contact = self.t_even = self.t_uneven = None
         self._go(out, new, inp.t, text, severity)
 
     def _start_abort(self, out: Output, inp: Inputs, reason: str) -> None:
@@ -331,6 +341,9 @@ class Machine:
             if self.exit_p0 is not None:
                 p.retreat_m = self.retreated(inp.state)
                 p.exit_s = inp.t - self.exit_t0
+            if self.ever_aligned:
+                for k, v in self.quality.figures().items():
+                    setattr(p, k, v)
             out.push_record = p
             self.push = None
 
@@ -402,12 +415,15 @@ class Machine:
         _TRANSITIONS[self.state](self, out, inp)
         self._abort_triggers(out, inp)
         self._shape(out, inp, dt)
+        if self.ever_aligned and self.state in (S.CONTACT, S.ALIGNED):
+            ind = inp.ind
+            self.quality.add(dt, self.state == S.ALIGNED, ind.feet_n, ind.foot_min_share, ind.cop_mm)
         if self.exiting and self.state in FREE:
             out.exit = True
         return out
 
     def _reset_blends(self) -> None:
-        self.s_lin = self.s_ang = self.f_ref = 0.0
+        self.s_lin = self.s_ang = self.f_ref = self.s_bal = 0.0
 
     # ------------------------------------------------------ ground station
     def _answer(self, out: Output, inp: Inputs) -> None:
@@ -477,6 +493,7 @@ class Machine:
             self.p_approach = np.array(inp.state.p_W)
             self.t_first_contact = None
             self.ever_aligned = False
+            self.quality.reset()
             self.push = PushRecord(t_push=inp.t, target_force_n=force, ramp_n_s=ramp, hold_s=hold)
             out.new_push = True
             self._go(out, S.APPROACH, inp.t, f"push {force:.1f} N")
@@ -569,13 +586,19 @@ class Machine:
         else:
             t0 = self.t_first_contact if self.t_first_contact is not None else self.t_enter
             timeout, reason = q.align_timeout, "align-timeout"
-        if ind.n_contact == 3:
+        even = self._loads_even(ind, self.cfg.contact.aligned_min_share)
+        if even and self.t_even is None:
+            self.t_even = t
+        elif not even:
+            self.t_even = None
+        if even and t - self.t_even >= q.aligned_dwell:
             p = self.push
             if p is not None and p.time_to_aligned_s is None:
                 p.time_to_aligned_s = t - p.t_push
             self.t_aligned = t
             self.ever_aligned = True
-            self._go(out, S.ALIGNED, t, "3 feet touching")
+            self.t_even = self.t_uneven = None
+            self._go(out, S.ALIGNED, t, f"3 feet loaded, least {ind.foot_min_share:.2f} of f/3")
         elif t - t0 > timeout:
             self._start_abort(out, inp, reason)
         elif ind.n_contact == 0:
@@ -588,10 +611,22 @@ class Machine:
         else:
             self.t_no_contact = None
 
+    @staticmethod
+    def _loads_even(ind, share: float) -> bool:
+        """Three feet touching, each carrying at least ``share`` of f/3 (NaN: no)."""
+        return ind.n_contact == 3 and ind.foot_min_share >= share
+
     def _in_aligned(self, out: Output, inp: Inputs) -> None:
         t, ind = inp.t, inp.ind
-        if 0 < ind.n_contact < 3:
-            self._go(out, S.CONTACT, t, f"{ind.n_contact} feet touching", SEV_NOTICE)
+        held = ind.n_contact == 0 or self._loads_even(ind, 0.5 * self.cfg.contact.aligned_min_share)
+        if held:
+            self.t_uneven = None  # (no foot at all is the contact-lost abort's)
+        elif self.t_uneven is None:
+            self.t_uneven = t
+        if self.t_uneven is not None and t - self.t_uneven >= self.cfg.sequence.aligned_dwell:
+            self.t_uneven = self.t_even = None
+            why = f"{ind.n_contact} feet touching" if ind.n_contact < 3 else f"a foot at {ind.foot_min_share:.2f} of f/3"
+            self._go(out, S.CONTACT, t, why, SEV_NOTICE)
         elif self.hold > 0 and self.t_aligned is not None and t - self.t_aligned >= self.hold:
             self._start_release(out, inp, "hold-complete", "hold time elapsed")
 
@@ -802,6 +837,16 @@ class Machine:
         # Roll/pitch are never left released in free air: re-engaged within release_axes_time.
         if inp.ind.n_contact == 0:
             self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
+        # The foot balance fades in over release_axes_time while ALIGNED with three feet loaded,
+        # and goes at once when a foot drops: it must never act while the vehicle pivots.
+        if (
+            st == S.ALIGNED
+            and cfg.control.foot_balance == "on"
+            and self._loads_even(inp.ind, 0.5 * cfg.contact.aligned_min_share)
+        ):
+            self.s_bal = _ramp(self.s_bal, 1.0, axes, dt)
+        else:
+            self.s_bal = 0.0
         out.cmd = Command(
             self.ref,
             s_lin=self.s_lin,
@@ -809,6 +854,7 @@ class Machine:
             f_ref=self.f_ref,
             approach_speed=approach_speed,
             attitude_first=attitude_first,
+            balance=self.s_bal,
         )
         out.stream = st != S.FAULT
 

@@ -51,10 +51,21 @@ class Drive:
             out = self.step(**kw)
         return out
 
-    def contact(self, n, **kw):
+    def contact(self, n, loads=None, **kw):
+        """``n`` feet touching, carrying ``loads`` (N, three; default 6 N on each touching foot)."""
         self.ind.n_contact = n
+        if loads is None:
+            loads = [6.0 if j < n else 0.0 for j in range(3)]
+        self.loads(loads)
         for k, v in kw.items():
             setattr(self.ind, k, v)
+
+    def loads(self, loads):
+        """The feet's loads (N) and the share figure the core derives from them."""
+        f = np.array(loads, dtype=float)
+        self.ind.feet_n = f
+        self.ind.f_feet = float(f.sum())
+        self.ind.foot_min_share = float(f.min() * 3.0 / f.sum()) if f.sum() >= 1.0 else float("nan")
 
     @property
     def state(self):
@@ -90,5 +101,5 @@ class Drive:
         assert self.state == S.CONTACT
         self.run(0.3)
         self.contact(3)
-        self.step()
+        self.run(self.cfg.sequence.aligned_dwell + DT)
         assert self.state == S.ALIGNED

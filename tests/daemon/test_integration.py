@@ -147,7 +147,8 @@ def test_named_values_at_the_telemetry_rate(serve, daemon):
             counts[name.rstrip("\x00")] = counts.get(name.rstrip("\x00"), 0) + 1
     d.stop()
     h.stop()
-    # DESIGN's six, and the loop's timing (ms): answer-time p99 and the busiest wake-up since the last
+    # DESIGN's six, the hold's two (the least-loaded foot's share, the centre of pressure's
+    # offset), and the loop's timing (ms): answer-time p99 and the busiest wake-up since the last
     design = {"f_ref", "f_est", "n_contact", "beta_deg", "dcc_mm", "delta"}
-    assert set(counts) == design | {"loop_p99", "loop_max"}, counts
+    assert set(counts) == design | {"foot_share", "cop_mm", "loop_p99", "loop_max"}, counts
     assert all(20 <= n <= 100 for n in counts.values()), counts  # 10-50 Hz over 2 s

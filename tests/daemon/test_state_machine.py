@@ -267,7 +267,7 @@ def test_hold_time_releases_by_itself(cfg):
     d.to_handover()
     d.step(Request("push", force=20.0, hold=0.5))
     d.contact(3)
-    d.run(0.1)
+    d.run(cfg.sequence.aligned_dwell + 0.05)
     assert d.state == S.ALIGNED
     d.run(0.5)
     assert d.state == S.RELEASING

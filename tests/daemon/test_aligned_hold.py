@@ -1,0 +1,124 @@
+"""ALIGNED means three loaded feet (hysteresis and dwell), the foot balance's fade, and
+the hold figures a push record carries."""
+
+import dataclasses
+
+import pytest
+
+from align_agent.daemon.state_machine import Request, S
+from tests.daemon.drive import DT, Drive
+
+
+def in_contact(cfg, **patch):
+    d = Drive(cfg, **patch)
+    d.to_approach()
+    d.run(0.3)
+    d.contact(1, v_axis=0.12)
+    d.step()
+    assert d.state == S.CONTACT
+    return d
+
+
+def with_balance(cfg, mode):
+    return dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, foot_balance=mode))
+
+
+def test_three_feet_touching_but_one_barely_loaded_is_not_aligned(cfg):
+    share = cfg.contact.aligned_min_share
+    d = in_contact(cfg)
+    # 18 N in all, foot 1 at 0.9 of its share: touching (over contact_on_n), not loaded enough.
+    low = 0.9 * share * 6.0
+    d.contact(3, loads=[low, (18.0 - low) / 2, (18.0 - low) / 2])
+    d.run(1.0)
+    assert d.state == S.CONTACT
+    d.contact(3, loads=[1.1 * share * 6.0, 8.0, 8.0])
+    d.run(cfg.sequence.aligned_dwell - 0.01)
+    assert d.state == S.CONTACT  # loaded, not yet for the dwell
+    d.run(0.02)
+    assert d.state == S.ALIGNED
+    assert d.m.push.time_to_aligned_s is not None
+
+
+def test_an_even_blip_shorter_than_the_dwell_does_not_align(cfg):
+    d = in_contact(cfg)
+    for _ in range(5):
+        d.contact(3)
+        d.run(cfg.sequence.aligned_dwell / 2)
+        d.contact(2)
+        d.run(0.05)
+    assert d.state == S.CONTACT and d.m.push.time_to_aligned_s is None
+
+
+def test_aligned_is_left_only_after_a_foot_stays_under_half_its_share(cfg):
+    share, dwell = cfg.contact.aligned_min_share, cfg.sequence.aligned_dwell
+    d = in_contact(cfg)
+    d.contact(3)
+    d.run(dwell + 2 * DT)
+    assert d.state == S.ALIGNED
+    # Between half the share and the share: still ALIGNED (hysteresis).
+    d.contact(3, loads=[0.7 * share * 6.0, 8.0, 8.0])
+    d.run(1.0)
+    assert d.state == S.ALIGNED
+    # Under half of it, briefly: still ALIGNED; for the dwell: CONTACT.
+    d.contact(3, loads=[0.4 * share * 6.0, 8.0, 8.0])
+    d.run(dwell - 0.02)
+    assert d.state == S.ALIGNED
+    d.contact(3)
+    d.run(0.1)
+    d.contact(3, loads=[0.4 * share * 6.0, 8.0, 8.0])
+    d.run(dwell + 2 * DT)
+    assert d.state == S.CONTACT
+    assert any("ALIGNED -> CONTACT: a foot at 0.09 of f/3" in e for e in d.events())
+
+
+def test_losing_a_foot_leaves_aligned_after_the_dwell(cfg):
+    d = in_contact(cfg)
+    d.contact(3)
+    d.run(cfg.sequence.aligned_dwell + 2 * DT)
+    d.contact(2)
+    d.run(cfg.sequence.aligned_dwell - 0.01)
+    assert d.state == S.ALIGNED
+    d.run(0.02)
+    assert d.state == S.CONTACT
+
+
+@pytest.mark.parametrize("mode", ["on", "off"])
+def test_foot_balance_fades_in_when_aligned_and_goes_at_once_when_a_foot_drops(cfg, mode):
+    d = in_contact(with_balance(cfg, mode))
+    d.contact(3)
+    d.run(cfg.sequence.aligned_dwell - 0.01)  # CONTACT, three feet: pivoting, never balanced
+    assert d.state == S.CONTACT and d.outs[-1].cmd.balance == 0.0
+    d.run(0.02)
+    assert d.state == S.ALIGNED
+    first = d.outs[-1].cmd.balance
+    d.run(cfg.sequence.release_axes_time / 2)
+    half = d.outs[-1].cmd.balance
+    d.run(cfg.sequence.release_axes_time)
+    full = d.outs[-1].cmd.balance
+    if mode == "off":
+        assert first == half == full == 0.0
+        return
+    assert 0.0 < first <= 0.2 and half == pytest.approx(first + 0.5, abs=0.03) and full == 1.0
+    d.contact(3, loads=[0.4 * cfg.contact.aligned_min_share * 6.0, 8.0, 8.0])
+    d.step()
+    assert d.state == S.ALIGNED and d.outs[-1].cmd.balance == 0.0  # at once, before ALIGNED is left
+
+
+def test_the_push_record_carries_the_hold(cfg):
+    dwell = cfg.sequence.aligned_dwell
+    d = in_contact(cfg)
+    d.contact(3)
+    d.run(dwell + 2 * DT)
+    d.run(1.0 - dwell)  # ~1 s ALIGNED, even
+    d.contact(2, loads=[0.0, 9.0, 9.0])
+    d.run(1.0)  # 1 s on two feet: CONTACT after the dwell
+    assert d.state == S.CONTACT
+    d.step(Request("release"))
+    d.contact(0)
+    d.run(3.0)
+    rec = next(o.push_record for o in d.outs if o.push_record)
+    # ALIGNED from dwell to 1 s + dwell (left a dwell after the foot), the window from dwell to 2 s.
+    assert rec.aligned_share == pytest.approx(1.0 / (2.0 - dwell), abs=0.01)
+    assert rec.foot_min_share_p5 == pytest.approx(0.005)  # the lowest bin: a foot at 0
+    assert rec.delta_mean > 0.3
+    assert rec.cop_mm_p95 is None  # the driver gives no CoP
