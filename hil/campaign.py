@@ -238,7 +238,9 @@ def _overrides(v) -> dict:
     if v is None:
         return {}
     if not isinstance(v, dict) or not all(isinstance(x, dict) for x in v.values()):
-        raise ConfigError("config_overrides", "expected a mapping of config sections, e.g. {control: {foot_balance: off}}")
+        raise ConfigError(
+            "config_overrides", "expected a mapping of config sections, e.g. {control: {foot_balance: off}}"
+        )
     return v
 
 

@@ -1,6 +1,7 @@
 """Smoke runs of the benchmark scripts (they print JSON; nothing here judges speed)."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -56,7 +57,10 @@ def test_bench_platform_smoke():
     out = _run("bench_platform.py", "--seconds", "0.3", "--rates", "500", "--runs", "300", "--c")
     (row,) = out["wake"]
     assert row["python"]["wakeups"] > 100 and row["python"]["max_ms"] >= row["python"]["p50_ms"]
-    assert isinstance(row["c"], str) or row["c"]["wakeups"] > 100  # a message where there is no compiler
+    if shutil.which("cc") or shutil.which("gcc"):
+        assert isinstance(row["c"], dict) and row["c"]["wakeups"] > 100, row["c"]  # a compiler: it must run
+    else:
+        assert row["c"] == "no C compiler"
     # the longest work (6x the loop of the shortest) takes longer: the lengths are what the
     # figures are read against (neighbouring lengths can swap on a VM whose speed drifts)
     p50s = [w["p50_us"] for w in out["work"]]

@@ -15,7 +15,12 @@ import pytest
 UNIT = Path(__file__).resolve().parent.parent / "systemd" / "align-agent.service"
 
 
+NO_ANALYZE = "systemd-analyze not installed (Debian/Ubuntu: apt-get install systemd); .ci/run installs it"
+
+
 def _verify(unit_text: str, tmp_path) -> str:
+    if shutil.which("systemd-analyze") is None:
+        pytest.skip(NO_ANALYZE)
     exe = shutil.which("align-agent") or str(Path(sys.executable).parent / "align-agent")
     p = tmp_path / "align-agent.service"
     p.write_text(unit_text.replace("/opt/align-agent/venv/bin/align-agent", exe))

@@ -108,7 +108,9 @@ class ControlCore:
         self.slip = SlipMonitor(cfg.limits.slip_distance, cfg.limits.slip_window)
         self.delta = DeltaWindow(size=int(cfg.control.state_rate_hz))  # the last second
         cc = cfg.control
-        self.balance = FootBalance(self.a_B, cfg.end_effector.d_r, cc.foot_balance_max, cc.foot_balance_kp, cc.foot_balance_ti)
+        self.balance = FootBalance(
+            self.a_B, cfg.end_effector.d_r, cc.foot_balance_max, cc.foot_balance_kp, cc.foot_balance_ti
+        )
         self.cop_B = np.zeros(3)  # m, B: the centre of pressure's offset from the tip-circle centre
         self._kd_rock = float(cc.foot_balance_kd)  # N m s/rad
         self.law = HybridController(

@@ -48,8 +48,8 @@ from enum import Enum
 import numpy as np
 
 from ..allocation.envelope import PushEnvelope
-from ..control.balance import HoldQuality
 from ..config.model import Config
+from ..control.balance import HoldQuality
 from ..control.core import Command, Indicators
 from ..control.state import MotionReference, VehicleState
 from ..geometry import axis_angle_to_rot, blend_rotation, cross, euler_to_rot, rot_to_quat, yaw_of
@@ -68,6 +68,7 @@ from ..wire import (
     S,
 )
 from .interlocks import envelope_denial, push_denial, push_parameter, tilt_limit
+from .measure import MAX_DURATION_S as MAX_WINDOW_S
 
 __all__ = [
     "ACCEPTED",
@@ -486,6 +487,8 @@ class Machine:
             ramp, why = push_parameter(r.ramp, cfg.force.ramp, "ramp", "N/s", cfg.force.max_ramp, "force.max_ramp")
         if why is None:
             hold, why = push_parameter(r.hold, 0.0, "hold", "s", cfg.sequence.max_hold, "sequence.max_hold")
+        if why is None and r.measure:
+            _, why = push_parameter(r.measure_duration, cfg.measure.duration, "window", "s", MAX_WINDOW_S, "its limit")
         if why is not None:
             return DENIED, why  # the reason goes out as STATUSTEXT with the ACK
         self.f_target, self.ramp, self.hold = force, ramp, hold
@@ -625,7 +628,9 @@ class Machine:
             self.t_uneven = t
         if self.t_uneven is not None and t - self.t_uneven >= self.cfg.sequence.aligned_dwell:
             self.t_uneven = self.t_even = None
-            why = f"{ind.n_contact} feet touching" if ind.n_contact < 3 else f"a foot at {ind.foot_min_share:.2f} of f/3"
+            why = (
+                f"{ind.n_contact} feet touching" if ind.n_contact < 3 else f"a foot at {ind.foot_min_share:.2f} of f/3"
+            )
             self._go(out, S.CONTACT, t, why, SEV_NOTICE)
         elif self.hold > 0 and self.t_aligned is not None and t - self.t_aligned >= self.hold:
             self._start_release(out, inp, "hold-complete", "hold time elapsed")

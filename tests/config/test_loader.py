@@ -89,6 +89,11 @@ RULES = [
     ("mavlink.gcs_system_ids", [255, 300], "mavlink.gcs_system_ids[1]", "<= 255"),
     ("interlocks.allow_unsafe", "yes", "interlocks.allow_unsafe", "true or false"),
     ("logging.dir", 5, "logging.dir", "string"),
+    ("contact.aligned_min_share", 1.5, "contact.aligned_min_share", "<= 1"),
+    ("sequence.aligned_dwell", 0.0, "sequence.aligned_dwell", "> 0"),
+    ("control.foot_balance", "maybe", "control.foot_balance", "one of"),
+    ("control.foot_balance_max", 1.5, "control.foot_balance_max", "<= 1"),
+    ("control.foot_balance_kd", -1.0, "control.foot_balance_kd", ">= 0"),
 ]
 
 
@@ -154,3 +159,29 @@ def test_tiltable_arm_config_loads():
     raw["vehicle"]["rotor_layout"] = {"type": "tiltable_arms", "arm_length": 0.3, "thrust_max": 22.0}
     cfg = load_mapping(raw)
     assert all(r.tilt_axis is not None for r in cfg.vehicle.rotors)
+
+
+@pytest.mark.parametrize(
+    ("output", "given", "resolved"),
+    [
+        ("actuator_controls", None, "on"),
+        ("attitude_thrust", None, "off"),
+        ("attitude_thrust", "off", "off"),
+        ("actuator_controls", "off", "off"),
+    ],
+)
+def test_foot_balance_follows_the_output_mode_unless_set(output, given, resolved):
+    raw = base()
+    _set(raw, "links.fc_output", output)
+    if given is not None:
+        _set(raw, "control.foot_balance", given)
+    assert load_mapping(raw).control.foot_balance == resolved
+
+
+def test_foot_balance_on_needs_torques_to_act_through():
+    raw = base()
+    _set(raw, "links.fc_output", "attitude_thrust")
+    _set(raw, "control.foot_balance", "on")
+    with pytest.raises(ConfigError) as e:
+        load_mapping(raw)
+    assert e.value.path == "control.foot_balance" and "attitude_thrust" in e.value.reason

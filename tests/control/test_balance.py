@@ -67,9 +67,8 @@ def test_the_balance_evens_the_feet_against_a_constant_disturbance(ee):
 
 def test_the_balance_is_bounded_and_cannot_lift_a_foot(ee):
     F = 10.0
-    tau_d = np.array([2.0, 0.0, 0.0])  # beyond what three feet can carry at 10 N
     bal = FootBalance(np.array(ee.a_B), ee.d_r, 0.5, 0.3, 0.3)
-    c = np.array(ee.r_feet_B[0]) - np.array(ee.r_cc_B)  # the CoP pinned at foot 1
+    c = np.array(ee.r_feet_B[0]) - np.array(ee.r_cc_B)  # the CoP pinned at foot 1: far beyond the bound
     for _ in range(2000):
         tau = bal.update(F, c, 0.002, True)
     assert np.linalg.norm(tau) == pytest.approx(0.5 * F * ee.d_r / 2, rel=1e-9)

@@ -108,30 +108,61 @@ def test_command_without_answer_times_out_at_the_window_end_and_failure_is_kept(
     assert not r.measured and r.reason == "instrument: exit 3: probe not coupled"
 
 
-@settings(max_examples=60, deadline=None)
-@given(
-    st.lists(
-        st.tuples(st.booleans(), st.floats(0, 40), st.floats(0, 2), st.floats(0, 0.05), st.floats(0, 0.5)),
-        min_size=1,
-        max_size=3000,
-    )
+# A stretch of contact held for `steps` samples: settled, or one check failing.
+GOOD = {"aligned": True, "force_n": 20.0, "delta": 0.2, "slip": 0.0, "rate": 0.01}
+BAD = {"contact": {"aligned": False}, "force": {"force_n": 15.0}, "delta": {"delta": 0.9}}
+BAD |= {"nan-delta": {"delta": float("nan")}, "slip": {"slip": 0.05}, "rate": {"rate": 0.3}}
+stretch = st.builds(
+    lambda steps, kind: {"steps": steps, **GOOD, **BAD.get(kind, {})},
+    st.sampled_from([20, 400, 1000, 2000, 2000]),
+    st.sampled_from(["good"] * 12 + sorted(BAD)),
 )
-def test_every_armed_window_ends_within_settle_timeout_plus_duration(rows):
-    """Whatever the contact does, an armed measurement ends (done) no later than
-    settle_timeout + duration after ALIGNED, with a reason whenever it did not measure."""
-    w = MeasureWindow(CFG)
-    w.arm(20.0)
-    t_aligned = None
-    for i, (al, f, d, slip, rate) in enumerate(rows):
-        t = i * DT
-        ev, r = w.update(Sample(t, al, f, d, slip, rate))
-        if t_aligned is None and w.result is not None and w.result.t_aligned is not None:
-            t_aligned = w.result.t_aligned
-        if ev == "done":
-            assert r.measured or r.reason
-            return
-        if t_aligned is not None:
-            assert t - t_aligned <= CFG.settle_timeout + CFG.duration + 2 * DT
+
+
+def test_every_armed_window_ends_within_settle_timeout_plus_duration():
+    """Invariant: whatever the contact does, an armed measurement ends (done) no later than
+    settle_timeout + duration after the first ALIGNED sample, with a reason whenever it did
+    not measure.  The histories are held stretches long enough to pass the bound, and in at
+    least half of the examples a window opens and finishes (counted below).
+
+    Must fail: the settle timeout removed (an unsettled window then never ends), or a window
+    kept open past its duration."""
+    seen = {"examples": 0, "opened": 0, "done": 0, "measured": 0, "timed-out": 0}
+    bound = CFG.settle_timeout + CFG.duration + 2 * DT
+
+    @settings(max_examples=120, deadline=None, database=None)
+    @given(st.lists(stretch, min_size=1, max_size=6))
+    def prop(stretches):
+        seen["examples"] += 1
+        w = MeasureWindow(CFG)
+        w.arm(20.0)
+        t_aligned, t_open, i, opened = None, None, 0, False
+        for sd in stretches:
+            for _ in range(sd["steps"]):
+                t = i * DT
+                i += 1
+                ev, r = w.update(Sample(t, sd["aligned"], sd["force_n"], sd["delta"], sd["slip"], sd["rate"]))
+                if t_aligned is None and sd["aligned"]:
+                    t_aligned = t
+                if ev == "opened":
+                    opened, t_open = True, t
+                if ev == "done":
+                    assert r.measured or r.reason
+                    seen["done"] += 1
+                    seen["opened"] += opened
+                    seen["measured"] += bool(r.measured)
+                    seen["timed-out"] += (r.reason or "").startswith("not-settled")
+                    return
+                if t_aligned is not None:
+                    assert t - t_aligned <= bound, f"still {w.phase} {t - t_aligned:.3f} s after ALIGNED"
+                if t_open is not None:
+                    assert t - t_open <= CFG.duration + DT, f"open {t - t_open:.3f} s"
+
+    prop()
+
+    n = seen["examples"]
+    assert seen["opened"] >= 0.5 * n and seen["done"] >= 0.5 * n, seen
+    assert seen["timed-out"] > 0 and seen["measured"] > 0, seen
 
 
 def test_command_trigger_runs_without_a_shell_and_reads_json(tmp_path):

@@ -414,6 +414,22 @@ def test_malformed_push_parameters_are_denied(cfg, force, ramp, hold, word):
     assert d.state == S.HANDOVER
 
 
+@pytest.mark.parametrize(("window", "word"), [(-1.0, "window must be > 0 s"), (math.inf, "window"), (1e6, "its limit")])
+def test_a_measurement_window_out_of_range_is_denied(cfg, window, word):
+    d = Drive(cfg)
+    d.to_handover()
+    out = d.step(Request("push", measure=True, measure_duration=window))
+    assert out.ack[0] == DENIED and word in out.ack[1], out.ack
+    assert d.state == S.HANDOVER
+
+
+@pytest.mark.parametrize("window", [0.0, math.nan, 2.0])
+def test_a_measurement_window_unset_or_in_range_is_accepted(cfg, window):
+    d = Drive(cfg)
+    d.to_handover()
+    assert d.step(Request("push", measure=True, measure_duration=window)).ack == (ACCEPTED, "")
+
+
 @pytest.mark.parametrize("unset", [0.0, math.nan])
 def test_zero_and_nan_mean_the_defaults(cfg, unset):
     d = Drive(cfg)

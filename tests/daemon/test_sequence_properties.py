@@ -20,6 +20,7 @@ feet that lift once the force is gone: every such exit ends in FREE_FLIGHT, clea
 and retreated, never in FAULT (FAULT is an allowed end only for a stuck vehicle).
 """
 
+import copy
 import math
 
 import numpy as np
@@ -50,7 +51,9 @@ requests = st.one_of(
 
 segment = st.fixed_dictionaries(
     {
-        "steps": st.integers(1, 400),
+        # Mostly short stretches; some longer than release_timeout (2500 steps), so that stuck
+        # exits reach their bounds.
+        "steps": st.one_of(st.integers(1, 400), st.sampled_from([3000, 6000])),
         "n": st.sampled_from([0, 0, 1, 2, 3, 3]),
         "feet_ok": st.sampled_from([True, True, True, False]),
         "fc_ok": st.sampled_from([True] * 9 + [False]),
@@ -123,29 +126,99 @@ class Watch:
             assert t - self.t_last_touch <= q.release_axes_time + DT + 1e-9, (
                 f"s_ang {out.cmd.s_ang:.2f} {t - self.t_last_touch:.3f} s after the last touch"
             )
-        # 4. force within [0, max_force].
+        # 4. force within [0, max_force], and no push accepted beyond it.
         assert 0.0 <= out.cmd.f_ref <= d.cfg.limits.max_force
+        if request is not None and request.kind == "push" and out.ack is not None and out.ack[0] == 0:
+            assert d.m.f_target <= d.cfg.limits.max_force, f"PUSH {request.force} N accepted"
+        return out
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(start=st.sampled_from(sorted(START)), segments=st.lists(segment, min_size=1, max_size=12))
-def test_sequence_invariants_hold_for_any_history(start, segments):
-    d = Drive(CFG)
-    START[start](d)
-    w = Watch(d)
-    for seg in segments:
-        d.follow = seg["moves"]
-        d.contact(
-            seg["n"],
-            tilt=math.radians(seg["tilt_deg"]),
-            f_est=seg["f_est"],
-            observer_valid=seg["observer_valid"],
-            slipped=seg["slipped"],
-            v_axis=0.1,
-        )
-        d.w = np.array([math.radians(seg["rate_deg_s"]), 0.0, 0.0])
-        for k in range(seg["steps"]):
-            w.step(seg, seg["request"] if k == 0 else None)
+def test_sequence_invariants_hold_for_any_history():
+    """The four invariants of the module docstring, after every step of random histories.
+    The histories reach the exits' bounds: ``abort-stuck`` happens in at least 5 % of the
+    examples (counted below), and so do exits that end clear (``release-stuck``: the next test).
+
+    Must fail: an exit allowed more than ``release_timeout``; FREE_FLIGHT entered with a foot
+    touching (``_clear`` without its feet-off condition); a PUSH accepted above
+    ``limits.max_force``; roll/pitch left released in free air."""
+    seen = {"examples": 0, "abort-stuck": 0, "exit-clear": 0}
+
+    @settings(max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(start=st.sampled_from(sorted(START)), segments=st.lists(segment, min_size=1, max_size=12))
+    def prop(start, segments):
+        seen["examples"] += 1
+        d = Drive(CFG)
+        START[start](d)
+        w = Watch(d)
+        texts = set()
+        for seg in segments:
+            d.follow = seg["moves"]
+            d.contact(
+                seg["n"],
+                tilt=math.radians(seg["tilt_deg"]),
+                f_est=seg["f_est"],
+                observer_valid=seg["observer_valid"],
+                slipped=seg["slipped"],
+                v_axis=0.1,
+            )
+            d.w = np.array([math.radians(seg["rate_deg_s"]), 0.0, 0.0])
+            for k in range(seg["steps"]):
+                out = w.step(seg, seg["request"] if k == 0 else None)
+                texts.update(e.text for e in out.events)
+        seen["abort-stuck"] += any("abort-stuck" in x for x in texts)
+        seen["exit-clear"] += any(x.startswith(("RELEASING -> FREE_FLIGHT", "ABORTING -> FREE_FLIGHT")) for x in texts)
+
+    prop()
+    n = seen["examples"]
+    assert min(seen["abort-stuck"], seen["exit-clear"]) >= 0.05 * n, seen
+
+
+BENIGN = {"feet_ok": True, "fc_ok": True, "fc_mode": True, "saturated": False, "sigterm": False}
+
+
+def test_stuck_exits_reach_their_bounds():
+    """Invariant (the Watch's four) for exits that cannot clear: a vehicle that does not
+    follow its reference, feet that never lift, or both.  Every release becomes
+    ``release-stuck`` after ``release_timeout`` and every abort ends in FAULT
+    (``abort-stuck``) after another, never FREE_FLIGHT; each state within its bound.
+
+    Must fail: an exit allowed 1.4 x ``release_timeout``; ``_clear`` without the feet-off
+    condition (FREE_FLIGHT with a foot touching)."""
+    seen = {"examples": 0, "release-stuck": 0, "abort-stuck": 0}
+
+    @settings(max_examples=40, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(
+        start=st.sampled_from(["contact", "aligned"]),
+        trigger=st.sampled_from(["release", "abort"]),
+        stuck=st.sampled_from(["vehicle", "feet", "both"]),
+        n=st.sampled_from([1, 2, 3]),
+        tilt_deg=st.floats(0.0, 10.0),
+    )
+    def prop(start, trigger, stuck, n, tilt_deg):
+        seen["examples"] += 1
+        d = Drive(CFG)
+        if start == "aligned":
+            d.to_aligned()
+        else:
+            d.to_approach(20.0)
+            d.run(0.3)
+            d.contact(1, v_axis=0.1)
+            d.run(0.05)
+        d.follow = stuck == "feet"
+        d.contact(n if stuck != "vehicle" else 3, tilt=math.radians(tilt_deg))
+        w = Watch(d)
+        texts = []
+        out = w.step(BENIGN, Request(trigger))
+        for _ in range(int(2.5 * CFG.sequence.release_timeout / DT)):
+            texts += [e.text for e in out.events]
+            out = w.step(BENIGN, None)
+        texts += [e.text for e in out.events]
+        assert d.state == S.FAULT, texts[-3:]
+        seen["release-stuck"] += any("release-stuck" in x for x in texts)
+        seen["abort-stuck"] += any("abort-stuck" in x for x in texts)
+
+    prop()
+    assert seen["abort-stuck"] == seen["examples"] and seen["release-stuck"] > 0.25 * seen["examples"], seen
 
 
 def test_a_stuck_vehicle_never_reaches_free_flight_from_an_exit():
@@ -239,3 +312,35 @@ def test_every_exit_of_a_following_vehicle_ends_in_free_flight(
     assert d.state == S.FREE_FLIGHT, f"{d.state.name}: {d.events()[-4:]}"
     assert d.ind.n_contact == 0
     assert tip_back() >= BACKOFF_FRACTION * q.backoff
+
+
+def test_no_push_is_accepted_beyond_the_force_limit():
+    """Invariant: whatever force, ramp and hold a PUSH asks for in a HANDOVER that is ready,
+    an accepted one targets at most ``limits.max_force`` (and is accepted at all in some
+    examples, denied in others: counted).
+
+    Must fail: either of the two force checks (``push_parameter``'s bound and
+    ``push_denial``'s) removed together with the other."""
+    seen = {"accepted": 0, "denied": 0}
+    d = Drive(CFG)
+    d.to_handover()
+    ready = d.m
+
+    @settings(max_examples=200, deadline=None, database=None)
+    @given(
+        force=st.one_of(st.floats(-10.0, 100.0), st.sampled_from([0.0, math.nan, math.inf])),
+        ramp=st.sampled_from([0.0, 40.0, 150.0]),
+        hold=st.sampled_from([0.0, 2.0]),
+    )
+    def prop(force, ramp, hold):
+        m = copy.deepcopy(ready)
+        d.m = m
+        out = d.step(Request("push", force=force, ramp=ramp, hold=hold))
+        if out.ack[0] == 0:
+            seen["accepted"] += 1
+            assert m.f_target <= CFG.limits.max_force, f"PUSH {force} N accepted"
+        else:
+            seen["denied"] += 1
+
+    prop()
+    assert seen["accepted"] > 20 and seen["denied"] > 20, seen

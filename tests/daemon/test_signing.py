@@ -126,7 +126,8 @@ def test_signed_commands_end_to_end(serve, daemon, tmp_path):
     r = gcs("--signing-key", "correcthorse", "enable")  # MAVProxy's passphrase convention
     assert r.returncode == 0 and "ACCEPTED" in r.stdout
     g.wait_state(S.HANDOVER)
-    if shutil.which("mavproxy.py"):  # MAVProxy with `signing key` (.ci/run installs it; not a package dependency)
+    mavproxy = shutil.which("mavproxy.py")
+    if mavproxy:  # MAVProxy with `signing key` (.ci/run installs it; not a package dependency)
         assert gcs("--signing-key", "correcthorse", "disable").returncode == 0
         g.wait_state(S.FREE_FLIGHT)
         mp = subprocess.Popen(
@@ -149,6 +150,11 @@ def test_signed_commands_end_to_end(serve, daemon, tmp_path):
     log = d.log()
     assert log.count("ignored: unsigned") >= 1 and log.count("ignored: bad signature") >= 1
     h.stop()
+    if not mavproxy:
+        pytest.skip(
+            "MAVProxy not installed, its signed command not tried (align-agent gcs's were): "
+            "pip install --no-deps mavproxy && pip install lxml"
+        )
 
 
 def test_world_readable_key_refuses_to_start(serve, tmp_path):

@@ -1,10 +1,14 @@
-"""Fixtures: the harness as a real process (``align-hil serve``)."""
+"""Fixtures: the harness as a real process (``align-hil serve``), and the grid: every
+shipped scenario flown once a session on each installed plant, shared by the modules
+that judge it."""
 
+import importlib.util
 import json
 import os
 import signal
 import subprocess
 import sys
+from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
@@ -57,3 +61,42 @@ def start_daemon(config: str, log_dir) -> subprocess.Popen:
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
+
+
+HAVE_MUJOCO = importlib.util.find_spec("mujoco") is not None
+GRID_SEED = 1
+
+
+def _fly(cell_root):
+    from hil.run import run
+
+    (name, plant), root = cell_root
+    return run(name, GRID_SEED, root / f"{plant}-{name}", plant=plant)
+
+
+class Grid:
+    """Every built-in scenario, seed :data:`GRID_SEED`, on each installed plant: flown two at
+    a time, up front, the first time a test asks for one, then shared by the session."""
+
+    def __init__(self, root):
+        from hil.scenario import ENGINES, builtin_names
+
+        self.root = root
+        self.plants = [p for p in ENGINES if p != "mujoco" or HAVE_MUJOCO]
+        self.cells = [(name, plant) for plant in self.plants for name in builtin_names()]
+        self._cache: dict = {}
+
+    def outcome(self, name: str, plant: str = "python") -> dict:
+        if not self._cache:
+            with ProcessPoolExecutor(max_workers=2) as ex:
+                self._cache.update(zip(self.cells, ex.map(_fly, [(c, self.root) for c in self.cells])))
+        return self._cache[(name, plant)]
+
+    def dir(self, name: str, plant: str = "python"):
+        """The run's output directory (``daemon/``, ``truth.npz``, ``outcome.json``)."""
+        return self.root / f"{plant}-{name}"
+
+
+@pytest.fixture(scope="session")
+def grid(tmp_path_factory):
+    return Grid(tmp_path_factory.mktemp("grid"))

@@ -3,25 +3,20 @@ own and MuJoCo) and judged by ground truth: no run crashes, and every time the d
 reports FREE_FLIGHT after a release or an abort no foot touches and the tip circle is at
 least 80 % of ``sequence.backoff`` from the surface.
 
-The runs are flown two at a time, up front, the first time the module needs one."""
+The runs are the session's grid (``tests/hil/conftest.py``), flown two at a time, up front."""
 
-import importlib.util
 import json
-from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
 from align_agent.daemon.state_machine import BACKOFF_FRACTION
-from hil.run import run
 from hil.scenario import ENGINES, builtin_names
+from tests.hil.conftest import HAVE_MUJOCO
 
 pytestmark = pytest.mark.sitl
 
 # Scenarios that push: each must leave its push through an exit the harness sees.
 NO_SURFACE = {"no-surface"}
-HAVE_MUJOCO = importlib.util.find_spec("mujoco") is not None
-PLANTS = [p for p in ENGINES if p != "mujoco" or HAVE_MUJOCO]
-CELLS = [(name, plant) for plant in PLANTS for name in builtin_names()]
 NO_MUJOCO = "the MuJoCo plant needs align-agent[mujoco] (pip install mujoco; the [test] extra brings it)"
 
 
@@ -32,23 +27,13 @@ def _plants():
     ]
 
 
-def _fly(cell_root):
-    (name, plant), root = cell_root
-    return run(name, 1, root / f"{plant}-{name}", plant=plant)
+@pytest.fixture
+def outcomes(grid):
+    return grid
 
 
-@pytest.fixture(scope="module")
-def outcomes(tmp_path_factory):
-    root = tmp_path_factory.mktemp("every")
-    return {}, root
-
-
-def _outcome(outcomes, name, plant="python"):
-    cache, root = outcomes
-    if not cache:
-        with ProcessPoolExecutor(max_workers=2) as ex:
-            cache.update(zip(CELLS, ex.map(_fly, [(c, root) for c in CELLS])))
-    return cache[(name, plant)]
+def _outcome(grid, name, plant="python"):
+    return grid.outcome(name, plant)
 
 
 @pytest.mark.parametrize("plant", _plants())
@@ -91,7 +76,7 @@ def test_inspection_ceiling_measures_each_point_or_says_why(outcomes):
     """The faceted ceiling, a measurement window per point, the command trigger's fake
     instrument (it fails point 3), scored against ground truth."""
     o = _outcome(outcomes, "inspection-ceiling")
-    out = outcomes[1] / "python-inspection-ceiling"
+    out = outcomes.dir("inspection-ceiling")
     pts = o["points"]
     assert [p["index"] for p in pts] == [1, 2, 3, 4]
     assert [p["facet"] for p in pts] == [0, 1, 2, 3]  # a different plane under each point
@@ -133,7 +118,7 @@ def test_a_wall_push_without_rotor_headroom_is_refused_and_handover_holds(outcom
     assert why.startswith("PUSH denied: 20.0 N leaves rotor") and "limits.control_margin 12 %: at most" in why
     approaches = [s for s in o["state_changes"] if s.startswith("HANDOVER -> APPROACH")]
     assert approaches and all(s.endswith("push 13.0 N") for s in approaches)
-    d = np.load(outcomes[1] / f"{plant}-wall-envelope" / "truth.npz")["data"]
+    d = np.load(outcomes.dir("wall-envelope", plant) / "truth.npz")["data"]
     hand = d[:, IDX["dstate"]] == DAEMON_STATES["HANDOVER"]
     assert hand.sum() * 0.002 > 10.0
     feet = d[hand][:, [IDX["fn1"], IDX["fn2"], IDX["fn3"]]]
@@ -163,10 +148,23 @@ def test_a_saturation_abort_ends_clear_with_a_bounded_command(outcomes, plant):
     cfg = load_scenario("wall-saturation").config
     model = build(cfg)
     below, above = wrench_reach(model)
-    tlog = sorted((outcomes[1] / f"{plant}-wall-saturation" / "daemon").glob("*.tlog"))[-1]
+    tlog = sorted((outcomes.dir("wall-saturation", plant) / "daemon").glob("*.tlog"))[-1]
     rows = read_align_rows(tlog, ALIGN_LAYOUT)
     forces = np.column_stack([rows[k] for k in ("wa_fx", "wa_fy", "wa_fz")])
     torques = np.column_stack([rows[k] for k in ("wa_tx", "wa_ty", "wa_tz")])
     assert len(forces) > 1000
     assert np.abs(forces).max() < 2.0 * model.mass * GRAVITY_M_S2
     assert (np.abs(torques) <= 1.05 * np.maximum(below, above)[3:]).all()
+
+
+@pytest.mark.parametrize("plant", _plants())
+def test_the_hold_under_twice_the_disturbance_is_truly_aligned(outcomes, plant):
+    """Group 2 under 0.4 N m band-limited: with the feet as feedback, every moment the daemon
+    says ALIGNED all three true foot loads are at least 0.5 N (>= 98 % of the time), and the
+    push's own figures agree: it stayed ALIGNED and its least-loaded foot kept a share."""
+    o = _outcome(outcomes, "paper-group2-tau04", plant)
+    assert o["aligned"] and o["aligned_truth"] and not o["aborted"], o["state_changes"]
+    assert o["claim_confirmed"], o["aligned_truth_share"]
+    pushes = [json.loads(x) for x in (outcomes.dir("paper-group2-tau04", plant) / "daemon" / "pushes.jsonl").open()]
+    p = pushes[-1]
+    assert p["aligned_share"] > 0.95 and p["foot_min_share_p5"] > 0.1, p

@@ -4,25 +4,34 @@ full comparison)."""
 
 import json
 import math
+from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
 from hil.run import run
+from tests.hil.conftest import GRID_SEED
 
 pytestmark = pytest.mark.sitl
 
 
-SEEDS = (1, 2)
+SEEDS = (GRID_SEED, 2)
+NAMES = ("paper-group2", "paper-fref5", "paper-fref20")
+
+
+def _fly(args):
+    name, seed, root = args
+    return run(name, seed, root / name)
 
 
 @pytest.fixture(scope="module")
-def by_seed(tmp_path_factory):
-    """Every seed's outcomes, flown once for the module."""
-    names = ("paper-group2", "paper-fref5", "paper-fref20")
-    out = {}
-    for seed in SEEDS:
+def by_seed(tmp_path_factory, grid):
+    """Every seed's outcomes: the grid's seed (shared with the session), the other flown here
+    two at a time."""
+    out = {GRID_SEED: {name: grid.outcome(name) for name in NAMES}}
+    for seed in SEEDS[1:]:
         root = tmp_path_factory.mktemp(f"paper{seed}")
-        out[seed] = {name: run(name, seed, root / name) for name in names}
+        with ProcessPoolExecutor(max_workers=2) as ex:
+            out[seed] = dict(zip(NAMES, ex.map(_fly, [(n, seed, root) for n in NAMES])))
     return out
 
 

@@ -46,6 +46,7 @@ contact:
   beta_max_deg: 6.0               # paper range A
   tau_d_max: 0.5                  # N m (paper)
   surface_normal: null            # learned at the first full contact
+  aligned_min_share: 0.2          # ALIGNED: every foot carries at least this share of f/3 (f: the feet's sum)
 
 force:
   target: 20.0                    # N (paper: at least 20 N for Condition 2)
@@ -57,6 +58,11 @@ force:
 
 control:
   contact_lateral: follow          # CONTACT: lateral reference follows the vehicle (hold: the paper's x/y hold)
+  foot_balance: null               # ALIGNED: on = the feet's centre of pressure driven to the tip centre; null: on with actuator_controls
+  foot_balance_max: 0.5           # its torque bound, share of f d_r / 2 (the three-foot tip-over torque)
+  foot_balance_kp: 0.0            # N m per N m of contact torque the feet measure
+  foot_balance_ti: 0.3            # s, integral time
+  foot_balance_kd: 5.0            # N m s/rad: rate damping on the released axes while it acts
   state_rate_hz: 500
   motion:
     kp_pos: [36.0, 36.0, 36.0]    # N/m    (m * (3 rad/s)^2 ~ 38)
@@ -109,6 +115,7 @@ sequence:
   release_timeout: 5.0            # s: a release (then an abort) must clear the surface within this
   realign_timeout: 2.0            # s in CONTACT after losing full contact while ALIGNED: abort
   max_hold: 600.0                 # s: the longest hold a PUSH may ask for
+  aligned_dwell: 0.15             # s: the feet's shares must hold this long to enter ALIGNED (or stay low to leave it)
 
 links:
   fc: "udpout:127.0.0.1:14540"
