@@ -158,8 +158,12 @@ def test_unreachable_scheduler_exits_2_with_the_address(tmp_path):
 
 @pytest.mark.sitl
 def test_scheduler_and_workers_as_processes_with_a_worker_lost(tmp_path):
-    """``dask scheduler`` and two ``dask worker`` processes; one worker is killed while it
-    runs a task: its runs are retried on the other (or recorded), none missing."""
+    """``dask scheduler`` and two ``dask worker`` processes; one worker is killed while it is
+    seen flying a run (its ``align-hil run`` process is observed first): that run is retried
+    on the other worker and every run ends ``ok`` with a flown outcome.
+
+    Must fail: a ``run_task`` that never flies (its rows are not ``ok``, or have no sim time),
+    or no retry of a lost worker's task."""
     port = _free_port()
     addr = f"tcp://127.0.0.1:{port}"
     dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
@@ -172,15 +176,16 @@ def test_scheduler_and_workers_as_processes_with_a_worker_lost(tmp_path):
         p = subprocess.Popen(
             _campaign(out, "--scheduler", addr, runs=4), stdout=subprocess.PIPE, stderr=subprocess.PIPE
         )
-        _wait_rows(out / "results.jsonl", 1, p)
-        os.killpg(procs[1].pid, signal.SIGKILL)  # a worker and the run it was doing
+        killed = _wait_for_run_in_session(procs[1].pid, p)
+        os.killpg(procs[1].pid, signal.SIGKILL)  # the worker and the run it is flying
         stdout, stderr = p.communicate(timeout=600)
         assert p.returncode == 0, stderr
         lines = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines() if x.strip()]
         assert sorted(x["index"] for x in lines) == [0, 1, 2, 3]
         for x in lines:
-            assert x["status"] in ("ok", "worker-lost", "failed", "timeout")
-            assert x["status"] == "ok" or x["reason"]
+            assert x["status"] == "ok", x  # the killed run too: retried on the other worker
+            assert x["sim_time_s"] > 5.0 and x["final_state"], x  # flown, not a stub
+        assert killed in (0, 1, 2, 3)
     finally:
         for q in procs[::-1]:
             if q.poll() is None:
@@ -190,6 +195,30 @@ def test_scheduler_and_workers_as_processes_with_a_worker_lost(tmp_path):
                 q.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 q.kill()
+
+
+def _wait_for_run_in_session(sid: int, campaign, timeout: float = 120.0) -> int:
+    """The index of a campaign run (``align-hil run`` on ``align-campaign-INDEX-...``) that
+    a process in session ``sid`` is flying, once one is seen."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        assert campaign.poll() is None, "the campaign ended before a run was seen"
+        for d in Path("/proc").iterdir():
+            if not d.name.isdigit():
+                continue
+            try:
+                stat = (d / "stat").read_text()
+                cmd = (d / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            session = int(stat.rsplit(")", 1)[1].split()[3])
+            if session != sid or b"run" not in cmd or b"hil.cli" not in cmd:
+                continue
+            scenario = next((c.decode() for c in cmd if b"align-campaign-" in c), "")
+            if scenario:
+                return int(scenario.split("align-campaign-", 1)[1].split("-", 1)[0])
+        time.sleep(0.1)
+    raise AssertionError(f"no run seen in the worker's session within {timeout:g} s")
 
 
 def _free_port():
