@@ -204,6 +204,13 @@ class ControlCore:
             f_ff=0.0 if self.observer.learning_bias else -float(self.a_B @ self.observer.bias[:3]),
             f_valid=self.ind.observer_valid,
         )
+        if cmd.s_ang > 0.0 and not self.observer.learning_bias:
+            # The released axes get no attitude feedback, so a model error there (CoM offset,
+            # rotor mismatch: the torque part of the free-flight bias) would turn the vehicle
+            # about its touching foot: it is cancelled, as f_ff cancels the force part.
+            b = self.observer.bias[3:]
+            b_perp = b - float(b @ self.a_B) * self.a_B
+            w_a[3:] -= cmd.s_ang * b_perp
         tau = self.balance.update(self.ind.f_feet, self.cop_B, dt, cmd.balance > 0.0)
         if cmd.balance > 0.0:
             # With three feet down the released axes can only rock on the feet's compliance,
