@@ -543,6 +543,31 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return (max(0.0, mid - half), min(1.0, mid + half))
 
 
+HOLD_SHARE = 0.9  # of the runs at or above a margin that must hold for it to count
+
+
+def held(row: dict) -> bool:
+    """Three feet kept loaded, by ground truth: aligned (1 s of three loaded feet, no slip)
+    and, whenever the daemon said ALIGNED, three feet truly loaded (``claim_confirmed``)."""
+    return row.get("class") == "aligned" and bool(row.get("claim_confirmed"))
+
+
+def hold_margin(rows: list[dict], share: float = HOLD_SHARE) -> dict | None:
+    """The empirical figure beside Condition 2: the smallest Condition-2 margin
+    (``f_ref / f_min``) above which at least ``share`` of the runs with Condition 1 holding
+    :func:`held` (None when no margin does).  ``runs`` is how many runs are at or above it."""
+    c1 = sorted(
+        (r for r in rows if r.get("condition1_ok") and r.get("status") == "ok"), key=lambda r: r["condition2_margin"]
+    )
+    best = None
+    for k in range(len(c1) - 1, -1, -1):  # from the largest margin down: the lowest that still holds
+        above = c1[k:]
+        n_held = sum(held(r) for r in above)
+        if len(above) >= 10 and n_held >= share * len(above):
+            best = {"margin": float(c1[k]["condition2_margin"]), "runs": len(above), "held": n_held}
+    return best
+
+
 def summarise(rows: list[dict]) -> dict:
     """Predicted safe (both conditions) / unsafe against the outcome classes."""
     table: dict[str, dict[str, int]] = {"safe": dict.fromkeys(CLASSES, 0), "unsafe": dict.fromkeys(CLASSES, 0)}
@@ -568,6 +593,7 @@ def summarise(rows: list[dict]) -> dict:
     out["claim_confirmed_rate"] = out["claim_confirmed_runs"] / len(said) if said else None
     deltas = sorted(r["delta"] for r in rows if r["class"] == "aligned" and r.get("delta") is not None)
     out["aligned_delta_median"] = float(np.median(deltas)) if deltas else None
+    out["hold_margin"] = hold_margin(rows)
     return out
 
 
@@ -611,6 +637,8 @@ def write_summary(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path
             if summary["aligned_delta_median"] is not None
             else ""
         ),
+        "",
+        _hold_text(summary["hold_margin"]),
     ]
     lines += ["", *[f"![{f.stem}]({f.name})" for f in figs], ""]
     by_class_reason: dict[str, int] = {}
@@ -628,6 +656,16 @@ def write_summary(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path
         lines.append("")
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+
+
+def _hold_text(h: dict | None) -> str:
+    if h is None:
+        return f"No Condition-2 margin kept three feet loaded in {HOLD_SHARE:.0%} of the runs above it."
+    return (
+        f"Empirical hold margin: of the {h['runs']} runs with Condition 1 holding and a Condition-2 margin "
+        f"(f_ref / f_min) of at least {h['margin']:.2f}, {h['held']} kept three feet loaded by ground truth "
+        f"(aligned, and the daemon's ALIGNED confirmed): at least {HOLD_SHARE:.0%}."
+    )
 
 
 _STYLE = {

@@ -6,7 +6,8 @@ A ceiling tilted ``TILTS_DEG`` with friction high enough for Condition 1
 Condition-2 margin ``m = f sqrt(1 - 3 sin^2 beta) d_r / (2 |tau_d|)`` from
 ``MARGINS``, with beta the surface tilt.  Each cell is flown with both lateral
 modes of ``control.contact_lateral`` (``follow``: the lateral reference
-follows the vehicle while pivoting; ``hold``: the paper's law, x_E/y_E held)
+follows the vehicle while pivoting; ``hold``: the paper's law, the CoM's x_E/y_E
+held; ``tip``: the tip-circle centre held where the pivot began)
 and judged by ground truth (``aligned_truth``, ``pivot_s``, crash, exits).
 Prints a Markdown table and writes ``margin_sweep.json``.
 """
@@ -32,7 +33,7 @@ MARGINS = (1.05, 1.15, 1.3, 1.45, 1.6)
 TAU_D_NM = 0.4
 MU_S = 1.0
 D_R_M = 0.0525  # paper-hex end_effector.d_r
-LATERAL = ("follow", "hold")
+LATERAL = ("follow", "hold", "tip")
 
 
 def force_for(margin: float, tilt_deg: float) -> float:
@@ -100,11 +101,9 @@ def sweep(out: Path, seeds: int = 1, jobs: int = 2, plant: str | None = None) ->
 
 
 def table(rows: list[dict]) -> str:
-    lines = [
-        "| margin | tilt deg | force N | follow: aligned (truth) | follow: pivot s | follow: end | "
-        "hold: aligned (truth) | hold: pivot s | hold: end |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
+    lats = [lat for lat in LATERAL if any(r["lateral"] == lat for r in rows)]
+    head = " | ".join(f"{lat}: aligned (truth) | {lat}: pivot s | {lat}: end" for lat in lats)
+    lines = [f"| margin | tilt deg | force N | {head} |", "|---|---|---|" + "---|---|---|" * len(lats)]
 
     def cell(r):
         aligned, piv, end = _outcome(r)
@@ -114,9 +113,14 @@ def table(rows: list[dict]) -> str:
     for m in MARGINS:
         for t in TILTS_DEG:
             for s in sorted({r["seed"] for r in rows}):
-                f, h = by.get((m, t, "follow", s)), by.get((m, t, "hold", s))
-                if f and h:
-                    lines.append(f"| {m:g} | {t:g} | {force_for(m, t):.1f} | {cell(f)} | {cell(h)} |")
+                cells = [by.get((m, t, lat, s)) for lat in lats]
+                if all(cells):
+                    lines.append(f"| {m:g} | {t:g} | {force_for(m, t):.1f} | " + " | ".join(map(cell, cells)) + " |")
+    lines.append("")
+    for lat in lats:
+        sel = [r for r in rows if r["lateral"] == lat]
+        n, crashes = sum(bool(r["aligned_truth"]) for r in sel), sum(bool(r["crashed"]) for r in sel)
+        lines.append(f"- `{lat}`: aligned (ground truth) in {n} of {len(sel)} cells, {crashes} crashes")
     return "\n".join(lines)
 
 

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import math
+from importlib import resources
+from pathlib import Path
 
 from .. import conditions as cond
 from ..allocation.envelope import config_envelope
@@ -61,6 +64,27 @@ def evaluate(d_r=None, beta_max_deg=None, mu_s=None, eta=None, tau_d_max=None, f
     return out
 
 
+def hold_figure(cfg, min_force_n: float | None, entries: list | None = None) -> dict:
+    """The empirical figure beside Condition 2 for ``cfg``: ``min_force_hold_n`` = the hold
+    margin a design campaign of the same config and ``control.foot_balance`` measured
+    (``hil.hold_margin``) times Condition 2's minimum force, with where it came from.
+    ``entries``: the campaigns' entries (default: the packaged ``hold_margins.json``)."""
+    out = {"min_force_hold_n": None, "hold_margin": None}
+    if entries is None:
+        try:
+            entries = json.loads((resources.files("align_agent.config") / "builtin" / "hold_margins.json").read_text())
+        except (OSError, ValueError):
+            return out
+    name = Path(cfg.source).stem
+    for e in entries:
+        if e.get("config") == name and e.get("foot_balance") == cfg.control.foot_balance:
+            out["hold_margin"] = e
+            if e.get("margin") is not None and min_force_n is not None:
+                out["min_force_hold_n"] = e["margin"] * min_force_n
+            break
+    return out
+
+
 def run(args) -> int:
     vals = {"d_r": None, "beta_max_deg": None, "mu_s": None, "eta": None, "tau_d_max": None, "force": None}
     if args.config:
@@ -79,6 +103,7 @@ def run(args) -> int:
     out = evaluate(**vals)
     if args.config:
         out.update(config_envelope(cfg))
+        out.update(hold_figure(cfg, out["min_force_n"]))
     if args.json:
         print_json(out)
         return 0
@@ -87,6 +112,16 @@ def run(args) -> int:
     print(f"  mu_lim(|beta|max)                 {fmt(out['mu_lim'])}")
     print(f"  minimum mu_S (Condition 1)        {fmt(out['min_mu_s'])}")
     print(f"  minimum force (Condition 2)       {fmt(out['min_force_n'], 'N')}")
+    h = out.get("hold_margin")
+    if h is not None:
+        src = f"campaign {h['campaign']}, {h['runs']} runs on {h['plant']}, foot_balance {h['foot_balance']}"
+        if h["margin"] is None:
+            print(f"  minimum force to hold (empirical) none found ({src})")
+        else:
+            print(
+                f"  minimum force to hold (empirical) {fmt(out['min_force_hold_n'], 'N')} "
+                f"({h['margin']:.2f} x Condition 2's; {src})"
+            )
     print(f"  minimum d_r (Condition 2)         {fmt(out['min_d_r_m'], 'm')}")
     print(f"  max |beta| for the friction       {fmt(out['max_beta_deg_friction'], 'deg')}")
     print(f"  max |beta| for the force          {fmt(out['max_beta_deg_force'], 'deg')}")

@@ -96,7 +96,7 @@ class ControlConfig:
     state_rate_hz: float
     motion: MotionGains
     observer: ObserverConfig
-    contact_lateral: str  # CONTACT: lateral reference "follow"s the vehicle (damping only) or "hold"s (paper's law)
+    contact_lateral: str  # CONTACT: lateral reference "follow"s the vehicle, "hold"s the CoM (paper) or the "tip"
     foot_balance: str | None  # ALIGNED: "on" drives the centre of pressure to the tip centre; None = from fc_output
     foot_balance_max: float  # its torque bound, a share of f d_r / 2 (the three-foot tip-over torque)
     foot_balance_kp: float  # its proportional gain on the contact torque the feet measure (N m / N m)
@@ -475,7 +475,7 @@ def _control(n: Node) -> ControlConfig:
         state_rate_hz=rate,
         motion=motion,
         observer=obs,
-        contact_lateral=n.string("contact_lateral", "follow", choices=("follow", "hold")),
+        contact_lateral=n.string("contact_lateral", "follow", choices=("follow", "hold", "tip")),
         foot_balance=n.string("foot_balance", None, choices=FOOT_BALANCE, allow_none=True),
         foot_balance_max=n.number("foot_balance_max", 0.5, gt=0.0, le=1.0),
         foot_balance_kp=n.number("foot_balance_kp", 0.0, ge=0.0, le=1.0),

@@ -248,6 +248,7 @@ class Machine:
         self.t_even: float | None = None  # CONTACT: since when every foot carries its share
         self.t_uneven: float | None = None  # ALIGNED: since when a foot is under half its share
         self.s_bal = 0.0  # fade of the foot-balancing torque
+        self.tip_anchor: np.ndarray | None = None  # CONTACT, contact_lateral "tip": the tip held, W
         self.quality = HoldQuality()
         self.t_last_touch = -math.inf  # last sample with a foot touching
         self.t_sat: float | None = None
@@ -800,12 +801,21 @@ class Machine:
             self.f_ref = _ramp(self.f_ref, self.f_target, self.ramp, dt)
             approach_speed = cfg.approach.speed
         elif st in (S.CONTACT, S.ALIGNED):
-            if st == S.CONTACT and cfg.control.contact_lateral == "follow":
+            lateral = cfg.control.contact_lateral
+            if st != S.CONTACT:
+                self.tip_anchor = None
+            elif lateral == "follow":
                 # While pivoting, lateral position stiffness acts about the touching foot
                 # with the lever |l_C|: the lateral reference follows the vehicle (damping
-                # only) until all feet touch.  "hold" (the paper's x_E/y_E hold) aligned in
-                # none of the margin-sweep cases in SITL (docs/margin_sweep.md).
+                # only) until all feet touch (docs/margin_sweep.md compares the three).
                 self.ref = MotionReference(p_W=np.array(inp.state.p_W), R_W_B=self.ref.R_W_B)
+            elif lateral == "tip":
+                # The tip-circle centre held where it was when CONTACT began: the CoM
+                # reference swings with the attitude about it, as a pivot about the feet does.
+                st_ = inp.state
+                if self.tip_anchor is None:
+                    self.tip_anchor = st_.p_W + st_.R_W_B @ self.r_cc_B
+                self.ref = MotionReference(p_W=self.tip_anchor - st_.R_W_B @ self.r_cc_B, R_W_B=self.ref.R_W_B)
             self.s_lin = _ramp(self.s_lin, 1.0, lin_rate, dt)
             if inp.ind.n_contact > 0:  # passive axes released only while a foot touches
                 self.s_ang = _ramp(self.s_ang, 1.0, axes, dt)

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from align_agent.cli import main
-from align_agent.config import builtin_path
+from align_agent.config import builtin_path, load_config
 
 PAPER = ["--d-r", "0.0525", "--beta-max-deg", "6", "--tau-d-max", "0.5", "--eta", "0.4"]
 KEYS = {"mu_lim", "min_mu_s", "min_force_n", "min_d_r_m", "condition1_ok", "condition2_ok"}
@@ -148,3 +148,38 @@ def test_check_fails_when_the_default_push_leaves_no_rotor_headroom(tmp_path, ca
     code, out = run_json(capsys, ["design", "--config", str(p), "--json"])
     assert code == 0 and out["envelope_ok"] is False and out["push_envelope_n"] == pytest.approx(14.28, abs=0.01)
     assert main(["check", "--config", "wall-hex"]) == 0
+
+
+def test_the_empirical_hold_figure_comes_from_the_matching_campaign():
+    from align_agent.cli.design import hold_figure
+
+    cfg = load_config("paper-hex")  # foot_balance on (actuator_controls)
+    entries = [
+        {"campaign": "a", "config": "paper-hex", "foot_balance": "off", "margin": 3.0, "runs": 200},
+        {"campaign": "b", "config": "paper-hex", "foot_balance": "on", "margin": 1.5, "runs": 200},
+        {"campaign": "c", "config": "wall-hex", "foot_balance": "on", "margin": 9.0, "runs": 10},
+    ]
+    h = hold_figure(cfg, 19.37, entries)
+    assert h["hold_margin"]["campaign"] == "b" and h["min_force_hold_n"] == pytest.approx(1.5 * 19.37)
+    none = hold_figure(cfg, 19.37, [{**entries[1], "margin": None}])
+    assert none["min_force_hold_n"] is None and none["hold_margin"]["campaign"] == "b"
+    assert hold_figure(cfg, 19.37, entries[2:]) == {"min_force_hold_n": None, "hold_margin": None}
+
+
+def test_hold_margin_is_the_lowest_margin_above_which_nine_in_ten_hold():
+    from hil.campaign import hold_margin
+
+    def row(m, ok, c1=True):
+        return {
+            "status": "ok",
+            "condition1_ok": c1,
+            "condition2_margin": m,
+            "class": "aligned" if ok else "aborted",
+            "claim_confirmed": ok,
+        }
+
+    rows = [row(0.5 + 0.1 * k, ok=k >= 10) for k in range(30)]  # margins 0.5..3.4; held from 1.5 up
+    rows += [row(5.0, ok=False, c1=False)]  # Condition 1 failing: not counted
+    h = hold_margin(rows)
+    assert h["margin"] == pytest.approx(1.3) and h["runs"] == 22 and h["held"] == 20  # 20/22 >= 0.9 > 20/23
+    assert hold_margin([row(1.0 + k, ok=False) for k in range(20)]) is None

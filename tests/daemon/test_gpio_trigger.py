@@ -92,10 +92,12 @@ def test_pulse_and_busy_line_answer(fake_gpiod):
     assert chip.requests == [("/dev/gpiochip4", "align-agent", {17: Direction.OUTPUT, 27: Direction.INPUT})]
     t.fire({"index": 1})
     answer, failure = _wait(t)
-    assert failure is None and 0.04 <= answer["busy_s"] <= 0.5
+    # busy_s counts from the end of the pulse; the fake's instrument starts its 50 ms then, so
+    # on a loaded machine the daemon's thread may see less of it
+    assert failure is None and 0.0 < answer["busy_s"] <= 0.5
     (t_on, l1, v1), (t_off, l2, v2) = chip.log
     assert (l1, v1, l2, v2) == (17, Value.ACTIVE, 17, Value.INACTIVE)
-    assert t_off - t_on == pytest.approx(0.020, abs=0.015)
+    assert 0.019 <= t_off - t_on <= 0.1  # gpio_pulse_ms 20: a sleep never ends early, may end late
 
 
 def test_busy_never_raised_is_a_failed_measurement_and_no_busy_line_no_answer(fake_gpiod):

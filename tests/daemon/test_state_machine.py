@@ -458,3 +458,21 @@ def test_handover_without_a_push_times_out_to_free_flight(cfg):
     assert d.state == S.HANDOVER
     d.run(0.02)
     assert d.state == S.FREE_FLIGHT and any("handover-timeout" in e for e in d.events())
+
+
+def test_contact_lateral_tip_holds_the_tip_circle_centre_while_pivoting(cfg):
+    cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, contact_lateral="tip"))
+    d = Drive(cfg, follow=False)
+    d.to_approach()
+    d.run(0.3)
+    d.contact(1, v_axis=0.12)
+    d.step()
+    assert d.state == S.CONTACT
+    r_cc = d.m.r_cc_B
+    tip0 = d.p + d.R @ r_cc
+    d.R = euler_to_rot(math.radians(5.0), 0.0, 0.0)  # the vehicle pivots about the foot
+    out = d.step()
+    assert np.allclose(out.cmd.ref.p_W + d.R @ r_cc, tip0, atol=1e-12)  # the CoM reference swings about the tip
+    d.contact(3)
+    d.run(cfg.sequence.aligned_dwell + 2 * DT)
+    assert d.state == S.ALIGNED and d.m.tip_anchor is None

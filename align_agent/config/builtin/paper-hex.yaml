@@ -57,7 +57,7 @@ force:
   max_ramp: 200.0                 # N/s: the largest ramp a PUSH may ask for
 
 control:
-  contact_lateral: follow          # CONTACT: lateral reference follows the vehicle (hold: the paper's x/y hold)
+  contact_lateral: follow          # CONTACT: lateral reference follows the vehicle (hold: the paper's x/y hold of the CoM; tip: the tip held)
   foot_balance: null               # ALIGNED: on = the feet's centre of pressure driven to the tip centre; null: on with actuator_controls
   foot_balance_max: 0.5           # its torque bound, share of f d_r / 2 (the three-foot tip-over torque)
   foot_balance_kp: 0.0            # N m per N m of contact torque the feet measure
