@@ -72,6 +72,7 @@ DEFAULTS: dict[str, Any] = {
         "bandwidth_hz": 0.5,
         "oppose_fraction": 0.0,
         "constant_torque_body": [0.0, 0.0, 0.0],
+        "constant_torque_start_s": 0.0,
         "force_amplitude": 0.0,
     },
     "noise": {
@@ -165,6 +166,7 @@ class DisturbanceSpec:
     oppose_fraction: float  # of windows in which the torque opposes alignment
     constant_torque_body: Vec3  # N m, B, fixed in the body
     force_amplitude: float  # N, bounded band-limited force (W), same bandwidth
+    constant_torque_start_s: float = 0.0  # s of sim time it starts at (0: a model error from the start)
 
 
 @dataclass(frozen=True)
@@ -370,6 +372,7 @@ def _parse(m: dict) -> dict:
         di.number("oppose_fraction", ge=0.0, le=1.0),
         di.vector("constant_torque_body", 3),
         di.number("force_amplitude", ge=0.0),
+        di.number("constant_torque_start_s", ge=0.0),
     )
     di.finish()
     no = top.section("noise")

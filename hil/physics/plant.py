@@ -155,6 +155,7 @@ class Plant:
         self.disturbance = TorqueDisturbance(d.torque_amplitude, d.bandwidth_hz, d.oppose_fraction, rng)
         # A torque fixed in the body (N m, B): a CoM offset or a steady aerodynamic moment.
         self.tau_const_B = np.asarray(d.constant_torque_body, dtype=float)
+        self.tau_const_t0 = float(d.constant_torque_start_s)
         self.force_disturbance = ForceDisturbance(d.force_amplitude, d.bandwidth_hz, rng)
         self._draw_rotor_spread(pl, rng)
         if pl.weak_rotor >= 0:  # (load_scenario checked the index)
@@ -301,7 +302,7 @@ class Plant:
         ceiling-effect gain at attitude ``R``: what acts on the body besides rotors and contacts."""
         n_W = self.surface.n_W if self.surface else _DOWN
         tau_d_W = self.disturbance.sample(self.t, period, R @ self.a_B, n_W)
-        if self.tau_const_B.any():
+        if self.tau_const_B.any() and self.t >= self.tau_const_t0:
             tau_d_W = tau_d_W + R @ self.tau_const_B
         f_d_W = self.force_disturbance.sample(self.t, period)
         if self.ceiling_k > 0.0:

@@ -14,6 +14,7 @@ surface:
 disturbance:
   torque_amplitude: 0.0
   constant_torque_body: [0.415, 0.0, 0.0]
+  constant_torque_start_s: 6.0  # after the tare (ends ~4.9 s of sim time), before the push (~6.5 s): a disturbance, not a model error the bias learns
 plant:
   mass_scale: 1.03
   inertia_scale: 1.10
