@@ -614,7 +614,7 @@ def _mavlink(n: Node) -> MavlinkConfig:
     m = MavlinkConfig(
         system_id=n.integer("system_id", 1, ge=1, le=255),
         signing_key_file=n.string("signing_key_file", None, allow_none=True),
-        gcs_system_ids=n.int_list("gcs_system_ids", (255,), ge=1, le=255),
+        gcs_system_ids=n.int_list("gcs_system_ids", (255, 245), ge=1, le=255),
     )
     n.finish()
     return m

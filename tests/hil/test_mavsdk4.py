@@ -20,7 +20,6 @@ from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync, MavlinkMes
 from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 
-GCS_SYSID = 255  # mavlink.gcs_system_ids; MAVSDK's own default (245) would be ignored
 DO_SET_MODE = 176
 PX4_OFFBOARD = 6
 
@@ -75,8 +74,7 @@ async def _daemon_state(md, want: int, timeout: float) -> list[int]:
 
 async def _session(gcs_url: str) -> dict:
     host, port = gcs_url.split(":")[1:]
-    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-    cfg.system_id = GCS_SYSID
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)  # MAVSDK's defaults: system 245
     out: dict = {}
     async with Mavsdk(cfg) as m:
         await m.add_any_connection(f"udpout://{host}:{port}")

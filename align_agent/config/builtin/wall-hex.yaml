@@ -132,7 +132,7 @@ links:
 mavlink:
   system_id: 1
   signing_key_file: null
-  gcs_system_ids: [255]
+  gcs_system_ids: [255, 245]
 
 logging:
   dir: "/var/log/align-agent"
