@@ -8,7 +8,7 @@ import sys
 
 from ..conditions import DomainError
 from ..config import ConfigError
-from . import allocate, check, demo, design, gcs, px4_params, report, run
+from . import allocate, check, demo, design, gcs, px4_params, qgc_actions, report, run
 from .cli_errors import UsageError
 
 SUBCOMMANDS = {
@@ -16,6 +16,7 @@ SUBCOMMANDS = {
     "check": check,
     "allocate": allocate,
     "px4-params": px4_params,
+    "qgc-actions": qgc_actions,
     "run": run,
     "gcs": gcs,
     "report": report,

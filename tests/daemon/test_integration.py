@@ -4,6 +4,7 @@ import json
 import os
 import signal
 import time
+from pathlib import Path
 
 import pytest
 
@@ -14,8 +15,22 @@ from .conftest import Gcs
 pytestmark = pytest.mark.sitl
 
 
+QGC_ACTIONS = Path(__file__).resolve().parents[2] / "firmware_params" / "qgc" / "align-actions.json"
+
+
+def _qgc(g, label_start: str):
+    """One action of the shipped QGroundControl file, sent as QGC sends it: COMMAND_LONG,
+    confirmation 0, the file's parameters (unset ones 0.0)."""
+    actions = json.loads(QGC_ACTIONS.read_text())["actions"]
+    a = next(x for x in actions if x["label"].startswith(label_start))
+    return g.command(a["compId"], a["mavCmd"], *[a.get(f"param{i}", 0.0) for i in range(1, 8)])
+
+
 @pytest.mark.parametrize("transport", ["udp", "pty"])
 def test_push_cycle(serve, daemon, transport):
+    """A whole push driven by the QGroundControl actions file: engage, disengage, engage,
+    push (udp: then release; pty: push and measure, which releases by itself), abort in
+    free flight, each ACK and state checked."""
     h = serve("paper-group2", "--transport", transport)
     d = daemon(h["daemon_config"])
     g = Gcs(h["gcs_url"])
@@ -24,24 +39,33 @@ def test_push_cycle(serve, daemon, transport):
     g.arm_offboard()
     g.wait_state(S.FREE_FLIGHT)
     assert g.command(191, Cmd.PUSH, 20)[0] == TEMPORARILY_REJECTED  # PUSH before ENABLE
-    assert g.command(191, Cmd.ENABLE, 1)[0] == ACCEPTED
-    assert g.command(191, Cmd.ENABLE, 1)[0] == ACCEPTED  # a retry is harmless
+    assert _qgc(g, "Align: engage")[0] == ACCEPTED
+    g.wait_state(S.HANDOVER)
+    assert _qgc(g, "Align: disengage")[0] == ACCEPTED
+    g.wait_state(S.FREE_FLIGHT)
+    assert _qgc(g, "Align: engage")[0] == ACCEPTED
+    assert _qgc(g, "Align: engage")[0] == ACCEPTED  # a retry is harmless
+    time.sleep(1.0)  # tare and handover
     result, text = g.command(191, Cmd.PUSH, 5)
     assert result == DENIED and "Condition 2 needs >= 19.4 N, asked 5.0 N" in text
-    time.sleep(1.0)  # tare and handover
-    assert g.command(191, Cmd.PUSH, 20)[0] == ACCEPTED
+    assert _qgc(g, "Align: push 20 N" if transport == "udp" else "Align: push and measure")[0] == ACCEPTED
     g.wait_state(S.CONTACT, timeout=40)
     g.wait_state(S.ALIGNED, timeout=40)
-    time.sleep(1.0)
-    assert g.command(191, Cmd.RELEASE)[0] == ACCEPTED
-    g.wait_state(S.FREE_FLIGHT, timeout=40)
+    if transport == "udp":
+        time.sleep(1.0)
+        assert _qgc(g, "Align: release")[0] == ACCEPTED
+    g.wait_state(S.FREE_FLIGHT, timeout=40)  # pty: the measurement's own release
+    assert _qgc(g, "Align: ABORT")[0] == ACCEPTED  # in free flight: nothing to abort
     assert d.stop() == 0
     figures = h.stop()
     assert not figures["crashed"]
     assert figures["impact_speed_m_s"] is not None and figures["impact_speed_m_s"] <= 0.3
     assert figures["lockstep_ticks"] > 1000 and figures["lockstep_misses"] <= 2  # time_usec echoed
     pushes = [json.loads(line) for line in open(os.path.join(d.log_dir, "pushes.jsonl"))]
-    assert pushes and pushes[-1]["end_reason"] == "release" and pushes[-1]["time_to_aligned_s"] > 0
+    assert pushes and pushes[-1]["time_to_aligned_s"] > 0
+    assert pushes[-1]["end_reason"] == "release"
+    if transport == "pty":
+        assert pushes[-1]["measurement"]["measured"] is True, pushes[-1]
     assert "Traceback" not in d.log()
 
 
