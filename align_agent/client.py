@@ -41,6 +41,26 @@ FC = 1  # the flight controller's component id
 ACCEPTED, TEMPORARILY_REJECTED, DENIED = M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_TEMPORARILY_REJECTED, M.MAV_RESULT_DENIED
 
 
+def daemon_command(
+    name: str, force: float = 0.0, ramp: float = 0.0, hold: float = 0.0, measure: bool = False, duration: float = 0.0
+) -> tuple[int, list[float]]:
+    """The ALIGN_* command id and parameters of a request to the daemon (component 191):
+    ``enable``, ``disable``, ``push`` (``force`` N, ``ramp`` N/s, ``hold`` s, 0 = the
+    daemon's defaults; ``measure`` with a window of ``duration`` s), ``release``, ``abort``.
+    Every ground-station front end (this client, the MAVProxy module) builds them here."""
+    table = {
+        "enable": (Cmd.ENABLE, [1.0]),
+        "disable": (Cmd.ENABLE, [0.0]),
+        "push": (Cmd.PUSH, [force, ramp, hold, 1.0 if measure else 0.0, duration]),
+        "release": (Cmd.RELEASE, []),
+        "abort": (Cmd.ABORT, []),
+    }
+    if name not in table:
+        raise ValueError(f"unknown daemon request {name!r} (one of {', '.join(table)})")
+    cmd, params = table[name]
+    return int(cmd), params
+
+
 @dataclass
 class CommandResult:
     """The answer to one command: ``result`` (MAV_RESULT, None: no answer) and the reasons
@@ -281,24 +301,28 @@ class GroundStation:
     def offboard(self) -> CommandResult:
         return self.command("offboard", FC, M.MAV_CMD_DO_SET_MODE, [M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PX4_OFFBOARD])
 
+    def _daemon(self, name: str, **kw) -> CommandResult:
+        cmd, params = daemon_command(name, **kw)
+        return self.command(name, COMPONENT, cmd, params)
+
     def enable(self) -> CommandResult:
-        return self.command("enable", COMPONENT, Cmd.ENABLE, [1])
+        return self._daemon("enable")
 
     def disable(self) -> CommandResult:
-        return self.command("disable", COMPONENT, Cmd.ENABLE, [0])
+        return self._daemon("disable")
 
     def push(
         self, force: float = 0.0, ramp: float = 0.0, hold: float = 0.0, measure: bool = False, duration: float = 0.0
     ) -> CommandResult:
         """PUSH: ``force`` N, ``ramp`` N/s, ``hold`` s (0 = the daemon's defaults); ``measure``
         opens a measurement window of ``duration`` s (0 = ``measure.duration``)."""
-        return self.command("push", COMPONENT, Cmd.PUSH, [force, ramp, hold, 1.0 if measure else 0.0, duration])
+        return self._daemon("push", force=force, ramp=ramp, hold=hold, measure=measure, duration=duration)
 
     def release(self) -> CommandResult:
-        return self.command("release", COMPONENT, Cmd.RELEASE)
+        return self._daemon("release")
 
     def abort(self) -> CommandResult:
-        return self.command("abort", COMPONENT, Cmd.ABORT)
+        return self._daemon("abort")
 
     def setpoint(self, x: float, y: float, z: float, yaw: float = math.nan) -> CommandResult:
         """SETPOINT (free flight): NED m, ``yaw`` rad (NaN keeps the heading)."""

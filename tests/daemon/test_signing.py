@@ -130,22 +130,10 @@ def test_signed_commands_end_to_end(serve, daemon, tmp_path):
     if mavproxy:  # MAVProxy with `signing key` (.ci/run installs it; not a package dependency)
         assert gcs("--signing-key", "correcthorse", "disable").returncode == 0
         g.wait_state(S.FREE_FLIGHT)
-        mp = subprocess.Popen(
-            [
-                "mavproxy.py",
-                f"--master={h['gcs_url']}",
-                "--non-interactive",
-                "--cmd=set target_system 1; set target_component 191; signing key correcthorse; long 31010 1",
-            ],
-            cwd=tmp_path,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        try:
-            g.wait_state(S.HANDOVER, timeout=15)
-        finally:
-            mp.kill()
-            mp.wait(timeout=10)
+        out = _mavproxy_push(h["gcs_url"], g, tmp_path)
+        for line in ("align enable: ACCEPTED", "align push: ACCEPTED", "align release: ACCEPTED"):
+            assert line in out, out[-3000:]
+        assert "align: ALIGNED f_est" in out and "foot_share" in out, out[-2000:]  # `align status`
     d.stop()
     log = d.log()
     assert log.count("ignored: unsigned") >= 1 and log.count("ignored: bad signature") >= 1
@@ -155,6 +143,46 @@ def test_signed_commands_end_to_end(serve, daemon, tmp_path):
             "MAVProxy not installed, its signed command not tried (align-agent gcs's were): "
             "pip install --no-deps mavproxy && pip install lxml"
         )
+
+
+def _mavproxy_push(url: str, g, cwd) -> str:
+    """A whole push from MAVProxy's prompt with the align module (signed, as an operator
+    types it): enable, push, status, release; MAVProxy's output."""
+    mp = subprocess.Popen(
+        [
+            "mavproxy.py",
+            f"--master={url}",
+            "--cmd=set target_system 1; set target_component 191; signing key correcthorse; "
+            "module load align_agent.mavproxy_align",
+        ],
+        cwd=cwd,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+    def say(line):
+        mp.stdin.write(line + "\n")
+        mp.stdin.flush()
+
+    try:
+        time.sleep(2.0)  # MAVProxy up, the module loaded
+        say("align enable")
+        g.wait_state(S.HANDOVER, timeout=15)
+        time.sleep(1.0)  # the tare
+        say("align push")
+        g.wait_state(S.ALIGNED, timeout=40)
+        say("align status")
+        say("align release")
+        g.wait_state(S.FREE_FLIGHT, timeout=40)
+        time.sleep(0.5)
+        say("exit")
+        return mp.communicate(timeout=15)[0]
+    finally:
+        if mp.poll() is None:
+            mp.kill()
+            mp.wait(timeout=10)
 
 
 def test_world_readable_key_refuses_to_start(serve, tmp_path):

@@ -1,0 +1,99 @@
+"""A MAVProxy module for align-agent: ``module load align_agent.mavproxy_align``.
+
+Commands (at MAVProxy's prompt or in ``--cmd``)::
+
+    align enable | disable | release | abort
+    align push [FORCE_N] [--measure]
+    align status
+
+Each sends the daemon's COMMAND_LONG (built by :func:`align_agent.client.daemon_command`)
+to component 191 of the target system and prints its COMMAND_ACK with the daemon's
+reason.  The module follows the daemon's HEARTBEAT (state), its NAMED_VALUE_FLOATs
+(``f_est``, ``n_contact``, ``delta``, ``foot_share``) and its STATUSTEXTs (the last abort
+reason), shows them on the console's status line, and prints them on ``align status``.
+"""
+
+from __future__ import annotations
+
+from MAVProxy.modules.lib import mp_module
+
+from .client import daemon_command
+from .wire import COMPONENT, RESULT_NAMES, S
+
+SHOWN = ("f_est", "n_contact", "delta", "foot_share")
+USAGE = "usage: align enable|disable|release|abort|status|push [FORCE_N] [--measure]"
+
+
+class AlignModule(mp_module.MPModule):
+    def __init__(self, mpstate):
+        super().__init__(mpstate, "align", "align-agent: the daemon's commands and state", public=True)
+        self.state: S | int | None = None
+        self.values: dict[str, float] = {}
+        self.last_abort: str | None = None
+        self.pending: dict[int, str] = {}  # command id -> request name, until its ACK
+        self.add_command(
+            "align", self.cmd_align, "align-agent commands", ["<enable|disable|push|release|abort|status>"]
+        )
+
+    def cmd_align(self, args):
+        if not args:
+            print(USAGE)
+            return
+        name, rest = args[0], args[1:]
+        if name == "status":
+            print(self.status_text())
+            if self.last_abort:
+                print(f"align: last abort: {self.last_abort}")
+            return
+        kw = {}
+        if name == "push":
+            kw["measure"] = "--measure" in rest
+            forces = [a for a in rest if a != "--measure"]
+            try:
+                kw["force"] = float(forces[0]) if forces else 0.0
+            except ValueError:
+                print(USAGE)
+                return
+        try:
+            cmd, params = daemon_command(name, **kw)
+        except ValueError as e:
+            print(f"align: {e}")
+            return
+        p = [*params, *([0.0] * (7 - len(params)))]
+        self.pending[cmd] = name
+        self.master.mav.command_long_send(self.target_system, COMPONENT, cmd, 0, *p)
+
+    def status_text(self) -> str:
+        state = self.state.name if isinstance(self.state, S) else "?"
+        vals = " ".join(f"{k} {self.values[k]:.2f}" for k in SHOWN if k in self.values)
+        return f"align: {state} {vals}".rstrip()
+
+    def mavlink_packet(self, m):
+        if m.get_srcComponent() != COMPONENT:
+            return
+        t = m.get_type()
+        if t == "HEARTBEAT":
+            try:
+                self.state = S(m.custom_mode)
+            except ValueError:
+                self.state = m.custom_mode
+            self.console.set_status("align", self.status_text(), row=4)
+        elif t == "NAMED_VALUE_FLOAT":
+            name = m.name if isinstance(m.name, str) else m.name.decode(errors="replace")
+            name = name.rstrip("\x00")
+            if name in SHOWN:
+                self.values[name] = m.value
+        elif t == "STATUSTEXT":
+            text = m.text if isinstance(m.text, str) else m.text.decode(errors="replace")
+            if " -> " in text:  # a state change: newer than the last HEARTBEAT's state
+                new = text.split(" -> ", 1)[1].split(":", 1)[0].strip()
+                self.state = S.__members__.get(new, self.state)
+            if "-> ABORTING: " in text:
+                self.last_abort = text.split("-> ABORTING: ", 1)[1]
+        elif t == "COMMAND_ACK" and m.command in self.pending:
+            name = self.pending.pop(m.command)
+            print(f"align {name}: {RESULT_NAMES.get(m.result, m.result)}")
+
+
+def init(mpstate):
+    return AlignModule(mpstate)
