@@ -615,10 +615,13 @@ class Machine:
         else:
             self.t_no_contact = None
 
-    @staticmethod
-    def _loads_even(ind, share: float) -> bool:
-        """Three feet touching, each carrying at least ``share`` of f/3 (NaN: no)."""
-        return ind.n_contact == 3 and ind.foot_min_share >= share
+    def _loads_even(self, ind, share: float) -> bool:
+        """Three feet touching, each carrying at least ``share`` of f/3 (NaN: no) and at least
+        ``feet.contact_on_n``: at a light push a share alone is less than a touch."""
+        if ind.n_contact != 3 or not ind.foot_min_share >= share:
+            return False
+        f1, f2, f3 = ind.feet_n
+        return min(f1, f2, f3) >= self.cfg.feet.contact_on_n
 
     def _in_aligned(self, out: Output, inp: Inputs) -> None:
         t, ind = inp.t, inp.ind
