@@ -7,21 +7,28 @@ Commands (at MAVProxy's prompt or in ``--cmd``)::
     align status
 
 Each sends the daemon's COMMAND_LONG (built by :func:`align_agent.client.daemon_command`)
-to component 191 of the target system and prints its COMMAND_ACK with the daemon's
-reason.  The module follows the daemon's HEARTBEAT (state), its NAMED_VALUE_FLOATs
-(``f_est``, ``n_contact``, ``delta``, ``foot_share``) and its STATUSTEXTs (the last abort
-reason), shows them on the console's status line, and prints them on ``align status``.
+to component 191 of the target system and prints its COMMAND_ACK.  A PUSH answered
+TEMPORARILY_REJECTED while the daemon is in HANDOVER (its start-up tare) is sent again
+every 0.3 s for up to 5 s, so the operator need not wait for the tare.
+
+The module follows the daemon's HEARTBEAT (state), its NAMED_VALUE_FLOATs (``f_est``,
+``n_contact``, ``delta``, ``foot_share``) and its STATUSTEXTs (the last abort reason),
+shows them on the console's status line, and prints them on ``align status``.
 """
 
 from __future__ import annotations
 
+import time
+
 from MAVProxy.modules.lib import mp_module
 
 from .client import daemon_command
-from .wire import COMPONENT, RESULT_NAMES, S
+from .wire import COMPONENT, RESULT_NAMES, TEMPORARILY_REJECTED, S
 
 SHOWN = ("f_est", "n_contact", "delta", "foot_share")
 USAGE = "usage: align enable|disable|release|abort|status|push [FORCE_N] [--measure]"
+RETRY_S = 0.3  # a PUSH TEMPORARILY_REJECTED during the tare is sent again this often ...
+RETRY_FOR_S = 5.0  # ... for this long
 
 
 class AlignModule(mp_module.MPModule):
@@ -31,6 +38,8 @@ class AlignModule(mp_module.MPModule):
         self.values: dict[str, float] = {}
         self.last_abort: str | None = None
         self.pending: dict[int, str] = {}  # command id -> request name, until its ACK
+        self.sent: dict[int, tuple[list[float], float]] = {}  # command id -> (params, first sent)
+        self.retry_at: dict[int, float] = {}  # command id -> when to send it again
         self.add_command(
             "align", self.cmd_align, "align-agent commands", ["<enable|disable|push|release|abort|status>"]
         )
@@ -61,7 +70,15 @@ class AlignModule(mp_module.MPModule):
             return
         p = [*params, *([0.0] * (7 - len(params)))]
         self.pending[cmd] = name
+        self.sent[cmd] = (p, time.monotonic())
         self.master.mav.command_long_send(self.target_system, COMPONENT, cmd, 0, *p)
+
+    def idle_task(self):
+        now = time.monotonic()
+        for cmd, at in list(self.retry_at.items()):
+            if now >= at:
+                del self.retry_at[cmd]
+                self.master.mav.command_long_send(self.target_system, COMPONENT, cmd, 0, *self.sent[cmd][0])
 
     def status_text(self) -> str:
         state = self.state.name if isinstance(self.state, S) else "?"
@@ -91,7 +108,13 @@ class AlignModule(mp_module.MPModule):
             if "-> ABORTING: " in text:
                 self.last_abort = text.split("-> ABORTING: ", 1)[1]
         elif t == "COMMAND_ACK" and m.command in self.pending:
-            name = self.pending.pop(m.command)
+            name = self.pending[m.command]
+            first = self.sent.get(m.command, (None, 0.0))[1]
+            tare = name == "push" and self.state == S.HANDOVER
+            if m.result == TEMPORARILY_REJECTED and tare and time.monotonic() - first < RETRY_FOR_S:
+                self.retry_at[m.command] = time.monotonic() + RETRY_S  # the tare: the daemon will take it
+                return
+            del self.pending[m.command]
             print(f"align {name}: {RESULT_NAMES.get(m.result, m.result)}")
 
 

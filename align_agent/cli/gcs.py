@@ -72,7 +72,10 @@ def run(args) -> int:
         "disable": gs.disable,
         "release": gs.release,
         "abort": gs.abort,
-        "push": lambda: gs.push(args.force, args.ramp, args.hold, args.measure, args.duration),
+        # A PUSH during the start-up tare is TEMPORARILY_REJECTED: sent again until it is not.
+        "push": lambda: gs.until_not_busy(
+            lambda: gs.push(args.force, args.ramp, args.hold, args.measure, args.duration), timeout=args.timeout
+        ),
         "setpoint": lambda: gs.setpoint(args.x, args.y, args.z, args.yaw),
     }
     r = calls[name]()

@@ -170,8 +170,7 @@ def _mavproxy_push(url: str, g, cwd) -> str:
         time.sleep(2.0)  # MAVProxy up, the module loaded
         say("align enable")
         g.wait_state(S.HANDOVER, timeout=15)
-        time.sleep(1.0)  # the tare
-        say("align push")
+        say("align push")  # during the tare: TEMPORARILY_REJECTED, which the module sends again
         g.wait_state(S.ALIGNED, timeout=40)
         say("align status")
         say("align release")
