@@ -100,8 +100,13 @@ def blend_rotation(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
     ang = math.acos(c)
     if ang < 1e-9 or s >= 1.0:
         return np.array(R1)
-    axis = vee(E - E.T) / (2.0 * math.sin(ang))
-    return R0 @ axis_angle_to_rot(axis, s * ang)
+    axis = vee(E - E.T)
+    n = float(np.linalg.norm(axis))
+    if n < 1e-12:
+        # The trace says a small angle that the skew part rounds to nothing (or a half
+        # turn, which has no skew part): R1 itself, never a NaN axis.
+        return np.array(R1)
+    return R0 @ axis_angle_to_rot(axis / n, s * ang)
 
 
 def euler_to_rot(roll: float, pitch: float, yaw: float) -> np.ndarray:

@@ -93,6 +93,14 @@ class Drive:
         assert out.ack[0] == ACCEPTED, out.ack
         assert self.state == S.APPROACH
 
+    def to_contact(self, n=1, force=20.0):
+        """A push of ``force`` N whose first ``n`` feet (1 or 2) have just touched: CONTACT."""
+        self.to_approach(force)
+        self.run(0.3)
+        self.contact(n, v_axis=0.1)
+        self.run(0.05)
+        assert self.state == S.CONTACT
+
     def to_aligned(self):
         self.to_approach()
         self.run(0.3)

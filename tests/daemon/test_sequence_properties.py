@@ -197,13 +197,7 @@ def test_stuck_exits_reach_their_bounds():
     def prop(start, trigger, stuck, n, tilt_deg):
         seen["examples"] += 1
         d = Drive(CFG)
-        if start == "aligned":
-            d.to_aligned()
-        else:
-            d.to_approach(20.0)
-            d.run(0.3)
-            d.contact(1, v_axis=0.1)
-            d.run(0.05)
+        d.to_aligned() if start == "aligned" else d.to_contact(1)
         d.follow = stuck == "feet"
         d.contact(n if stuck != "vehicle" else 3, tilt=math.radians(tilt_deg))
         w = Watch(d)
@@ -267,14 +261,7 @@ def test_every_exit_of_a_following_vehicle_ends_in_free_flight(
     (the attitude-first exit with the feet off at once ended in FAULT ``abort-stuck``)."""
     q = CFG.sequence
     d = Drive(CFG)
-    if start == "aligned":
-        d.to_aligned()
-    else:
-        d.to_approach(20.0)
-        d.run(0.3)
-        d.contact(n_touching if n_touching < 3 else 1, v_axis=0.1)
-        d.run(0.05)
-        assert d.state == S.CONTACT
+    d.to_aligned() if start == "aligned" else d.to_contact(n_touching if n_touching < 3 else 1)
     tilt = math.radians(tilt_deg)
     d.R = euler_to_rot(tilt_about[0] * tilt, tilt_about[1] * tilt, 0.0)
     r_cc = d.m.r_cc_B
