@@ -135,8 +135,9 @@ class Watch:
 
 def test_sequence_invariants_hold_for_any_history():
     """The four invariants of the module docstring, after every step of random histories.
-    The histories reach the exits' bounds: ``abort-stuck`` happens in at least 5 % of the
-    examples (counted below), and so do exits that end clear (``release-stuck``: the next test).
+    The histories reach the exits' bounds: ``abort-stuck`` happens in at least 10 % of the
+    examples and exits that end clear in at least 2 % (counted below; ``release-stuck``: the
+    next test).
 
     Must fail: an exit allowed more than ``release_timeout``; FREE_FLIGHT entered with a foot
     touching (``_clear`` without its feet-off condition); a PUSH accepted above
@@ -170,7 +171,8 @@ def test_sequence_invariants_hold_for_any_history():
 
     prop()
     n = seen["examples"]
-    assert min(seen["abort-stuck"], seen["exit-clear"]) >= 0.05 * n, seen
+    # Over runs: abort-stuck in 29-44 % of the examples, clear exits in 5-18 %.
+    assert seen["abort-stuck"] >= 0.1 * n and seen["exit-clear"] >= 0.02 * n, seen
 
 
 BENIGN = {"feet_ok": True, "fc_ok": True, "fc_mode": True, "saturated": False, "sigterm": False}
