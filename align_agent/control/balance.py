@@ -23,19 +23,25 @@ import numpy as np
 MIN_LOAD_N = 1.0  # N: below this sum the feet say nothing about the load's distribution
 
 
-def load_figures(forces_n, r_feet_B: np.ndarray, r_cc_B: np.ndarray, a_B: np.ndarray) -> tuple[float, np.ndarray]:
+def load_figures(forces_n, r_feet_B, r_cc_B, a_B) -> tuple[float, tuple[float, float, float]]:
     """``(foot_min_share, c_B)``: the least-loaded foot over ``F/3`` and the CoP's offset
     from the tip-circle centre (m, B, the part normal to ``a_B``).  ``(NaN, zeros)`` while
-    the feet carry less than :data:`MIN_LOAD_N` together."""
+    the feet carry less than :data:`MIN_LOAD_N` together.  Python floats: it runs every
+    cycle, and three-vectors are too small for numpy to pay off."""
     f1, f2, f3 = (float(x) for x in forces_n)
     total = f1 + f2 + f3
     if total < MIN_LOAD_N:
-        return math.nan, np.zeros(3)
+        return math.nan, (0.0, 0.0, 0.0)
     share = min(f1, f2, f3) * 3.0 / total
-    cop = (f1 * r_feet_B[0] + f2 * r_feet_B[1] + f3 * r_feet_B[2]) / total
-    c = cop - r_cc_B
-    c = c - float(c @ a_B) * a_B
-    return share, c
+    (x1, y1, z1), (x2, y2, z2), (x3, y3, z3) = (tuple(float(v) for v in row) for row in r_feet_B)
+    cx, cy, cz = (float(v) for v in r_cc_B)
+    ax, ay, az = (float(v) for v in a_B)
+    k = 1.0 / total
+    ox = (f1 * x1 + f2 * x2 + f3 * x3) * k - cx
+    oy = (f1 * y1 + f2 * y2 + f3 * y3) * k - cy
+    oz = (f1 * z1 + f2 * z2 + f3 * z3) * k - cz
+    along = ox * ax + oy * ay + oz * az
+    return share, (ox - along * ax, oy - along * ay, oz - along * az)
 
 
 class FootBalance:
@@ -61,12 +67,12 @@ class FootBalance:
         self.integral[:] = 0.0
         self.torque[:] = 0.0
 
-    def update(self, total_n: float, c_B: np.ndarray, dt: float, active: bool) -> np.ndarray:
+    def update(self, total_n: float, c_B, dt: float, active: bool) -> np.ndarray:
         """The balancing torque (N m, B) for feet carrying ``total_n`` with CoP offset ``c_B`` (m)."""
         if not active or not total_n >= MIN_LOAD_N:
             self.torque[:] = 0.0
             return self.torque
-        e = total_n * np.cross(self.a_B, c_B)
+        e = total_n * np.cross(self.a_B, np.asarray(c_B, dtype=float))
         bound = self.share_max * total_n * self.half_d_r
         if dt > 0.0:
             self.integral = _bounded(self.integral + e * (dt / self.ti), bound)

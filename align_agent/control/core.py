@@ -111,7 +111,9 @@ class ControlCore:
         self.balance = FootBalance(
             self.a_B, cfg.end_effector.d_r, cc.foot_balance_max, cc.foot_balance_kp, cc.foot_balance_ti
         )
-        self.cop_B = np.zeros(3)  # m, B: the centre of pressure's offset from the tip-circle centre
+        self.cop_B = (0.0, 0.0, 0.0)  # m, B: the centre of pressure's offset from the tip-circle centre
+        self._feet_rows = tuple(tuple(float(v) for v in row) for row in self.r_feet_B)  # read every cycle
+        self._cc = tuple(float(v) for v in self.r_cc_B)
         self._kd_rock = float(cc.foot_balance_kd)  # N m s/rad
         self.law = HybridController(
             m.mass, m.J, ee.R_B_E, cfg.control.motion, cfg.force, cfg.limits.max_force, wrench_reach(m)
@@ -157,9 +159,10 @@ class ControlCore:
         ind.f_est = ee_force_on_surface(w_e, self.a_B)
         f1, f2, f3 = feet_n.tolist()
         ind.f_feet = f1 + f2 + f3
-        share, self.cop_B = load_figures(feet_n, self.r_feet_B, self.r_cc_B, self.a_B)
+        share, c = load_figures((f1, f2, f3), self._feet_rows, self._cc, self._a)
+        self.cop_B = c
         ind.foot_min_share = share
-        ind.cop_mm = 1000.0 * float(np.linalg.norm(self.cop_B)) if share == share else math.nan
+        ind.cop_mm = 1000.0 * math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) if share == share else math.nan
         ind.observer_valid = self.observer.valid
         R = state.R_W_B
         self.normal.observe(R, self.a_B, n)
