@@ -172,6 +172,7 @@ def _mavproxy_push(url: str, g, cwd) -> str:
         g.wait_state(S.HANDOVER, timeout=15)
         say("align push")  # during the tare: TEMPORARILY_REJECTED, which the module sends again
         g.wait_state(S.ALIGNED, timeout=40)
+        time.sleep(0.5)  # MAVProxy reads the same state change on its own link
         say("align status")
         say("align release")
         g.wait_state(S.FREE_FLIGHT, timeout=40)
