@@ -33,9 +33,9 @@ def load_figures(forces_n, r_feet_B, r_cc_B, a_B) -> tuple[float, tuple[float, f
     if total < MIN_LOAD_N:
         return math.nan, (0.0, 0.0, 0.0)
     share = min(f1, f2, f3) * 3.0 / total
-    (x1, y1, z1), (x2, y2, z2), (x3, y3, z3) = (tuple(float(v) for v in row) for row in r_feet_B)
-    cx, cy, cz = (float(v) for v in r_cc_B)
-    ax, ay, az = (float(v) for v in a_B)
+    (x1, y1, z1), (x2, y2, z2), (x3, y3, z3) = r_feet_B  # the core passes tuples of floats
+    cx, cy, cz = r_cc_B
+    ax, ay, az = a_B
     k = 1.0 / total
     ox = (f1 * x1 + f2 * x2 + f3 * x3) * k - cx
     oy = (f1 * y1 + f2 * y2 + f3 * y3) * k - cy
