@@ -18,6 +18,7 @@ import numpy as np
 os.environ.setdefault("MAVLINK20", "1")
 
 from .daemon.tlog import ALIGN_LAYOUT  # noqa: E402
+from .html_page import write_page
 
 LAYOUT = ALIGN_LAYOUT[:16]  # the series the plots use
 
@@ -267,7 +268,9 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
     if points:
         lines += ["", *points_table(points)]
     lines += ["", *[f"![{p}]({p})" for p in plots]]
-    (out_dir / "summary.md").write_text("\n".join(lines) + "\n")
+    md = "\n".join(lines) + "\n"
+    (out_dir / "summary.md").write_text(md)
+    write_page(out_dir, md, f"Flight report: {Path(log_dir).name}")
     return summary
 
 
@@ -388,6 +391,19 @@ def paper_figures(runs: dict[str, list[Path]], out_dir: Path) -> list[str]:
         fig.savefig(out_dir / "delta_dcc_fref.png", dpi=110)
         plt.close(fig)
         names.append("delta_dcc_fref.png")
+    md = "\n".join(
+        [
+            "# The paper's figures from SITL runs",
+            "",
+            "| scenario | runs |",
+            "|---|---|",
+            *[f"| {k} | {len(v)} |" for k, v in sorted(runs.items())],
+            "",
+            *[f"![{n}]({n})" for n in names],
+        ]
+    )
+    (out_dir / "summary.md").write_text(md + "\n")
+    write_page(out_dir, md, "The paper's figures from SITL runs")
     return names
 
 

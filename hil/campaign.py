@@ -37,6 +37,7 @@ import yaml
 from align_agent import conditions
 from align_agent.config import ConfigError, read_yaml
 from align_agent.config.reader import Node
+from align_agent.html_page import write_page
 
 from .scenario import builtin_dir, builtin_names, deep_merge, load_scenario
 
@@ -654,7 +655,9 @@ def write_summary(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path
         lines += ["Predicted safe but not aligned, by reason:", ""]
         lines += [f"- {k}: {v}" for k, v in sorted(by_class_reason.items(), key=lambda kv: -kv[1])]
         lines.append("")
-    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    md = "\n".join(lines) + "\n"
+    (out / "summary.md").write_text(md)
+    write_page(out, md, f"Campaign {spec.name}")
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
 
 

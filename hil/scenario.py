@@ -414,8 +414,8 @@ def _parse(m: dict) -> dict:
     f.finish()
     return {
         "description": str(m.get("description", "")),
-        "seed": int(m["seed"]),
-        "duration": float(m["duration"]),
+        "seed": top.integer("seed", ge=0),
+        "duration": top.number("duration", gt=0.0, le=3600.0),
         "rates": rates,
         "plant": plant,
         "surface": surface,
@@ -506,10 +506,15 @@ def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario
     if seed is not None:
         merged["seed"] = int(seed)
     cfg_ref = merged["config"]
+    if not isinstance(cfg_ref, str) or not cfg_ref:
+        raise ConfigError("config", "expected a built-in config name or a config file path")
     cfg_path = resolve(cfg_ref)
     if not cfg_path.exists():
         cfg_path = (p.parent / cfg_ref).resolve()
-    cfg_raw = deep_merge(read_yaml(cfg_path), merged["config_overrides"])
+    overrides = merged["config_overrides"]
+    if not isinstance(overrides, dict):
+        raise ConfigError("config_overrides", "expected a mapping of config sections")
+    cfg_raw = deep_merge(read_yaml(cfg_path), overrides)
     try:
         cfg = load_mapping(cfg_raw, str(cfg_path))
     except ConfigError as e:

@@ -1,8 +1,11 @@
-"""Reading the daemon's push records (pure file parsing)."""
+"""Reading the daemon's push records, and the report they make (its page in a real browser)."""
 
 import json
 
+import pytest
+
 from align_agent.report import read_pushes
+from tests.browser import assert_page_complete
 
 
 def test_a_torn_last_line_is_skipped(tmp_path):
@@ -45,3 +48,15 @@ def test_measurements_give_a_point_table_and_figure(tmp_path):
     assert "| 1 | yes | - | 20.1 ± 0.07 | 0.3 | 0.3 | 4 | 1.2 |" in md
     assert "| 2 | no | not-settled: slip |" in md
     assert (tmp_path / "out" / "points.png").exists() and "points.png" in out["plots"]
+    # The same report as one page: both tables have rows and both plots load in Chromium.
+    seen = assert_page_complete(tmp_path / "out" / "index.html", min_images=2, min_tables=2)
+    assert {src for src, _, _ in seen["images"]} == {"mu_lim.png", "points.png"}
+
+
+def test_the_page_check_sees_a_missing_plot(tmp_path):
+    """The browser check fails when a plot does not load (a page naming a missing file)."""
+    from align_agent.html_page import write_page
+
+    write_page(tmp_path, "# r\n\n| a |\n|---|\n| 1 |\n\n![gone](gone.png)\n", "r")
+    with pytest.raises(AssertionError, match="gone.png"):
+        assert_page_complete(tmp_path / "index.html", min_images=1, min_tables=1)

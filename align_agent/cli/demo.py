@@ -34,7 +34,7 @@ def run(args) -> int:
     print(f"  slipped: {o['slipped']}, aborted: {o['aborted']} {o['abort_reason'] or ''}, crashed: {o['crashed']}")
     print(f"  {o['sim_time_s']:.1f} s simulated in {o['wall_time_s']:.1f} s ({o['realtime_factor']}x real time)")
     print(f"outcome: {out / 'run' / 'outcome.json'}")
-    print(f"report:  {out / 'summary.md'}")
+    print(f"report:  {out / 'summary.md'} (as a page: {out / 'index.html'})")
     for p in summary["plots"]:
         print(f"plot:    {out / p}")
     sys.stdout.flush()

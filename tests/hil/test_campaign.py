@@ -16,6 +16,7 @@ import yaml
 
 from align_agent.config import ConfigError
 from hil.campaign import CLASSES, PARAMETERS, classify, draw_params, load_spec, read_rows, wilson
+from tests.browser import assert_page_complete
 
 SPEC = "paper-hex-design"
 
@@ -137,6 +138,9 @@ def test_local_cluster_campaign_killed_and_resumed(tmp_path):
         table.column_names
     )
     assert (out / "summary.md").read_text().count("| safe |") == 1 and (out / "condition1.png").exists()
+    # The summary as one page, in Chromium: the confusion table has its two rows, both plots load.
+    seen = assert_page_complete(out / "index.html", min_images=2, min_tables=1)
+    assert seen["tables"][0] == 2 and seen["title"] == "Campaign paper-hex-design"
     # The same seed again (same worker count, so the same harness settings): run 0's
     # parameters exactly.  Not its outcome: a SITL run is reproducible in distribution,
     # not bit for bit (the daemon is a separate process; a command or a foot frame that

@@ -7,6 +7,8 @@ import sys
 
 import pytest
 
+from tests.browser import assert_page_complete
+
 pytestmark = pytest.mark.sitl
 
 OUTCOME_KEYS = {
@@ -61,6 +63,9 @@ def test_demo_pushes_and_writes_plots(tmp_path):
     assert n > 10_000 and {"ODOMETRY", "SET_ACTUATOR_CONTROL_TARGET", "DEBUG_FLOAT_ARRAY", "STATUSTEXT"} <= types
     summary = (out / "summary.md").read_text()
     assert "| 1 | 20 |" in summary
+    # The same report as one page in Chromium: the push table has its row, all three plots load.
+    seen = assert_page_complete(out / "index.html", min_images=3, min_tables=1)
+    assert seen["tables"][0] == 1
 
 
 def test_push_into_air_aborts_with_no_contact(tmp_path):
