@@ -12,12 +12,7 @@ G = 9.80665
 
 
 class HoldController:
-    """``hover_ratio``: true hover thrust over nominal (mass scale / thrust scale), what
-    PX4's hover thrust estimator (``MPC_USE_HTE``) has learned on a vehicle that has
-    flown before; it preloads the integral, so a hold engaged from the stand does not
-    first sag by the mismatch."""
-
-    def __init__(self, cfg, hover_ratio: float = 1.0):
+    def __init__(self, cfg):
         v = cfg.vehicle
         self.m = v.mass
         self.J = np.array(v.inertia, dtype=float)
@@ -32,12 +27,11 @@ class HoldController:
         self.p_ref = np.zeros(3)
         self.yaw_ref = 0.0
         self.i_W = np.zeros(3)  # m/s^2: integral of the position error (as PX4's velocity loop has)
-        self.i0_W = np.array([0.0, 0.0, -G * (hover_ratio - 1.0)])  # NED: up is -z
         self._t = None
 
     def engage(self, p_W, R_W_B) -> None:
         self.p_ref = np.array(p_W, dtype=float)
-        self.i_W[:] = self.i0_W
+        self.i_W[:] = 0.0
         self.yaw_ref = math.atan2(R_W_B[1, 0], R_W_B[0, 0])
 
     def command(self, p_W, v_W, R_W_B, w_B, integrate: bool = True) -> np.ndarray:

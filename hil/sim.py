@@ -128,7 +128,7 @@ class Harness:
         )
         self.state_sent = False  # a state sample went to the companion this tick
         self.feet_barrier_misses = 0  # lockstep ticks whose foot frames the daemon had not read in time
-        self.hold = HoldController(cfg, scn.plant.mass_scale / scn.plant.thrust_scale)
+        self.hold = HoldController(cfg)
         self.truth = TruthLog()
         # select(2), not epoll: epoll_wait counts its timeout in whole milliseconds and
         # Python rounds it up, so pacing a 1 ms period with it overslept by up to 1 ms and

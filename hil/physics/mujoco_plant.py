@@ -166,6 +166,7 @@ class MujocoPlant(Plant):
         d, m = self.data, self.model
         tau_d_W, f_d_W = self._loads(dt * n_steps, quat_to_rot(self.state.q))
         sub = max(1, int(round(dt / m.opt.timestep)))
+        w_sum = np.zeros(3)
         for _ in range(n_steps):
             self.rotors.step(target, dt)
             w_rot = self.rotors.wrench_B()
@@ -174,9 +175,11 @@ class MujocoPlant(Plant):
                 d.xfrc_applied[self._body, :3] = R @ w_rot[:3] + f_d_W
                 d.xfrc_applied[self._body, 3:] = R @ w_rot[3:] + tau_d_W
                 mujoco.mj_step(m, d)
+                w_sum += d.qvel[3:6]
         self._contacts(dt * n_steps)
         self.t += dt * n_steps
         self._read_state()
+        self.w_mean_B = w_sum / (n_steps * sub)
         if self.facets and not any(f.f_n > 0.0 for f in self.feet.feet):
             self._select_facet(self.state.p_W + quat_to_rot(self.state.q) @ self.cc_B)
             self._sync_surface()

@@ -144,6 +144,7 @@ class Plant:
         p_ref0 = np.asarray(ini.position, dtype=float)  # where the config's CoM is
         p0 = p_ref0 + R0 @ self.com_error_B
         self.state = BodyState(p0, np.zeros(3), rot_to_quat(R0), np.zeros(3))
+        self.w_mean_B = np.zeros(3)  # body rate averaged over the last step: what a delta-angle IMU reports
         self.surface, self.surface_tilt_rad = self._make_surface(scn.surface, R0, p0)
         self.facets = self._make_facets(scn.surface) if self.surface is not None else []
         self.facet = None  # index of the facet in use (faceted surfaces)
@@ -253,6 +254,7 @@ class Plant:
         self.state = BodyState(
             np.array(p_W, dtype=float), np.array(v_W, dtype=float), tuple(q), np.array(w_B, dtype=float)
         )
+        self.w_mean_B = np.array(w_B, dtype=float)
         if self.feet is not None:
             self.feet.reset()
 
@@ -261,6 +263,7 @@ class Plant:
         self.t += dt
         self.state.v_W[:] = 0.0
         self.state.w_B[:] = 0.0
+        self.w_mean_B = np.zeros(3)
 
     def step(self, dt: float, command: np.ndarray, armed: bool, n_steps: int = 1) -> StepTruth:
         """Advance by ``n_steps`` physics steps of ``dt`` (s) with rotor ``command`` held.
@@ -278,6 +281,7 @@ class Plant:
         k = self.substeps if near else 1
         h = dt / k
         f_c = _ZERO3
+        w_sum = np.zeros(3)
         for step in range(n_steps):
             self.rotors.step(target, dt)
             w_rot = self.rotors.wrench_B()
@@ -289,6 +293,8 @@ class Plant:
                     self.body.step(s, R @ w_rot[:3] + f_d_W, w_rot[3:] + tau_c + R.T @ tau_d_W, h, f_c)
                 else:
                     self.body.step(s, R @ w_rot[:3] + f_d_W, w_rot[3:] + R.T @ tau_d_W, h)
+                w_sum += s.w_B
+        self.w_mean_B = w_sum / (n_steps * k)
         self.t += dt * n_steps
         if self.feet is not None and not near:
             self.feet.reset()
@@ -344,9 +350,13 @@ class Plant:
         return np.array([max(0.0, -float(f.force_W @ axis_W)) for f in self.feet.feet])
 
     def reference_pose(self):
-        """Pose and velocity of the config's CoM point (what mocap tracks): p_W, v_W, q, w_B."""
+        """Pose and velocity of the config's CoM point (what mocap tracks): p_W, v_W, q, w_B.
+
+        ``w_B`` is the body rate averaged over the last step, as an IMU's integrated
+        delta angle gives it: the stiff contact's vibration is far above the state rate,
+        and an instantaneous sample of it aliases into a steady false rate."""
         s = self.state
         R = quat_to_rot(s.q)
         p = s.p_W - R @ self.com_error_B
         v = s.v_W - R @ cross3(s.w_B, self.com_error_B)
-        return p, v, s.q, s.w_B.copy()
+        return p, v, s.q, self.w_mean_B.copy()

@@ -286,3 +286,31 @@ def test_each_rotor_makes_the_daemons_effectiveness_column(engine):
         cmd[i] = 0.6
         dT = command_to_thrust(np.array([0.6]), np.array([r.t_max[i]]), model.thrust_curve_k)[0] - max(0.0, r.t_min[i])
         np.testing.assert_allclose(wrench(cmd) - w0, A[:, i] * dT, rtol=1e-3, atol=1e-4)
+
+
+# ------------------------------------------------------------------ 6. the rate an IMU reports
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_reported_body_rate_is_the_attitude_change_over_the_period(engine):
+    """Pushed onto three stiff feet, each state period's reported ``w_B`` turns the
+    attitude by what the plant really turned (a delta-angle IMU), within 2e-4 rad/s.
+    An instantaneous sample of the feet's vibration, far above the state rate, would
+    alias into a steady false rate (and read as slip)."""
+    from align_agent.geometry import vee
+
+    scn, plant = quiet(engine)
+    on_surface(scn, plant, axis_angle_to_rot(np.array([1.0, 0.0, 0.0]), math.radians(3.0)))
+    fl = Flyer(scn, plant)
+    push = np.concatenate((20.0 * plant.a_B, np.zeros(3)))
+    worst, vib = 0.0, 0.0
+    R0 = quat_to_rot(plant.state.q)
+    for _t, p in fl.fly(1.5, lambda t: push):
+        R1 = quat_to_rot(p.state.q)
+        dR = R0.T @ R1
+        turned = vee(0.5 * (dR - dR.T)) / STATE_DT  # body frame, rad/s (a small turn)
+        _, _, _, w = p.reference_pose()
+        worst = max(worst, float(np.linalg.norm(w - turned)))
+        vib = max(vib, float(np.linalg.norm(p.state.w_B - turned)))
+        R0 = R1
+    assert worst < 2e-4, (worst, vib)
