@@ -67,6 +67,17 @@ HAVE_MUJOCO = importlib.util.find_spec("mujoco") is not None
 GRID_SEED = 1
 
 
+def _no_spin() -> None:
+    # Two lockstep runs share two cores: a harness spinning for its setpoint would take
+    # the other run's daemon's time (the campaign's workers run the same way).
+    os.environ["ALIGN_HIL_SPIN_S"] = "0"
+
+
+def two_at_a_time() -> ProcessPoolExecutor:
+    """A pool that flies two lockstep runs at once, in processes of their own."""
+    return ProcessPoolExecutor(max_workers=2, initializer=_no_spin)
+
+
 def _fly(cell_root):
     from hil.run import run
 
@@ -88,7 +99,7 @@ class Grid:
 
     def outcome(self, name: str, plant: str = "python") -> dict:
         if not self._cache:
-            with ProcessPoolExecutor(max_workers=2) as ex:
+            with two_at_a_time() as ex:
                 self._cache.update(zip(self.cells, ex.map(_fly, [(c, self.root) for c in self.cells])))
         return self._cache[(name, plant)]
 

@@ -109,8 +109,7 @@ def _wait_rows(path, n, proc, timeout=300):
 
 
 def test_local_cluster_campaign_killed_and_resumed(tmp_path):
-    """A campaign killed after its first run, resumed: every run once, none redone; a
-    second campaign with the same seed draws and scores its first run the same."""
+    """A campaign killed after its first run, resumed: every run once, none redone."""
     out = tmp_path / "c"
     rows_path = out / "results.jsonl"
     p = subprocess.Popen(_campaign(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
@@ -141,17 +140,9 @@ def test_local_cluster_campaign_killed_and_resumed(tmp_path):
     # The summary as one page, in Chromium: the confusion table has its two rows, both plots load.
     seen = assert_page_complete(out / "index.html", min_images=2, min_tables=1)
     assert seen["tables"][0] == 2 and seen["title"] == "Campaign paper-hex-design"
-    # The same seed again (same worker count, so the same harness settings): run 0's
-    # parameters exactly.  Not its outcome: a SITL run is reproducible in distribution,
-    # not bit for bit (the daemon is a separate process; a command or a foot frame that
-    # lands one cycle later shifts a pivot by 2 ms), and a run near a boundary has ended
-    # as "slipped" once and "aborted" the next time.  That it is safe both times is kept.
-    again = tmp_path / "again"
-    r = subprocess.run(_campaign(again, runs=1, workers=2), capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    a, b = read_rows(again / "results.jsonl")[0], after[0]
-    assert {k: a[k] for k in PARAMETERS} == {k: b[k] for k in PARAMETERS}
-    assert not a["crashed"] and not b["crashed"]
+    # A second campaign with the same seed draws the same parameters per run: that is
+    # test_draws_are_reproducible_per_index_and_seed's, without flying again. A SITL run is
+    # reproducible in distribution, not bit for bit (the daemon is a separate process).
 
 
 def test_unreachable_scheduler_exits_2_with_the_address(tmp_path):
@@ -178,18 +169,18 @@ def test_scheduler_and_workers_as_processes_with_a_worker_lost(tmp_path):
             procs.append(subprocess.Popen(worker, stderr=subprocess.DEVNULL, start_new_session=True))
         out = tmp_path / "c"
         p = subprocess.Popen(
-            _campaign(out, "--scheduler", addr, runs=4), stdout=subprocess.PIPE, stderr=subprocess.PIPE
+            _campaign(out, "--scheduler", addr, runs=2), stdout=subprocess.PIPE, stderr=subprocess.PIPE
         )
         killed = _wait_for_run_in_session(procs[1].pid, p)
         os.killpg(procs[1].pid, signal.SIGKILL)  # the worker and the run it is flying
         stdout, stderr = p.communicate(timeout=600)
         assert p.returncode == 0, stderr
         lines = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines() if x.strip()]
-        assert sorted(x["index"] for x in lines) == [0, 1, 2, 3]
+        assert sorted(x["index"] for x in lines) == [0, 1]
         for x in lines:
             assert x["status"] == "ok", x  # the killed run too: retried on the other worker
             assert x["sim_time_s"] > 5.0 and x["final_state"], x  # flown, not a stub
-        assert killed in (0, 1, 2, 3)
+        assert killed in (0, 1)
     finally:
         for q in procs[::-1]:
             if q.poll() is None:

@@ -4,12 +4,11 @@ full comparison)."""
 
 import json
 import math
-from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
 from hil.run import run
-from tests.hil.conftest import GRID_SEED
+from tests.hil.conftest import GRID_SEED, two_at_a_time
 
 pytestmark = pytest.mark.sitl
 
@@ -30,7 +29,7 @@ def by_seed(tmp_path_factory, grid):
     out = {GRID_SEED: {name: grid.outcome(name) for name in NAMES}}
     for seed in SEEDS[1:]:
         root = tmp_path_factory.mktemp(f"paper{seed}")
-        with ProcessPoolExecutor(max_workers=2) as ex:
+        with two_at_a_time() as ex:
             out[seed] = dict(zip(NAMES, ex.map(_fly, [(n, seed, root) for n in NAMES])))
     return out
 
