@@ -104,7 +104,6 @@ RETREAT_FRACTION = 0.9
 # hold), four rotors sat at their minimum, no torque was left, and the vehicle capsized in
 # ABORTING (SITL, paper-fref10 seed 4, 1e5 N/m feet).
 EXIT_ATTITUDE_FIRST_DEG = 8.0
-IDLE_FOLLOW_M = 0.1  # IDLE: the held position is dragged along once the vehicle is this far from it
 SETPOINT_MAX_M = 5.0  # the farthest a SETPOINT may be from the vehicle (inspection missions check it too)
 
 
@@ -544,18 +543,8 @@ class Machine:
             self._go(out, S.IDLE, inp.t, "links up")
 
     def _in_idle(self, out: Output, inp: Inputs) -> None:
-        # Offboard starts with a jump of at most IDLE_FOLLOW_M. The daemon learns of the
-        # switch from the 1 Hz HEARTBEAT; until then its setpoints already fly, and a
-        # reference that followed the vehicle exactly would leave only damping against a
-        # thrust mismatch (docs/architecture.md, "IDLE").
         self.R_free = None
-        p = np.asarray(inp.state.p_W, dtype=float)
-        p_ref = p if self.ref is None else np.asarray(self.ref.p_W, dtype=float)
-        d = p - p_ref
-        n = float(np.linalg.norm(d))
-        if n > IDLE_FOLLOW_M:
-            p_ref = p - (IDLE_FOLLOW_M / n) * d
-        self.ref = MotionReference(p_W=np.array(p_ref), R_W_B=_level(inp.state.R_W_B))
+        self._hold_here(inp.state)  # follow the vehicle: offboard starts without a jump
         if inp.armed and inp.offboard:
             self._go(out, S.FREE_FLIGHT, inp.t, "armed in offboard")
 

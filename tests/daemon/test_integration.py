@@ -39,6 +39,8 @@ def test_push_cycle(serve, daemon, transport):
     g.arm_offboard()
     g.wait_state(S.FREE_FLIGHT)
     assert g.command(191, Cmd.PUSH, 20)[0] == TEMPORARILY_REJECTED  # PUSH before ENABLE
+    # As an operator would: let the hold settle after the takeover (docs/architecture.md, "IDLE").
+    time.sleep(2.0)
     assert _qgc(g, "Align: engage")[0] == ACCEPTED
     g.wait_state(S.HANDOVER)
     assert _qgc(g, "Align: disengage")[0] == ACCEPTED

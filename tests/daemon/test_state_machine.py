@@ -9,7 +9,6 @@ import pytest
 from align_agent.daemon.state_machine import (
     ACCEPTED,
     DENIED,
-    IDLE_FOLLOW_M,
     TEMPORARILY_REJECTED,
     UNSUPPORTED,
     ExitPhase,
@@ -34,19 +33,23 @@ def test_boot_waits_for_feet_then_idle_then_free_flight(cfg):
     assert d.state == S.IDLE
 
 
-def test_idle_reference_trails_the_vehicle_by_at_most_the_follow_band(cfg):
-    """IDLE drags its held position along: offboard starts with a jump of at most
-    IDLE_FOLLOW_M, and a small drift (a sag before the daemon hears of offboard) is
-    held against rather than followed."""
+def test_idle_reference_follows_the_vehicle(cfg):
     d = Drive(cfg)
     d.step(armed=False, offboard=False)
-    p0 = np.array(d.p, dtype=float)
-    d.p = p0 + np.array([0.0, 0.0, 0.5 * IDLE_FOLLOW_M])
-    np.testing.assert_allclose(d.step(armed=True, offboard=False).cmd.ref.p_W, p0)
     d.p = np.array([1.0, 2.0, -3.0])
-    ref = d.step(armed=True, offboard=False).cmd.ref.p_W
-    assert np.linalg.norm(ref - d.p) == pytest.approx(IDLE_FOLLOW_M, abs=0.005)  # Drive moves p on a step
-    assert np.linalg.norm(ref - p0) > np.linalg.norm(d.p - p0) - IDLE_FOLLOW_M - 1e-9
+    out = d.step(armed=False, offboard=False)
+    np.testing.assert_allclose(out.cmd.ref.p_W, d.p)
+
+
+def test_leaving_handover_returns_to_the_held_position(cfg):
+    """Disengaging holds where free flight held, not where the vehicle drifted to."""
+    d = Drive(cfg, follow=False)
+    d.to_free_flight()
+    held = np.array(d.step().cmd.ref.p_W)
+    assert d.step(Request("enable")).ack[0] == ACCEPTED and d.state == S.HANDOVER
+    d.p = held + np.array([0.0, 0.0, 0.03])  # sagged 3 cm in HANDOVER
+    assert d.step(Request("disable")).ack[0] == ACCEPTED and d.state == S.FREE_FLIGHT
+    np.testing.assert_allclose(d.step().cmd.ref.p_W, held)
 
 
 @pytest.mark.parametrize("kind", ["push", "release", "enable", "setpoint", "disable"])

@@ -52,9 +52,9 @@ def test_no_scenario_crashes_and_every_exit_ends_clear(outcomes, name, plant):
 
 
 WALL_ROCKS = (
-    "on the stiff contact (1e5 N/m feet, round 2) the wall vehicle rocks between two feet "
-    "(0.8 s period) and never loads the third; two stuck feet then take 10 N tangential "
-    "spikes and it aborts for slip. It aligned 5/5 on the soft contact of round 1"
+    "wall-hex aligns 2 of seeds 1-5 by ground truth, on either plant: the first touchdown "
+    "bounces off and the second ends in align-timeout (seed 1) or saturation (seed 5); "
+    "seed 4's push is refused before it starts (README, wall status)"
 )
 
 
