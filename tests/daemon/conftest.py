@@ -80,6 +80,19 @@ class Gcs:
         assert self.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)[0] == 0
         assert self.command(1, M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 6)[0] == 0
 
+    def wait_text(self, needle: str, timeout: float = 3.0) -> bool:
+        """Whether the daemon's STATUSTEXT containing ``needle`` arrives (or has) within
+        ``timeout`` s: on a serial companion link the reason can trail its ACK."""
+        t0 = time.monotonic()
+        while True:
+            if any(needle in t for t in self.texts):
+                return True
+            if time.monotonic() - t0 >= timeout:
+                return False
+            m = self.conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.2)
+            if m is not None and m.get_srcComponent() == 191:
+                self._text(join_statustext([m])[0])
+
     def _text(self, text: str) -> None:
         self.texts.append(text)
         if " -> " in text:

@@ -48,8 +48,8 @@ def test_push_cycle(serve, daemon, transport):
     assert _qgc(g, "Align: engage")[0] == ACCEPTED
     assert _qgc(g, "Align: engage")[0] == ACCEPTED  # a retry is harmless
     time.sleep(1.0)  # tare and handover
-    result, text = g.command(191, Cmd.PUSH, 5)
-    assert result == DENIED and "Condition 2 needs >= 19.4 N, asked 5.0 N" in text
+    assert g.command(191, Cmd.PUSH, 5)[0] == DENIED
+    assert g.wait_text("PUSH denied: Condition 2 needs >= 19.4 N, asked 5.0 N"), g.texts[-8:]
     assert _qgc(g, "Align: push 20 N" if transport == "udp" else "Align: push and measure")[0] == ACCEPTED
     g.wait_state(S.CONTACT, timeout=40)
     g.wait_state(S.ALIGNED, timeout=40)
