@@ -215,8 +215,8 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
     lines = ["# Flight report", "", f"Logs: `{log_dir}`", ""]
     if pushes:
         lines += [
-            "| # | target N | to contact s | to aligned s | impact m/s | delta | slips | end |",
-            "|---|---|---|---|---|---|---|---|",
+            "| # | target N | to contact s | to aligned s | impact m/s | impact peak N | delta | slips | end |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for i, p in enumerate(pushes, 1):
 
@@ -225,7 +225,8 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
 
             lines.append(
                 f"| {i} | {f(p.get('target_force_n'))} | {f(p.get('time_to_contact_s'))} | "
-                f"{f(p.get('time_to_aligned_s'))} | {f(p.get('impact_speed_m_s'))} | {f(p.get('delta'))} | "
+                f"{f(p.get('time_to_aligned_s'))} | {f(p.get('impact_speed_m_s'))} | {f(p.get('impact_peak_n'))} | "
+                f"{f(p.get('delta'))} | "
                 f"{p.get('slips', 0)} | {p.get('end_reason')} |"
             )
     if outcome:
@@ -244,6 +245,8 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
                     "delta",
                     "dcc_final_m",
                     "impact_speed_m_s",
+                    "impact_peak_n",
+                    "impact_peak_sum_n",
                     "max_penetration_m",
                     "gap_at_free_flight_m",
                     "feet_touching_at_free_flight",

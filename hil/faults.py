@@ -131,7 +131,7 @@ KINDS: dict[str, Kind] = {
     ),
 }
 
-DEFAULT_AT = 9.0  # s: the base mission is ALIGNED by then
+DEFAULT_AT = 12.0  # s: the base mission is ALIGNED by then
 
 
 class FaultSpecError(ValueError):

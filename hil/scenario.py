@@ -54,7 +54,7 @@ DEFAULTS: dict[str, Any] = {
     },
     "surface": {
         "present": True,
-        "gap": 0.25,
+        "gap": 0.12,
         "normal": None,
         "tilt_deg": 0.0,
         "tilt_azimuth_deg": None,

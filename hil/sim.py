@@ -416,6 +416,8 @@ class Harness:
                 gap,
                 *cps,
                 pen,
+                *tr.feet_fn_peak,
+                tr.fn_sum_peak,
                 float(armed),
                 float(self.fc.offboard),
                 float(pl.crashed),

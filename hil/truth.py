@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from align_agent.touchdown import IMPACT_PEAK_S
+
 COLUMNS = (
     "t",
     "px",
@@ -55,6 +57,10 @@ COLUMNS = (
     "cp3y",
     "cp3z",
     "pen",
+    "fp1",
+    "fp2",
+    "fp3",
+    "fps",
     "armed",
     "offboard",
     "crashed",
@@ -113,13 +119,17 @@ class TruthLog:
 def outcome_figures(
     log: TruthLog, n_W: np.ndarray | None, slip_limit_m: float = 0.005, normal_min_n: float = 1.0
 ) -> dict:
-    """``slipped``, ``mu_max``, ``impact_speed_m_s``, ``crashed``, ``max_tilt_deg``,
+    """``slipped``, ``mu_max``, ``impact_speed_m_s``, ``impact_peak_n`` (the largest
+    single-foot force within ``IMPACT_PEAK_S`` of the first touch, at any physics step),
+    ``impact_peak_sum_n`` (of the three together), ``crashed``, ``max_tilt_deg``,
     ``dcc_final_m``, ``delta`` (ground truth), ``time_first_contact_s``."""
     d = log.data
     out = {
         "slipped": False,
         "mu_max": None,
         "impact_speed_m_s": None,
+        "impact_peak_n": None,
+        "impact_peak_sum_n": None,
         "crashed": bool(d[:, IDX["crashed"]].any()) if len(d) else False,
         "max_tilt_deg": None,
         "dcc_final_m": None,
@@ -145,6 +155,10 @@ def outcome_figures(
         out["time_first_contact_s"] = float(d[k, IDX["t"]])
         v = d[max(0, k - 1), [IDX["vx"], IDX["vy"], IDX["vz"]]]
         out["impact_speed_m_s"] = float(abs(v @ n_W))
+        t = d[:, IDX["t"]]
+        win = (t >= t[k]) & (t <= t[k] + IMPACT_PEAK_S)
+        out["impact_peak_n"] = float(d[win][:, [IDX["fp1"], IDX["fp2"], IDX["fp3"]]].max())
+        out["impact_peak_sum_n"] = float(d[win, IDX["fps"]].max())
         out["max_tilt_deg"] = float(math.degrees(np.nanmax(d[touching, IDX["beta"]])))
         out["dcc_final_m"] = dcc_final(d, touching)
     out["delta_truth"] = delta_over(d, loaded, normal_min_n)

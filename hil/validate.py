@@ -239,6 +239,14 @@ def _modes(args, out: Path) -> int:
     return 0
 
 
+def _impact_error(o: dict) -> float | None:
+    """% by which the daemon's impact speed misses the true one (None: no touchdown)."""
+    v, vd = o.get("impact_speed_m_s"), o.get("impact_speed_daemon_m_s")
+    if not v or vd is None:
+        return None
+    return 100.0 * abs(vd - v) / v
+
+
 def _modes_section(results: dict, seeds: int) -> str:
     lines = [
         MODES_BEGIN,
@@ -354,6 +362,18 @@ def _reading(results: dict) -> list[str]:
             + ", ".join(f"{p} {_fmt(w)}" for p, w in worst.items())
             + ". The paper's quantities (slipped, mu_max) count pivot and aligned only."
         )
+    runs = [o for rs in results.values() for o in rs if o.get("impact_peak_n") is not None]
+    if runs:
+        worst = max(runs, key=lambda o: o["impact_peak_n"])
+        errs = [e for e in (_impact_error(o) for o in runs) if e is not None]
+        within = sum(1 for e in errs if e <= 20.0)
+        out.append(
+            f"- touchdown, over {len(runs)} runs that touched: the largest one-foot force within 0.3 s of the "
+            f"first touch was {_fmt(worst['impact_peak_n'])} N ({worst['scenario']}, seed {worst['seed']}; "
+            f"median {_fmt(statistics.median(o['impact_peak_n'] for o in runs))} N); the daemon's impact speed "
+            f"was within 20 % of the true one in {within}/{len(errs)} "
+            f"(largest miss {_fmt(max(errs) if errs else None)} %)."
+        )
     return out
 
 
@@ -392,8 +412,9 @@ def _write(results: dict, path: Path, seeds: int, engine: str = "python") -> Non
         "",
         "| scenario | paper: range, mu_S, outcome | aligned (truth) | daemon said aligned | pivot s"
         " | slipped (pivot+aligned) | slip mm: pivot / aligned / release (max) | mu: pivot / aligned / release (max)"
-        " | aborted (reason) | crashed | delta | d_CC final mm | gap at FREE_FLIGHT mm (min) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        " | aborted (reason) | crashed | delta | d_CC final mm | gap at FREE_FLIGHT mm (min)"
+        " | impact peak N, one foot (max) | daemon's impact speed error % (max) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, runs in results.items():
         rng, mu, expect = PAPER.get(name, ("", "", ""))
@@ -412,7 +433,9 @@ def _write(results: dict, path: Path, seeds: int, engine: str = "python") -> Non
             f" | {_fmt(_mean([o.get('pivot_s') for o in runs]))} | {_count(runs, 'slipped')} | {slips} | {mus}"
             f" | {_count(runs, 'aborted')} ({', '.join(reasons) or '-'}) | {_count(runs, 'crashed')}"
             f" | {_fmt(_mean([o['delta'] for o in runs]))} | {_fmt(_mean(dcc_mm))}"
-            f" | {_fmt(None if gap_min is None else -1000 * gap_min)} |"
+            f" | {_fmt(None if gap_min is None else -1000 * gap_min)}"
+            f" | {_fmt(_max([o.get('impact_peak_n') for o in runs]))}"
+            f" | {_fmt(_max([_impact_error(o) for o in runs]))} |"
         )
     lines += ["", "## Reading", "", *_reading(results)]
     lines += [
@@ -437,8 +460,9 @@ def _write(results: dict, path: Path, seeds: int, engine: str = "python") -> Non
         "Per run:",
         "",
         "| scenario | seed | surface tilt deg | aligned (truth) | pivot s | slipped | slip mm pivot / aligned"
-        " / release | abort | crashed | mu_max | delta | impact m/s | penetration mm | rt factor |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        " / release | abort | crashed | mu_max | delta | impact m/s (daemon) | impact peak N (daemon)"
+        " | penetration mm | rt factor |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, runs in results.items():
         for o in runs:
@@ -448,6 +472,8 @@ def _write(results: dict, path: Path, seeds: int, engine: str = "python") -> Non
                 f"| {name} | {o['seed']} | {_fmt(o['surface_tilt_deg'])} | {_fmt(o['aligned_truth'])}"
                 f" | {_fmt(o.get('pivot_s'))} | {_fmt(o['slipped'])} | {slips} | {o['abort_reason'] or '-'}"
                 f" | {_fmt(o['crashed'])} | {_fmt(o['mu_max'])} | {_fmt(o['delta'])} | {_fmt(o['impact_speed_m_s'])}"
+                f" ({_fmt(o.get('impact_speed_daemon_m_s'))}) | {_fmt(o.get('impact_peak_n'))}"
+                f" ({_fmt(o.get('impact_peak_daemon_n'))})"
                 f" | {_fmt(None if pen is None else 1000 * pen)} | {_fmt(o['realtime_factor'])} |"
             )
     lines += [

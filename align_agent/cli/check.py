@@ -1,7 +1,8 @@
 """``align-agent check``: validate a config and report the design conditions.
 
-Exit 0 when the config is valid and both conditions hold, 1 when a condition
-fails, 2 when the config is invalid.
+Exit 0 when the config is valid and both conditions hold, 1 when a condition,
+the push envelope or the touchdown (``approach.speed`` against ``feet.max_force_n``,
+``limits.max_force`` against one foot's range) fails, 2 when the config is invalid.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from ..allocation.envelope import config_envelope
 from ..config import load_config
 from ..daemon.interlocks import tilt_limit
 from ..geometry import GRAVITY_M_S2
+from ..touchdown import touchdown_figures
 from ._output import fmt, print_json
 from .design import evaluate
 
@@ -52,7 +54,14 @@ def report(cfg) -> dict:
     alloc = make_allocator(model)
     hover = alloc.allocate(np.array([0.0, 0.0, -model.mass * GRAVITY_M_S2, 0.0, 0.0, 0.0]))
     envelope = config_envelope(cfg, model)
-    ok = bool(guide["condition1_ok"] and guide["condition2_ok"] and envelope["envelope_ok"])
+    touchdown = touchdown_figures(cfg, model.mass)
+    ok = bool(
+        guide["condition1_ok"]
+        and guide["condition2_ok"]
+        and envelope["envelope_ok"]
+        and touchdown["touchdown_ok"]
+        and touchdown["foot_range_ok"]
+    )
     tilt, tilt_source = tilt_limit(cfg)
     return {
         "ok": ok,
@@ -66,6 +75,7 @@ def report(cfg) -> dict:
         "target_force_n": cfg.force.target,
         "max_force_n": cfg.limits.max_force,
         **envelope,
+        **touchdown,
         "allow_unsafe": cfg.interlocks.allow_unsafe,
         "tilt_limit_deg": math.degrees(tilt),
         "tilt_limit_source": tilt_source,
@@ -123,10 +133,20 @@ def run(args) -> int:
                 "is the over-force abort)"
             )
         print(f"  tilt abort at {out['tilt_limit_deg']:.2f} deg, set by {out['tilt_limit_source']}")
+        print(
+            f"  touchdown: {out['approach_speed_m_s']} m/s on {out['contact_stiffness_n_m']:.3g} N/m peaks near "
+            f"{out['touchdown_peak_n']:.1f} N; feet.max_force_n {out['foot_max_force_n']} N allows up to "
+            f"{out['max_approach_speed_m_s']:.3f} m/s (margin {out['touchdown_margin']}): {fmt(out['touchdown_ok'])}"
+        )
+        if not out["foot_range_ok"]:
+            print(
+                f"  limits.max_force {out['max_force_n']} N exceeds feet.max_force_n {out['foot_max_force_n']} N "
+                "(pivoting on one foot puts the whole push on it)"
+            )
         if args.params:
             diffs = out["params_differences"]
             print(f"  FC parameters ({args.params}): " + ("match" if not diffs else "DIFFER: " + "; ".join(diffs)))
         if not out["ok"]:
             extra = " (interlocks.allow_unsafe is set)" if out["allow_unsafe"] else ""
-            print(f"  a design condition or the push envelope fails{extra}")
+            print(f"  a design condition, the push envelope or the touchdown fails{extra}")
     return 0 if out["ok"] else 1

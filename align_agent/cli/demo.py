@@ -26,7 +26,8 @@ def run(args) -> int:
     summary = make_report(out / "run", out)
     print(f"  aligned: {o['aligned']}" + (f" after {o['time_to_aligned_s']:.2f} s" if o["aligned"] else ""))
     print(
-        f"  impact speed {o['impact_speed_m_s']:.3f} m/s, max mu {o['mu_max']:.2f}, delta {o['delta']:.2f}, "
+        f"  impact {o['impact_speed_m_s']:.3f} m/s, peak {o['impact_peak_n']:.1f} N on one foot, "
+        f"max mu {o['mu_max']:.2f}, delta {o['delta']:.2f}, "
         f"final d_CC {1000 * (o['dcc_final_m'] or float('nan')):.2f} mm"
         if o["impact_speed_m_s"] is not None and o["mu_max"] is not None and o["delta"] is not None
         else "  (no contact)"

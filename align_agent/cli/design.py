@@ -8,8 +8,10 @@ from importlib import resources
 from pathlib import Path
 
 from .. import conditions as cond
+from .. import vehicle
 from ..allocation.envelope import config_envelope
 from ..config import load_config
+from ..touchdown import touchdown_figures
 from ._output import fmt, print_json
 
 
@@ -104,6 +106,7 @@ def run(args) -> int:
     if args.config:
         out.update(config_envelope(cfg))
         out.update(hold_figure(cfg, out["min_force_n"]))
+        out.update(touchdown_figures(cfg, vehicle.build(cfg).mass))
     if args.json:
         print_json(out)
         return 0
@@ -131,5 +134,10 @@ def run(args) -> int:
         print(
             f"  push envelope (margin {out['control_margin'] * 100:.0f} %)    {out['push_envelope_n']:.1f} N "
             f"(default push inside: {fmt(out['envelope_ok'])})"
+        )
+    if "touchdown_peak_n" in out:
+        print(
+            f"  touchdown peak at {out['approach_speed_m_s']} m/s   {out['touchdown_peak_n']:.1f} N "
+            f"(feet.max_force_n {out['foot_max_force_n']} N: approach at most {out['max_approach_speed_m_s']:.3f} m/s)"
         )
     return 0

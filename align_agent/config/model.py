@@ -110,6 +110,8 @@ class ApproachConfig:
     max_impact_speed: float  # m/s
     speed_gain: float  # 1/s, speed-loop bandwidth along the EE axis
     max_distance: float  # m travelled along the axis before "nothing to touch"
+    impact_window: float  # s before first contact over which the impact speed is taken (its largest)
+    touchdown_dwell: float  # s after first contact: force held, axial speed damped (0: off)
 
 
 @dataclass(frozen=True)
@@ -121,6 +123,8 @@ class FeetConfig:
     stale_after: float  # s
     tare_samples: int
     tare_max_spread_n: float  # N: plausibility of a tare (spread of samples)
+    max_force_n: float  # N per foot: the sensor's range; a push aborts (foot-overload) beyond it
+    contact_stiffness_n_m: float  # N/m per foot, foot and surface in series: sets the touchdown peak
 
 
 @dataclass(frozen=True)
@@ -488,10 +492,12 @@ def _control(n: Node) -> ControlConfig:
 
 def _approach(n: Node) -> ApproachConfig:
     a = ApproachConfig(
-        speed=n.number("speed", 0.15, gt=0.0),
+        speed=n.number("speed", 0.04, gt=0.0),
         max_impact_speed=n.number("max_impact_speed", 0.3, gt=0.0, le=2.0),
-        speed_gain=n.number("speed_gain", 4.0, gt=0.0),
+        speed_gain=n.number("speed_gain", 15.0, gt=0.0),
         max_distance=n.number("max_distance", 0.5, gt=0.0),
+        impact_window=n.number("impact_window", 0.05, gt=0.0, le=1.0),
+        touchdown_dwell=n.number("touchdown_dwell", 0.0, ge=0.0, le=1.0),
     )
     if a.speed > a.max_impact_speed:
         raise ConfigError(n.key_path("speed"), f"must not exceed approach.max_impact_speed ({a.max_impact_speed})")
@@ -508,6 +514,8 @@ def _feet(n: Node) -> FeetConfig:
         stale_after=n.number("stale_after", 0.05, gt=0.0),
         tare_samples=n.integer("tare_samples", 100, ge=1),
         tare_max_spread_n=n.number("tare_max_spread_n", 0.5, gt=0.0),
+        max_force_n=n.number("max_force_n", 100.0, gt=0.0),
+        contact_stiffness_n_m=n.number("contact_stiffness_n_m", 1.0e5, gt=0.0),
     )
     for i, g in enumerate(f.gain_n_per_count):
         if g == 0.0:

@@ -53,6 +53,7 @@ from ..control.balance import HoldQuality
 from ..control.core import Command, Indicators
 from ..control.state import MotionReference, VehicleState
 from ..geometry import axis_angle_to_rot, blend_rotation, cross, euler_to_rot, rot_to_quat, yaw_of
+from ..touchdown import ImpactRecord
 from ..vehicle import build
 from ..wire import (
     ACCEPTED,
@@ -178,7 +179,8 @@ class PushRecord:
     hold_s: float
     time_to_contact_s: float | None = None
     time_to_aligned_s: float | None = None
-    impact_speed_m_s: float | None = None
+    impact_speed_m_s: float | None = None  # largest approach speed in approach.impact_window before contact
+    impact_peak_n: float | None = None  # N, largest foot reading in the IMPACT_PEAK_S after it
     slips: int = 0
     end_reason: str | None = None  # release, hold-complete, or the abort / fault reason
     t_end: float | None = None  # when the push ended (the exit finished, or FAULT / IDLE)
@@ -254,6 +256,7 @@ class Machine:
         self.t_sat: float | None = None
         self.p_approach: np.ndarray | None = None
         self.push: PushRecord | None = None
+        self.impact = ImpactRecord(cfg.approach.impact_window)
         self.exiting = False
         self.tare_pending = False
         # Exit (RELEASING / ABORTING) bookkeeping.
@@ -320,6 +323,10 @@ class Machine:
             self.exit_a_W = (self.R_free if self.R_free is not None else st.R_W_B) @ self.a_B
             self.exit_tip0 = st.p_W + st.R_W_B @ self.r_cc_B
             self.exit_R_end = self.R_free if self.R_free is not None else _level(st.R_W_B)
+        if self.state == S.APPROACH:
+            # The approach's speed limit held the push below f_ref: unload from what was applied,
+            # or the exit would push the vehicle onto the surface at the full reference.
+            self.f_ref = min(self.f_ref, max(0.0, inp.f_cmd))
         self.exit_phase = ExitPhase.UNLOAD
         self.R_hold = np.array(inp.state.R_W_B)
         self.restore_s = 0.0
@@ -420,6 +427,9 @@ class Machine:
         _TRANSITIONS[self.state](self, out, inp)
         self._abort_triggers(out, inp)
         self._shape(out, inp, dt)
+        if self.push is not None and self.t_first_contact is not None:
+            self.impact.after(t, inp.ind.feet_n)
+            self.push.impact_peak_n = self.impact.peak_n
         if self.ever_aligned and self.state in (S.CONTACT, S.ALIGNED):
             ind = inp.ind
             self.quality.add(dt, self.state == S.ALIGNED, ind.feet_n, ind.foot_min_share, ind.cop_mm)
@@ -501,6 +511,7 @@ class Machine:
             self.t_first_contact = None
             self.ever_aligned = False
             self.quality.reset()
+            self.impact.reset()
             self.push = PushRecord(t_push=inp.t, target_force_n=force, ramp_n_s=ramp, hold_s=hold)
             out.new_push = True
             self._go(out, S.APPROACH, inp.t, f"push {force:.1f} N")
@@ -574,13 +585,15 @@ class Machine:
             p = self.push
             if p is not None and p.time_to_contact_s is None:
                 p.time_to_contact_s = t - p.t_push
-                p.impact_speed_m_s = max(0.0, ind.v_axis)
+                p.impact_speed_m_s = self.impact.touched(t)
                 self.t_first_contact = t
                 # The approach was speed-limited: ramp on from the force actually applied.
                 self.f_ref = min(self.f_ref, max(0.0, inp.f_cmd))
             self.t_no_contact = None
             self._go(out, S.CONTACT, t, f"{ind.n_contact} feet touching")
-        elif self.p_approach is not None:
+            return
+        self.impact.approach(t, ind.v_axis)
+        if self.p_approach is not None:
             travelled = float(self.a_B @ (inp.state.R_W_B.T @ (inp.state.p_W - self.p_approach)))
             if travelled > self.cfg.approach.max_distance:
                 self._start_abort(out, inp, "no-contact")
@@ -729,6 +742,9 @@ class Machine:
         released = touching or self.s_ang > 0.0
         if not inp.feet_ok:
             reason = "feet-stale"
+        elif float(np.max(ind.feet_n)) > self.cfg.feet.max_force_n:
+            # Beyond the sensor's range the reading means nothing and the probe is at risk.
+            reason = "foot-overload"
         elif st in (S.CONTACT, S.ALIGNED) and ind.slipped:
             reason = "slip"
             if self.push is not None:
@@ -825,7 +841,11 @@ class Machine:
             self.s_lin = _ramp(self.s_lin, 1.0, lin_rate, dt)
             if inp.ind.n_contact > 0:  # passive axes released only while a foot touches
                 self.s_ang = _ramp(self.s_ang, 1.0, axes, dt)
-            self.f_ref = _ramp(self.f_ref, self.f_target, self.ramp, dt)
+            t1 = self.t_first_contact
+            if t1 is not None and inp.t - t1 < cfg.approach.touchdown_dwell:
+                approach_speed = 0.0  # brake: the speed loop damps the axial speed, the force waits
+            else:
+                self.f_ref = _ramp(self.f_ref, self.f_target, self.ramp, dt)
         elif st in EXITS:
             aborting = st == S.ABORTING
             if (

@@ -17,9 +17,12 @@ Mapping (docs/mujoco.md):
   the CoM), recomputed every physics step;
 - feet: spheres of ``end_effector.foot_radius`` at the feet's centres; the
   surface: a plane whose +z is the surface normal (towards the vehicle);
-- normal contact: MuJoCo's direct stiffness/damping (``solref`` negative),
-  ``k = surface.k_n`` per foot and a damping that gives the configured
-  restitution for a third of the vehicle's mass on one foot;
+- normal contact: MuJoCo's direct stiffness/damping (``solref`` negative).
+  Its units are per unit of the contact's effective mass, so the plane's
+  ``solref`` follows the number of feet touching, ``n``: normalised by the
+  vehicle's mass over ``max(n, 1)``, each foot meets ``surface.k_n`` (N/m) and
+  the configured restitution when the feet share the vehicle evenly, and the
+  first foot of a touchdown (which carries nearly all of it) does too;
 - friction: elliptic cone, ``condim`` 3, one coefficient ``mu = surface.mu_s``
   (MuJoCo has no kinetic coefficient; a sliding foot is resisted at mu_S, not
   mu_K), ``impratio`` and ``noslip_iterations`` as in ``SOLVER`` (their stick
@@ -82,6 +85,7 @@ class MujocoPlant(Plant):
         self._foot_of = {g: j for j, g in enumerate(self._feet_geoms)}
         mujoco.mj_forward(self.model, self.data)
         self._f6 = np.zeros(6)
+        self._n_touch = 0  # feet touching at the last MuJoCo step (sets the plane's solref)
         self._applied_surface = None
         self._sync_surface()
 
@@ -115,13 +119,11 @@ class MujocoPlant(Plant):
         world = ""
         if self.surface is not None:
             srf = self.surface
-            mass_foot = self.mass / 3.0
-            zeta = _damping_ratio(srf.restitution)
-            b = 2.0 * zeta * math.sqrt(srf.k_n * mass_foot)
+            k, b = self._solref(1)
             world = (
                 f'<geom name="surface" type="plane" size="0 0 1" pos="{_fmt(srf.P_W)}" '
                 f'quat="{_fmt(_quat_z_to(srf.n_W))}" friction="{srf.mu_s:.6g} 0 0" condim="3" '
-                f'solref="{-srf.k_n:.6g} {-b:.6g}" solimp="0.99 0.99 0.001 0.5 2"/>'
+                f'solref="{-k:.6g} {-b:.6g}" solimp="0.99 0.99 0.001 0.5 2"/>'
             )
         full = f"{J[0, 0]:.9g} {J[1, 1]:.9g} {J[2, 2]:.9g} {J[0, 1]:.9g} {J[0, 2]:.9g} {J[1, 2]:.9g}"
         return f"""
@@ -139,6 +141,18 @@ class MujocoPlant(Plant):
     </body>
   </worldbody>
 </mujoco>"""
+
+    def _solref(self, n_touch: int) -> tuple[float, float]:
+        """The plane's direct (stiffness, damping), 1/s^2 and 1/s, for ``n_touch`` feet touching."""
+        srf = self.surface
+        k = srf.k_n * max(n_touch, 1) / self.mass
+        return k, 2.0 * _damping_ratio(srf.restitution) * math.sqrt(k)
+
+    def _set_touching(self, n_touch: int) -> None:
+        if n_touch != self._n_touch and self._plane >= 0:
+            k, b = self._solref(n_touch)
+            self.model.geom_solref[self._plane] = (-k, -b)
+        self._n_touch = n_touch
 
     def _sync_surface(self) -> None:
         """The plane follows the Python plant's choice of facet (faceted surfaces)."""
@@ -167,6 +181,7 @@ class MujocoPlant(Plant):
         tau_d_W, f_d_W = self._loads(dt * n_steps, quat_to_rot(self.state.q))
         sub = max(1, int(round(dt / m.opt.timestep)))
         w_sum = np.zeros(3)
+        peak, peak_sum = np.zeros(3), 0.0
         for _ in range(n_steps):
             self.rotors.step(target, dt)
             w_rot = self.rotors.wrench_B()
@@ -176,6 +191,13 @@ class MujocoPlant(Plant):
                 d.xfrc_applied[self._body, 3:] = R @ w_rot[3:] + tau_d_W
                 mujoco.mj_step(m, d)
                 w_sum += d.qvel[3:6]
+                if d.ncon:
+                    fns = self._normal_forces()
+                    np.maximum(peak, fns, out=peak)
+                    peak_sum = max(peak_sum, float(fns.sum()))
+                    self._set_touching(int((fns > 0.0).sum()))
+                elif self._n_touch:
+                    self._set_touching(0)
         self._contacts(dt * n_steps)
         self.t += dt * n_steps
         self._read_state()
@@ -186,7 +208,22 @@ class MujocoPlant(Plant):
         self._check_crash(quat_to_rot(self.state.q))
         feet = self.feet.feet if self.feet is not None else None
         f_c = sum((f.force_W for f in feet), np.zeros(3)) if feet else _ZERO3
-        return self._truth(f_c, tau_d_W)
+        return self._truth(f_c, tau_d_W, peak, peak_sum)
+
+    def _normal_forces(self) -> np.ndarray:
+        """Normal force per foot (N) at the current MuJoCo step."""
+        d, m = self.data, self.model
+        out = np.zeros(3)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if self._plane not in (g1, g2):
+                continue
+            j = self._foot_of.get(g2 if g1 == self._plane else g1)
+            if j is not None:
+                mujoco.mj_contactForce(m, d, i, self._f6)
+                out[j] += self._f6[0]  # along the contact normal
+        return out
 
     def _read_state(self) -> None:
         d = self.data

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -77,6 +77,10 @@ class StepTruth:
     feet_slip_m: np.ndarray  # (3,) cumulative slip, m
     tau_d_W: np.ndarray  # disturbance torque, N m
     crashed: bool
+    # The largest normal force per foot, and of their sum, at any physics step of the
+    # period: a stiff touchdown peaks and rebounds within a few ms, between two state samples.
+    feet_fn_peak: np.ndarray = field(default_factory=lambda: np.zeros(3))  # N
+    fn_sum_peak: float = 0.0  # N
 
 
 class Plant:
@@ -282,6 +286,7 @@ class Plant:
         h = dt / k
         f_c = _ZERO3
         w_sum = np.zeros(3)
+        peak, peak_sum = [0.0, 0.0, 0.0], 0.0
         for step in range(n_steps):
             self.rotors.step(target, dt)
             w_rot = self.rotors.wrench_B()
@@ -290,6 +295,9 @@ class Plant:
                     R = quat_to_rot(s.q)
                 if near:
                     f_c, tau_c = self.feet.wrench(s.p_W, s.v_W, R, s.w_B)
+                    fns = [f.f_n for f in self.feet.feet]
+                    peak = [max(a, b) for a, b in zip(peak, fns)]
+                    peak_sum = max(peak_sum, sum(fns))
                     self.body.step(s, R @ w_rot[:3] + f_d_W, w_rot[3:] + tau_c + R.T @ tau_d_W, h, f_c)
                 else:
                     self.body.step(s, R @ w_rot[:3] + f_d_W, w_rot[3:] + R.T @ tau_d_W, h)
@@ -301,7 +309,7 @@ class Plant:
             if self.facets:  # no foot can touch: the plane under the tip may change
                 self._select_facet(s.p_W + quat_to_rot(s.q) @ self.cc_B)
         self._check_crash(quat_to_rot(s.q))
-        return self._truth(f_c, tau_d_W)
+        return self._truth(f_c, tau_d_W, np.array(peak), peak_sum)
 
     def _loads(self, period: float, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The disturbance torque and force (W) for the next ``period`` s, and the rotors'
@@ -315,17 +323,25 @@ class Plant:
             self.rotors.gain = self._ceiling_gain(R)
         return tau_d_W, f_d_W
 
-    def _truth(self, f_c: np.ndarray, tau_d_W: np.ndarray) -> StepTruth:
-        """The ground truth of the step just taken (``self.last``)."""
+    def _truth(
+        self, f_c: np.ndarray, tau_d_W: np.ndarray, peak: np.ndarray | None = None, peak_sum: float = 0.0
+    ) -> StepTruth:
+        """The ground truth of the step just taken (``self.last``); ``peak``/``peak_sum``: the
+        period's largest normal force per foot and of the sum (N; default: the last sample's)."""
         feet = self.feet.feet if self.feet is not None else None
+        fn = np.array([f.f_n for f in feet]) if feet else _ZERO3
+        if peak is None:
+            peak, peak_sum = fn, float(fn.sum())
         self.last = StepTruth(
             t=self.t,
             contact_force_W=f_c,
-            feet_fn=np.array([f.f_n for f in feet]) if feet else _ZERO3,
+            feet_fn=fn,
             feet_sliding=np.array([f.sliding for f in feet]) if feet else _NO3,
             feet_slip_m=np.array([f.slip_m for f in feet]) if feet else _ZERO3,
             tau_d_W=tau_d_W,
             crashed=self.crashed,
+            feet_fn_peak=np.maximum(peak, fn),
+            fn_sum_peak=max(peak_sum, float(fn.sum())),
         )
         return self.last
 

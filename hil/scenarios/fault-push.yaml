@@ -1,13 +1,14 @@
 name: fault-push
-description: "The base of the fault runs: group 2 (mu_S 0.6), 20 N push, aligned by about 7 s, held 6 s, released."
+description: "The base of the fault runs: group 2 (mu_S 0.6), 20 N push, aligned by about 10.6 s, held until 16 s, released."
 config: paper-hex
 config_overrides:
   contact: {mu_s: 0.6, beta_max_deg: 6.0}
   force: {target: 20.0}
   interlocks: {allow_unsafe: false}
-duration: 24.0
+  approach: {max_distance: 0.4}  # the no-surface fault's no-contact abort comes before the release
+duration: 28.0
 surface:
-  gap: 0.25
+  gap: 0.06
   tilt_deg: [0.0, 6.0]
   mu_s: 0.6
   mu_k: 0.48
@@ -35,6 +36,6 @@ mission:
   - {at: 1.0, do: offboard}
   - {at: 2.0, do: enable}
   - {at: 3.0, do: push}
-  - {do: wait_state, state: ALIGNED, timeout: 10.0}
-  - {at: 13.0, do: release}
+  - {do: wait_state, state: ALIGNED, timeout: 12.0}
+  - {at: 16.0, do: release}
   - {do: wait_state, state: FREE_FLIGHT, timeout: 6.0}

@@ -8,7 +8,7 @@ config_overrides:
   limits: {control_margin: 0.05}
 duration: 60.0
 surface:
-  gap: 0.30
+  gap: 0.15
   normal: [0.34202014, 0.0, 0.93969262]
   tilt_deg: 0.0
   mu_s: 0.6

@@ -12,7 +12,7 @@ config_overrides:
     duration: 1.0
 duration: 90.0
 surface:
-  gap: 0.25
+  gap: 0.12
   mu_s: 0.8
   mu_k: 0.64
   facets:

@@ -7,7 +7,7 @@ config_overrides:
   interlocks: {allow_unsafe: false}
 duration: 60.0
 surface:
-  gap: 0.25
+  gap: 0.12
   tilt_deg: [0.0, 6.0]
   mu_s: 0.6
   mu_k: 0.48

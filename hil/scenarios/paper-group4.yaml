@@ -7,7 +7,7 @@ config_overrides:
   interlocks: {allow_unsafe: false}
 duration: 60.0
 surface:
-  gap: 0.25
+  gap: 0.12
   tilt_deg: [7.0, 11.0]
   mu_s: 1.2
   mu_k: 0.96

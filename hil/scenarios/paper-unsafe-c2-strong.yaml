@@ -7,7 +7,7 @@ config_overrides:
   interlocks: {allow_unsafe: true}
 duration: 60.0
 surface:
-  gap: 0.25
+  gap: 0.12
   tilt_deg: 2.0
   mu_s: 0.2
   mu_k: 0.16

@@ -3,7 +3,7 @@ description: "wall: a 20 N push is inside limits.max_force (21 N) and both condi
 config: wall-hex
 duration: 40.0
 surface:
-  gap: 0.25
+  gap: 0.12
   tilt_deg: [0.0, 4.0]
   mu_s: 0.8
   mu_k: 0.64

@@ -5,7 +5,7 @@ config_overrides:
   limits: {control_margin: 0.0, max_force: 30.0}
 duration: 30.0
 surface:
-  gap: 0.25
+  gap: 0.12
   tilt_deg: 4.0
   mu_s: 0.7
   mu_k: 0.56

@@ -3,7 +3,7 @@ description: "Front-mounted end-effector pushing a vertical wall (EE axis horizo
 config: wall-hex
 duration: 60.0
 surface:
-  gap: 0.25
+  gap: 0.12
   tilt_deg: [0.0, 4.0]
   mu_s: 0.8
   mu_k: 0.64

@@ -183,3 +183,31 @@ def test_hold_margin_is_the_lowest_margin_above_which_nine_in_ten_hold():
     h = hold_margin(rows)
     assert h["margin"] == pytest.approx(1.3) and h["runs"] == 22 and h["held"] == 20  # 20/22 >= 0.9 > 20/23
     assert hold_margin([row(1.0 + k, ok=False) for k in range(20)]) is None
+
+
+@pytest.mark.parametrize(
+    "patch, failing",
+    [
+        ({"approach": {"speed": 0.1}}, "touchdown_ok"),  # 0.1 m/s: 65 N elastic, x2 over 100 N
+        ({"feet": {"max_force_n": 50.0}}, "touchdown_ok"),  # 0.04 m/s allows 50 N / (2 x 648) = 0.039
+        ({"feet": {"max_force_n": 39.0}, "approach": {"speed": 0.02}}, "foot_range_ok"),  # max_force 40 N
+    ],
+)
+def test_check_fails_when_the_touchdown_can_exceed_a_foots_range(tmp_path, capsys, patch, failing):
+    """The touchdown's elastic peak v sqrt(k m), with TOUCHDOWN_MARGIN, must fit feet.max_force_n,
+    and so must the whole push on one foot; check exits 1 naming it, design reports the speed."""
+    raw = yaml.safe_load(builtin_path("paper-hex").read_text())
+    for section, keys in patch.items():
+        raw[section].update(keys)
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    cfg = load_config(str(p))
+    code, out = run_json(capsys, ["check", "--config", str(p), "--json"])
+    assert code == 1 and out["ok"] is False and out[failing] is False
+    mass, k = cfg.vehicle.mass, cfg.feet.contact_stiffness_n_m
+    assert out["touchdown_peak_n"] == pytest.approx(cfg.approach.speed * (k * mass) ** 0.5)
+    assert out["max_approach_speed_m_s"] == pytest.approx(cfg.feet.max_force_n / (2.0 * (k * mass) ** 0.5))
+    assert main(["check", "--config", str(p)]) == 1
+    assert "touchdown" in capsys.readouterr().out
+    _, d = run_json(capsys, ["design", "--config", str(p), "--json"])
+    assert d["max_approach_speed_m_s"] == pytest.approx(out["max_approach_speed_m_s"])

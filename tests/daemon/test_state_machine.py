@@ -16,6 +16,7 @@ from align_agent.daemon.state_machine import (
     S,
 )
 from align_agent.geometry import euler_to_rot
+from align_agent.touchdown import IMPACT_PEAK_S
 from tests.daemon.drive import DT, Drive
 
 
@@ -209,17 +210,64 @@ def test_approach_keeps_attitude_and_limits_speed(cfg):
 
 
 def test_first_contact_releases_passive_axes_and_records_impact(cfg):
+    """The impact speed is the largest approach speed before the contact was detected
+    (by then a stiff contact has stopped the vehicle), low-passed; the impact peak is the
+    largest foot reading in the IMPACT_PEAK_S after it, not later ones."""
     d = Drive(cfg)
     d.to_approach()
+    d.ind.v_axis = 0.04
     d.run(0.5)
-    d.contact(1, v_axis=0.14)
+    d.ind.v_axis = 0.14  # the last 40 ms before the feet show the touch
+    d.run(0.04)
+    d.ind.v_axis = 0.03
+    d.step()
+    d.contact(1, loads=[35.0, 0.0, 0.0], v_axis=0.0)
     out = d.step(f_cmd=1.5)
     assert d.state == S.CONTACT
     assert out.cmd.approach_speed is None
     assert d.m.f_ref <= 1.5 + cfg.force.ramp * DT + 1e-9  # force ramps on from what was applied
     out = d.run(cfg.sequence.release_axes_time + 0.01)
     assert out.cmd.s_ang == pytest.approx(1.0)
-    assert d.m.push.impact_speed_m_s == pytest.approx(0.14)
+    # 40 ms through a 10 ms low-pass: 0.04 + 0.10 (1 - e^-4) within the sampling.
+    assert d.m.push.impact_speed_m_s == pytest.approx(0.138, abs=0.003)
+    d.loads([52.0, 3.0, 0.0])
+    d.step()
+    d.loads([10.0, 3.0, 0.0])
+    d.run(IMPACT_PEAK_S)
+    d.loads([70.0, 3.0, 0.0])  # after the window: not the impact
+    d.step()
+    assert d.m.push.impact_peak_n == 52.0
+
+
+def test_impact_speed_ignores_the_approach_before_the_window(cfg):
+    """Only the last approach.impact_window counts: an early fast stretch is not the impact."""
+    d = Drive(cfg)
+    d.to_approach()
+    d.ind.v_axis = 0.2
+    d.run(0.3)
+    d.ind.v_axis = 0.04
+    d.run(cfg.approach.impact_window + 0.1)
+    d.contact(1, v_axis=0.0)
+    d.step()
+    assert d.state == S.CONTACT
+    assert d.m.push.impact_speed_m_s == pytest.approx(0.04, abs=1e-3)
+
+
+def test_a_foot_reading_beyond_its_range_aborts_the_push(cfg):
+    """feet.max_force_n is the sensor's range: beyond it, foot-overload, in every pushing state."""
+    lim = cfg.feet.max_force_n
+    for to in ("to_approach", "to_contact", "to_aligned"):
+        d = Drive(cfg)
+        getattr(d, to)()
+        loads = [float(x) for x in d.ind.feet_n]
+        loads[0] = lim  # at the range: fine
+        d.loads(loads)
+        d.step()
+        assert d.state != S.ABORTING, to
+        loads[0] = lim + 0.5
+        d.loads(loads)
+        d.step()
+        assert d.state == S.ABORTING and d.m.reason == "foot-overload", to
 
 
 def test_bounce_goes_back_to_approach_with_attitude_held(cfg):
@@ -487,3 +535,19 @@ def test_contact_lateral_tip_holds_the_tip_circle_centre_while_pivoting(cfg):
     d.contact(3)
     d.run(cfg.sequence.aligned_dwell + 2 * DT)
     assert d.state == S.ALIGNED and d.m.tip_anchor is None
+
+
+@pytest.mark.parametrize("leave", ["release", "abort"])
+def test_an_exit_from_approach_unloads_from_the_force_applied(cfg, leave):
+    """In APPROACH the speed limit holds the push below f_ref; an exit must ramp down from
+    what was applied, never apply the full reference without the limit (it drove a vehicle
+    released during its approach onto the ceiling)."""
+    d = Drive(cfg)
+    d.to_approach(force=20.0)
+    d.run(1.0, f_cmd=0.8)
+    assert d.m.f_ref > 5.0  # the reference ramped on, the speed loop held the push at 0.8 N
+    out = d.step(Request(leave), f_cmd=0.8)
+    assert d.state in (S.RELEASING, S.ABORTING)
+    assert out.cmd.f_ref <= 0.8 and out.cmd.approach_speed is None
+    out = d.run(0.2, f_cmd=0.0)
+    assert out.cmd.f_ref <= 0.8

@@ -168,3 +168,21 @@ def test_the_hold_under_twice_the_disturbance_is_truly_aligned(outcomes, plant):
     pushes = [json.loads(x) for x in (outcomes.dir("paper-group2-tau04", plant) / "daemon" / "pushes.jsonl").open()]
     p = pushes[-1]
     assert p["aligned_share"] > 0.95 and p["foot_min_share_p5"] > 0.1, p
+
+
+@pytest.mark.parametrize("plant", _plants())
+def test_touchdowns_stay_in_the_feet_range_and_the_daemon_sees_them(outcomes, plant):
+    """Every shipped scenario that touches, by ground truth: the first 0.3 s after the first
+    touch never put more than feet.max_force_n on a foot, and the demo's (paper-group2)
+    stays under 2.5 x its 20 N push. The daemon's impact speed (the largest approach speed
+    just before it detected the contact) is within 20 % of the true one."""
+    for name in sorted(set(builtin_names()) - NO_SURFACE):
+        o = _outcome(outcomes, name, plant)
+        if o["impact_peak_n"] is None:
+            continue
+        assert o["impact_peak_n"] <= 100.0, (name, o["impact_peak_n"])
+        if name == "paper-group2":
+            assert o["impact_peak_n"] <= 2.5 * o["target_force_n"], o["impact_peak_n"]
+        v, vd = o["impact_speed_m_s"], o["impact_speed_daemon_m_s"]
+        if vd is not None:
+            assert abs(vd - v) <= 0.2 * v, (name, v, vd)

@@ -314,3 +314,42 @@ def test_reported_body_rate_is_the_attitude_change_over_the_period(engine):
         vib = max(vib, float(np.linalg.norm(p.state.w_B - turned)))
         R0 = R1
     assert worst < 2e-4, (worst, vib)
+
+
+# ------------------------------------------------------------------ 7. touchdown
+
+
+def _foot_effective_mass(model, plant, R, foot):
+    """kg: the foot's effective mass along the surface normal (the rigid body seen from it)."""
+    n_B = R.T @ plant.surface.n_W
+    r_B = plant.feet.c_B[foot] - plant.feet.r * n_B  # contact point about the CoM
+    rn = np.cross(r_B, n_B)
+    return 1.0 / (1.0 / model.mass + float(rn @ np.linalg.solve(np.asarray(model.J), rn)))
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("tilt_deg, speed", [(5.0, 0.05), (5.0, 0.1), (0.0, 0.08)])
+def test_touchdown_peak_is_the_one_dof_impact_of_the_foot(engine, tilt_deg, speed):
+    """Falling onto a level ceiling at ``speed`` with hover thrust, no control, one foot first
+    (tilted) or three together (level): each foot's largest force at any physics step is
+    the 1-DOF impact of its effective mass on ``surface.k_n``, v sqrt(k m_eff), times what
+    the contact's damping at restitution 0.2 adds: 0.93 for a linear spring-damper
+    (MuJoCo), 1.05 to 1.42 for Hunt-Crossley from 0.05 to 0.15 m/s (the Python plant).
+    Band 0.85..1.45.  A stiffness in MuJoCo's acceleration units left unnormalised makes a
+    one-foot touchdown about twice it."""
+    scn, plant = quiet(engine)
+    R = axis_angle_to_rot(np.array([1.0, 0.0, 0.0]), math.radians(tilt_deg))
+    foot = on_surface(scn, plant, R)
+    n = plant.surface.n_W
+    plant.place(np.array(plant.state.p_W) + 0.002 * n, plant.state.q, v_W=tuple(-speed * n))
+    model = build(scn.config)
+    m_eff = model.mass / 3.0 if tilt_deg == 0.0 else _foot_effective_mass(model, plant, R, foot)
+    fl = Flyer(scn, plant)
+    peak = np.zeros(3)
+    for _t, p in fl.fly(0.1, lambda t: np.zeros(6)):
+        peak = np.maximum(peak, p.last.feet_fn_peak)
+    elastic = speed * math.sqrt(scn.surface.k_n * m_eff)
+    loaded = peak > 0.0
+    assert loaded.sum() == (3 if tilt_deg == 0.0 else 1), peak
+    ratio = peak[loaded] / elastic
+    assert ((ratio > 0.85) & (ratio < 1.45)).all(), ratio

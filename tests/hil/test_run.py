@@ -26,6 +26,9 @@ OUTCOME_KEYS = {
     "mu_max",
     "slipped",
     "impact_speed_m_s",
+    "impact_peak_n",
+    "impact_peak_sum_n",
+    "impact_peak_daemon_n",
     "max_tilt_deg",
     "sim_time_s",
     "wall_time_s",
@@ -51,6 +54,9 @@ def test_demo_pushes_and_writes_plots(tmp_path):
     assert outcome.keys() >= OUTCOME_KEYS
     assert outcome["aligned"] and not outcome["crashed"] and outcome["final_state"] == "FREE_FLIGHT"
     assert outcome["impact_speed_m_s"] <= 0.3
+    # The touchdown the feet survive: within the sensor's range and 2.5 x the 20 N push.
+    assert outcome["impact_peak_n"] <= min(100.0, 2.5 * outcome["target_force_n"]), outcome["impact_peak_n"]
+    assert "peak" in r.stdout
     assert outcome["control_cycles"] > 3000
     # The tlog reads back to its end with pymavlink.
     from pymavlink import mavutil

@@ -80,9 +80,9 @@ control:
     max_gap: 0.05                 # s
 
 approach:
-  speed: 0.15                     # m/s
+  speed: 0.04                     # m/s: the touchdown peak (align-agent check, docs/touchdown.md)
   max_impact_speed: 0.3           # m/s
-  speed_gain: 4.0                 # 1/s
+  speed_gain: 15.0                # 1/s: stiff enough that the ceiling effect does not speed the touchdown up
   max_distance: 0.5               # m
 
 feet:
