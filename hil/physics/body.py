@@ -80,6 +80,7 @@ class RigidBody:
         self.m = float(mass)
         self.J = np.array(J, dtype=float)
         self.J_inv = np.linalg.inv(self.J)
+        self._J, self._J_inv = self.J.tolist(), self.J_inv.tolist()
 
     def step(self, s: BodyState, f_W: np.ndarray, tau_B: np.ndarray, dt: float, f_stiff_W=None) -> None:
         """Advance ``s`` in place by ``dt`` under world force ``f_W`` (gravity
@@ -99,10 +100,16 @@ class RigidBody:
             px, py, pz = px + h * cx, py + h * cy, pz + h * cz
         s.v_W = np.array((ux, uy, uz))
         s.p_W = np.array((px + h * (vx + ux), py + h * (vy + uy), pz + h * (vz + uz)))
-        w = s.w_B
-        Jw = self.J @ w
-        s.w_B = w + dt * (self.J_inv @ (tau_B - cross3(w, Jw)))
-        wx, wy, wz = s.w_B.tolist()
+        w0, w1, w2 = s.w_B.tolist()
+        (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = self._J
+        j0, j1, j2 = a00 * w0 + a01 * w1 + a02 * w2, a10 * w0 + a11 * w1 + a12 * w2, a20 * w0 + a21 * w1 + a22 * w2
+        t0, t1, t2 = tau_B.tolist()
+        e0, e1, e2 = t0 - (w1 * j2 - w2 * j1), t1 - (w2 * j0 - w0 * j2), t2 - (w0 * j1 - w1 * j0)
+        (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = self._J_inv
+        wx = w0 + dt * (b00 * e0 + b01 * e1 + b02 * e2)
+        wy = w1 + dt * (b10 * e0 + b11 * e1 + b12 * e2)
+        wz = w2 + dt * (b20 * e0 + b21 * e1 + b22 * e2)
+        s.w_B = np.array((wx, wy, wz))
         n = math.sqrt(wx * wx + wy * wy + wz * wz)
         if n > 1e-12:
             half = 0.5 * n * dt

@@ -36,8 +36,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .body import cross3
-
 
 def _restitution(alpha: float) -> float:
     """Coefficient of restitution of the dimensionless Hunt–Crossley impact
@@ -46,7 +44,7 @@ def _restitution(alpha: float) -> float:
     def acc(xx, vv):  # the clipped force: once it would pull, the foot moves freely
         return -max(0.0, xx * (1.0 + alpha * vv))
 
-    x, v, h = 0.0, 1.0, 1e-3
+    x, v, h = 0.0, 1.0, 4e-3  # RK4: restitution to 1e-9 (the impact lasts about pi)
     for _ in range(200000):
         if x < 0.0:
             return -v
@@ -71,7 +69,7 @@ def hunt_crossley_alpha(e: float) -> float:
     lo, hi = 0.0, 1.0
     while _restitution(hi) > e:
         hi *= 2.0
-    for _ in range(40):
+    for _ in range(30):  # alpha to 1e-9 of its bracket
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if _restitution(mid) > e else (lo, mid)
     return 0.5 * (lo + hi)
@@ -101,7 +99,7 @@ class Surface:
 
 @dataclass
 class FootState:
-    anchor: np.ndarray | None = None
+    anchor: tuple[float, float, float] | None = None  # W, the bristle's root
     sliding: bool = False
     slip_m: float = 0.0  # cumulative slip distance while in contact, m
     force_W: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -114,9 +112,16 @@ class FeetContact:
 
     def __init__(self, centres_B: np.ndarray, radius: float, surface: Surface):
         self.c_B = np.array(centres_B, dtype=float)
+        self._c = [tuple(c) for c in self.c_B.tolist()]
         self.r = float(radius)
+        self.peak_fn = [0.0, 0.0, 0.0]  # N, largest normal force per foot since reset_peaks
+        self.peak_sum = 0.0  # N, and of the three together
         self.s = surface
         self.feet = [FootState() for _ in range(3)]
+
+    def reset_peaks(self) -> None:
+        self.peak_fn = [0.0, 0.0, 0.0]
+        self.peak_sum = 0.0
 
     def reset(self) -> None:
         """Feet off the surface: contact state cleared, cumulative slip kept."""
@@ -124,33 +129,49 @@ class FeetContact:
         self.feet = [FootState(slip_m=s) for s in slips]
 
     def wrench(self, p_W, v_W, R_W_B, w_B) -> tuple[np.ndarray, np.ndarray]:
-        """Total contact force (W, N) and torque about the CoM (B, N m); updates foot states."""
+        """Total contact force (W, N) and torque about the CoM (B, N m); updates foot states.
+
+        Written out in Python floats: for three 3-vectors per call, several times cheaper
+        than numpy's per-call overhead (this is the harness's innermost loop in contact)."""
         s = self.s
-        n = s.n_W
-        n_B = R_W_B.T @ n
-        f_tot = np.zeros(3)
-        tau_B = np.zeros(3)
-        for j in range(3):
+        nx, ny, nz = s.n_W.tolist()
+        Px, Py, Pz = s.P_W.tolist()
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_W_B.tolist()
+        px, py, pz = p_W.tolist()
+        vx, vy, vz = v_W.tolist()
+        wx, wy, wz = w_B.tolist()
+        nbx, nby, nbz = r00 * nx + r10 * ny + r20 * nz, r01 * nx + r11 * ny + r21 * nz, r02 * nx + r12 * ny + r22 * nz
+        rad, k_n, lam, k_t, c_t = self.r, s.k_n, s.lam, s.k_t, s.c_t
+        fx = fy = fz = tx = ty = tz = 0.0
+        fn_sum = 0.0
+        peak = self.peak_fn
+        for j, (cx, cy, cz) in enumerate(self._c):
             foot = self.feet[j]
-            c_W = p_W + R_W_B @ self.c_B[j]
-            depth = self.r - s.distance(c_W)
+            cwx = px + r00 * cx + r01 * cy + r02 * cz
+            cwy = py + r10 * cx + r11 * cy + r12 * cz
+            cwz = pz + r20 * cx + r21 * cy + r22 * cz
+            depth = rad - (nx * (cwx - Px) + ny * (cwy - Py) + nz * (cwz - Pz))
             if depth <= 0.0:
                 foot.anchor, foot.sliding, foot.f_n, foot.depth = None, False, 0.0, 0.0  # slip_m stays
                 foot.force_W = np.zeros(3)
                 continue
-            r_cp_B = self.c_B[j] - self.r * n_B  # contact point about the CoM
-            x_cp = c_W - self.r * n
-            v_cp = v_W + R_W_B @ cross3(w_B, r_cp_B)
-            vn = float(n @ v_cp)
-            f_n = max(0.0, s.k_n * depth - s.lam * depth * vn)  # -vn is the penetration rate
-            v_t = v_cp - vn * n
+            bx, by, bz = cx - rad * nbx, cy - rad * nby, cz - rad * nbz  # contact point about the CoM, B
+            xx, xy, xz = cwx - rad * nx, cwy - rad * ny, cwz - rad * nz  # contact point, W
+            ax, ay, az = wy * bz - wz * by, wz * bx - wx * bz, wx * by - wy * bx
+            ux = vx + r00 * ax + r01 * ay + r02 * az
+            uy = vy + r10 * ax + r11 * ay + r12 * az
+            uz = vz + r20 * ax + r21 * ay + r22 * az
+            vn = nx * ux + ny * uy + nz * uz
+            f_n = max(0.0, k_n * depth - lam * depth * vn)  # -vn is the penetration rate
+            vtx, vty, vtz = ux - vn * nx, uy - vn * ny, uz - vn * nz
             if foot.anchor is None:
-                foot.anchor = x_cp.copy()
-            d = x_cp - foot.anchor
-            d -= float(n @ d) * n
-            f_el = -s.k_t * d
-            el_mag = math.sqrt(float(f_el @ f_el))
-            speed = math.sqrt(float(v_t @ v_t))
+                foot.anchor = (xx, xy, xz)
+            ox, oy, oz = foot.anchor
+            dx, dy, dz = xx - ox, xy - oy, xz - oz
+            dn = nx * dx + ny * dy + nz * dz
+            ex, ey, ez = -k_t * (dx - dn * nx), -k_t * (dy - dn * ny), -k_t * (dz - dn * nz)  # the bristle
+            el_mag = math.sqrt(ex * ex + ey * ey + ez * ez)
+            speed = math.sqrt(vtx * vtx + vty * vty + vtz * vtz)
             limit = s.mu_s * f_n
             if foot.sliding and speed < s.v_stick and el_mag <= limit:
                 foot.sliding = False
@@ -158,25 +179,35 @@ class FeetContact:
                 foot.sliding = True
             if foot.sliding:
                 if speed > 1e-9:
-                    direction = v_t / speed
+                    gx, gy, gz = vtx / speed, vty / speed, vtz / speed
+                elif el_mag > 0:
+                    gx, gy, gz = -ex / el_mag, -ey / el_mag, -ez / el_mag
                 else:
-                    direction = -f_el / el_mag if el_mag > 0 else np.zeros(3)
-                f_t = -s.mu_k * f_n * direction
-                new_anchor = x_cp + f_t / s.k_t  # bristle held at the kinetic limit
-                foot.slip_m += float(np.linalg.norm(new_anchor - foot.anchor))
-                foot.anchor = new_anchor
+                    gx = gy = gz = 0.0
+                k = -s.mu_k * f_n
+                ftx, fty, ftz = k * gx, k * gy, k * gz
+                ax_, ay_, az_ = xx + ftx / k_t, xy + fty / k_t, xz + ftz / k_t  # bristle held at the kinetic limit
+                foot.slip_m += math.sqrt((ax_ - ox) ** 2 + (ay_ - oy) ** 2 + (az_ - oz) ** 2)
+                foot.anchor = (ax_, ay_, az_)
             else:
-                f_t = f_el - s.c_t * v_t
-                ft_mag = math.sqrt(float(f_t @ f_t))
+                ftx, fty, ftz = ex - c_t * vtx, ey - c_t * vty, ez - c_t * vtz
+                ft_mag = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
                 if ft_mag > limit:  # the damper saturates at the cone; the foot still sticks
-                    f_t = f_t * (limit / ft_mag)
-            f = f_n * n + f_t
+                    q = limit / ft_mag
+                    ftx, fty, ftz = ftx * q, fty * q, ftz * q
+            Fx, Fy, Fz = f_n * nx + ftx, f_n * ny + fty, f_n * nz + ftz
             foot.f_n = f_n
+            fn_sum += f_n
+            if f_n > peak[j]:
+                peak[j] = f_n
             foot.depth = depth
-            foot.force_W = f
-            f_tot += f
-            tau_B += cross3(r_cp_B, R_W_B.T @ f)
-        return f_tot, tau_B
+            foot.force_W = np.array((Fx, Fy, Fz))
+            fx, fy, fz = fx + Fx, fy + Fy, fz + Fz
+            gx, gy, gz = r00 * Fx + r10 * Fy + r20 * Fz, r01 * Fx + r11 * Fy + r21 * Fz, r02 * Fx + r12 * Fy + r22 * Fz
+            tx, ty, tz = tx + by * gz - bz * gy, ty + bz * gx - bx * gz, tz + bx * gy - by * gx
+        if fn_sum > self.peak_sum:
+            self.peak_sum = fn_sum
+        return np.array((fx, fy, fz)), np.array((tx, ty, tz))
 
     @property
     def touching(self) -> list[bool]:

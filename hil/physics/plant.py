@@ -286,7 +286,8 @@ class Plant:
         h = dt / k
         f_c = _ZERO3
         w_sum = np.zeros(3)
-        peak, peak_sum = [0.0, 0.0, 0.0], 0.0
+        if near:
+            self.feet.reset_peaks()
         for step in range(n_steps):
             self.rotors.step(target, dt)
             w_rot = self.rotors.wrench_B()
@@ -295,9 +296,6 @@ class Plant:
                     R = quat_to_rot(s.q)
                 if near:
                     f_c, tau_c = self.feet.wrench(s.p_W, s.v_W, R, s.w_B)
-                    fns = [f.f_n for f in self.feet.feet]
-                    peak = [max(a, b) for a, b in zip(peak, fns)]
-                    peak_sum = max(peak_sum, sum(fns))
                     self.body.step(s, R @ w_rot[:3] + f_d_W, w_rot[3:] + tau_c + R.T @ tau_d_W, h, f_c)
                 else:
                     self.body.step(s, R @ w_rot[:3] + f_d_W, w_rot[3:] + R.T @ tau_d_W, h)
@@ -309,7 +307,9 @@ class Plant:
             if self.facets:  # no foot can touch: the plane under the tip may change
                 self._select_facet(s.p_W + quat_to_rot(s.q) @ self.cc_B)
         self._check_crash(quat_to_rot(s.q))
-        return self._truth(f_c, tau_d_W, np.array(peak), peak_sum)
+        if near:
+            return self._truth(f_c, tau_d_W, np.array(self.feet.peak_fn), self.feet.peak_sum)
+        return self._truth(f_c, tau_d_W)
 
     def _loads(self, period: float, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The disturbance torque and force (W) for the next ``period`` s, and the rotors'
