@@ -52,9 +52,9 @@ def test_no_scenario_crashes_and_every_exit_ends_clear(outcomes, name, plant):
 
 
 WALL_ROCKS = (
-    "wall-hex aligns 2 of seeds 1-5 by ground truth, on either plant: the first touchdown "
-    "bounces off and the second ends in align-timeout (seed 1) or saturation (seed 5); "
-    "seed 4's push is refused before it starts (README, wall status)"
+    "wall-hex aligns 2 of seeds 1-5 by ground truth, on either plant: at the smallest surface "
+    "tilts (seeds 1 and 5) the vehicle pivots onto two feet and stalls there, the third short "
+    "of the wall (align-timeout); seed 4's push is refused by the envelope (README, wall status)"
 )
 
 

@@ -10,6 +10,7 @@ import pytest
 
 from align_agent.daemon.state_machine import BACKOFF_FRACTION
 from hil.faults import DEFAULT_AT, KINDS, FaultSpecError, parse_fault
+from hil.reliability import SPECS
 
 
 @pytest.mark.parametrize(
@@ -102,7 +103,7 @@ sitl = pytest.mark.sitl
 
 @sitl
 def test_fc_link_drop(tmp_path):
-    o, log = _run(tmp_path, "fc-link-drop@12:1")
+    o, log = _run(tmp_path, SPECS["fc-link-drop"])
     assert o["aligned"] and o["abort_reason"] == "fc-stale"
     assert "ALIGNED -> FAULT: flight-controller state stale" in log
     assert o["fc_failsafe"] and o["final_state"] == "IDLE"  # the FC holds; the daemon stays out
@@ -111,7 +112,7 @@ def test_fc_link_drop(tmp_path):
 
 @sitl
 def test_fc_link_flap(tmp_path):
-    o, log = _run(tmp_path, "fc-link-flap@12:0.3")
+    o, log = _run(tmp_path, SPECS["fc-link-flap"])
     assert o["abort_reason"] == "fc-stale" and o["fc_failsafe"]
     assert log.count("ALIGNED -> FAULT") == 1  # one FAULT for the interaction, not one per gap
     assert o["final_state"] == "IDLE"
@@ -119,14 +120,14 @@ def test_fc_link_flap(tmp_path):
 
 @sitl
 def test_feet_unplug(tmp_path):
-    o, log = _run(tmp_path, "feet-unplug@12")
+    o, log = _run(tmp_path, SPECS["feet-unplug"])
     assert o["abort_reason"] == "feet-stale" and "ALIGNED -> ABORTING: feet-stale" in log
     assert o["final_state"] == "FREE_FLIGHT" and not o["fc_failsafe"]
 
 
 @sitl
 def test_feet_garbage(tmp_path):
-    o, log = _run(tmp_path, "feet-garbage@12:0.3")
+    o, log = _run(tmp_path, SPECS["feet-garbage"])
     feet = o["daemon_status"]["feet"]
     assert feet["bad_crc"] > 50 and feet["skipped_bytes"] > 1000
     assert "bad foot frames +" in log
@@ -135,7 +136,7 @@ def test_feet_garbage(tmp_path):
 
 @sitl
 def test_mavlink_corrupt(tmp_path):
-    o, log = _run(tmp_path, "mavlink-corrupt@12:0.05")
+    o, log = _run(tmp_path, SPECS["mavlink-corrupt"])
     assert o["daemon_status"]["bad_mavlink"]["fc"] > 10 and o["fc_bad_frames"] > 10
     assert "bad MAVLink frames (fc) +" in log
     assert o["abort_reason"] is None and o["final_state"] == "FREE_FLIGHT"
@@ -143,7 +144,7 @@ def test_mavlink_corrupt(tmp_path):
 
 @sitl
 def test_mavlink_loss(tmp_path):
-    o, log = _run(tmp_path, "mavlink-loss@12:0.2")
+    o, log = _run(tmp_path, SPECS["mavlink-loss"])
     assert o["daemon_status"]["state_lost"] > 100  # 20 % of 1500 samples
     assert "FC frames lost +" in log
     assert o["abort_reason"] is None and o["final_state"] == "FREE_FLIGHT"
@@ -151,7 +152,7 @@ def test_mavlink_loss(tmp_path):
 
 @sitl
 def test_state_nan(tmp_path):
-    o, log = _run(tmp_path, "state-nan@12:0.5")
+    o, log = _run(tmp_path, SPECS["state-nan"])
     assert o["daemon_status"]["bad_state"] > 100
     assert "ALIGNED -> FAULT: flight-controller state invalid" in log
     assert o["abort_reason"] == "fc-state-invalid" and o["fc_failsafe"] and o["final_state"] == "IDLE"
@@ -159,7 +160,7 @@ def test_state_nan(tmp_path):
 
 @sitl
 def test_sigterm(tmp_path):
-    o, log = _run(tmp_path, "sigterm@12")
+    o, log = _run(tmp_path, SPECS["sigterm"])
     assert "ALIGNED -> RELEASING: SIGTERM: releasing first" in log
     assert o["daemon_exit_codes"] == [0] and o["daemon_restarts"] == 0
     assert o["final_state"] == "FREE_FLIGHT" and o["fc_failsafe"]
@@ -168,7 +169,7 @@ def test_sigterm(tmp_path):
 
 @sitl
 def test_sigkill_restart(tmp_path):
-    o, log = _run(tmp_path, "sigkill-restart@12:1")
+    o, log = _run(tmp_path, SPECS["sigkill-restart"])
     assert o["daemon_exit_codes"][0] == -9 and o["daemon_restarts"] == 1
     r = o["restart"]
     assert r["state_after_restart"] == "IDLE" and r["unclean_stop_reported"]
@@ -187,7 +188,7 @@ def test_sigkill_restart(tmp_path):
 
 @sitl
 def test_cmd_flood(tmp_path):
-    o, log = _run(tmp_path, "cmd-flood@12:2000")
+    o, log = _run(tmp_path, SPECS["cmd-flood"])
     st = o["daemon_status"]
     assert st["bad_commands"] > 1000 and st["messages_not_logged"] > 1000
     assert log.count("ignored: not in mavlink.gcs_system_ids") < 60  # rate-limited, not 1300 lines
@@ -198,7 +199,7 @@ def test_cmd_flood(tmp_path):
 
 @sitl
 def test_forged_command(tmp_path):
-    o, log = _run(tmp_path, "forged-command@12")
+    o, log = _run(tmp_path, SPECS["forged-command"])
     sig = o["daemon_status"]["signing"]
     assert sig["unsigned"] == 1 and sig["bad_signature"] == 2 and sig["replay"] == 1
     assert o["daemon_status"]["bad_commands"] == 5
@@ -210,7 +211,7 @@ def test_forged_command(tmp_path):
 
 @sitl
 def test_no_surface(tmp_path):
-    o, log = _run(tmp_path, "no-surface")
+    o, log = _run(tmp_path, SPECS["no-surface"])
     assert o["abort_reason"] == "no-contact" and "APPROACH -> ABORTING: no-contact" in log
     assert o["final_state"] == "FREE_FLIGHT"
 
