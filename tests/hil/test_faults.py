@@ -167,23 +167,41 @@ def test_sigterm(tmp_path):
     assert "align-agent stopped after" in log
 
 
+@pytest.fixture(scope="module")
+def sigkill_run(tmp_path_factory):
+    """One SIGKILL-and-restart run, shared by the tests below."""
+    return _run(tmp_path_factory.mktemp("sigkill"), SPECS["sigkill-restart"])
+
+
 @sitl
-def test_sigkill_restart(tmp_path):
-    o, log = _run(tmp_path, SPECS["sigkill-restart"])
+def test_sigkill_restart(sigkill_run):
+    o, log = sigkill_run
     assert o["daemon_exit_codes"][0] == -9 and o["daemon_restarts"] == 1
     r = o["restart"]
     assert r["state_after_restart"] == "IDLE" and r["unclean_stop_reported"]
     assert "did not stop cleanly, in ALIGNED" in log
     assert "FREE_FLIGHT" in r["states_after_restart"]  # re-entered into OFFBOARD, it holds
-    # The restarted daemon's takeover: its position integrator starts empty, so the first
-    # setpoints differ from the FC's settled hold by the thrust mismatch the integrator had
-    # learned (the harness's 3 % thrust, 3 % mass: about 0.06 of the rotor command). That
-    # step must stay well under the FC's own switch to failsafe, and under 0.08 (a 0.15 m/s
-    # touchdown stepped the rotors 0.068); it is about twice a 0.04 m/s touchdown's.
-    jump = r["setpoint_jump_after_restart"]
-    assert jump is not None and o["setpoint_jump_before_fault"] is not None
-    assert jump <= 0.5 * r["failsafe_switch_step"] and jump <= 0.08, (jump, r, o["setpoint_jump_before_fault"])
     assert len(o["tlogs"]) == 2  # the killed run's log is whole, the new run has its own
+    # The restarted daemon's takeover steps the rotors by the thrust mismatch its empty
+    # position integrator has not learned (the expected failure below): bounded well under
+    # the FC's own switch to failsafe, and under 0.08 (a 0.15 m/s touchdown stepped them 0.068).
+    jump = r["setpoint_jump_after_restart"]
+    assert jump is not None
+    assert jump <= 0.5 * r["failsafe_switch_step"] and jump <= 0.08, (jump, r)
+
+
+TAKEOVER_STEP = (
+    "a takeover is not bumpless: the daemon's position integrator starts empty, and its first "
+    "setpoints differ from the FC's settled hold by the thrust mismatch (the harness's 3 % thrust "
+    "and mass: 0.057-0.067 of the rotor command, against 0.027 for the largest step in normal flight)"
+)
+
+
+@sitl
+@pytest.mark.xfail(strict=True, reason=TAKEOVER_STEP)
+def test_the_restarted_daemons_takeover_is_no_larger_than_normal_flights_steps(sigkill_run):
+    o, _ = sigkill_run
+    assert o["restart"]["setpoint_jump_after_restart"] <= o["setpoint_jump_before_fault"]
 
 
 @sitl
