@@ -94,7 +94,8 @@ class ImpactRecord:
     detection lags the touch by the feet's debounce and latency, and a stiff contact
     has stopped the vehicle by then);
     ``after(t, feet_n)`` every sample after it keeps the largest foot reading in
-    :data:`IMPACT_PEAK_S`.
+    :data:`IMPACT_PEAK_S`.  One record serves every push: ``touched`` starts each
+    touchdown afresh, and approach samples older than ``window`` never count.
     """
 
     def __init__(self, window: float):
@@ -124,6 +125,3 @@ class ImpactRecord:
     def after(self, t: float, feet_n) -> None:
         if self.t_touch is not None and t - self.t_touch <= IMPACT_PEAK_S:
             self.peak_n = max(self.peak_n, float(max(feet_n)))
-
-    def reset(self) -> None:
-        self.__init__(self.window)

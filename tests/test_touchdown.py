@@ -62,5 +62,3 @@ def test_peak_counts_only_the_window_after_the_touch():
     r.after(1.1, [0.0, 42.0, 1.0])
     r.after(1.0 + IMPACT_PEAK_S + 0.01, [90.0, 0.0, 0.0])
     assert r.peak_n == 42.0
-    r.reset()
-    assert r.peak_n is None and r.speed is None and r.t_touch is None

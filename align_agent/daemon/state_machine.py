@@ -511,7 +511,6 @@ class Machine:
             self.t_first_contact = None
             self.ever_aligned = False
             self.quality.reset()
-            self.impact.reset()
             self.push = PushRecord(t_push=inp.t, target_force_n=force, ramp_n_s=ramp, hold_s=hold)
             out.new_push = True
             self._go(out, S.APPROACH, inp.t, f"push {force:.1f} N")
