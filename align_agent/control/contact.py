@@ -138,8 +138,8 @@ class DeltaWindow:
 
 def delta_of(forces_n: np.ndarray, f_axis_n: np.ndarray) -> float:
     """The paper's delta of whole sequences (n, 3) and (n,), for reports."""
-    forces_n = np.asarray(forces_n, dtype=float)
-    s_ref = np.abs(np.asarray(f_axis_n, dtype=float)) / 3.0
+    forces_n = np.asarray(forces_n)
+    s_ref = np.abs(np.asarray(f_axis_n)) / 3.0
     ok = s_ref > 0
     e = forces_n[ok] / s_ref[ok, None] - 1.0
     return float(np.mean(np.sqrt(np.mean(e * e, axis=0)))) if ok.any() else math.nan
@@ -148,10 +148,10 @@ def delta_of(forces_n: np.ndarray, f_axis_n: np.ndarray) -> float:
 class SlipMonitor:
     """Tangential travel (m) of each touching foot from a slowly following anchor.
 
-    A foot's point is tracked as ``p_W + rho_j``: the estimated position plus
-    the lever ``rho_j = R r_j`` taken from the attitude estimate at touchdown
-    and then turned by the body rates (``d rho_j = R (w x r_j) dt``), not read
-    from the attitude estimate again.  Over seconds the gyro is drift-free
+    A foot's point moves as ``p_W + rho_j``, its lever ``rho_j = R r_j`` turned
+    by the body rates from touchdown (``d rho_j = R (w x r_j) dt``), never read
+    from the attitude estimate.  Only the motion since touchdown counts, so the
+    tracked point starts at ``p_W`` and the lever's own value never enters.  Over seconds the gyro is drift-free
     while the fused attitude's tilt error wanders (0.5 deg of it at a 0.3 m
     lever reads as 2.6 mm of slip); pivoting about the foot still moves
     nothing, and a yaw slip still counts.  ``slipped`` latches once a foot is
@@ -179,10 +179,10 @@ class SlipMonitor:
         """Feed one estimate (position m, attitude, body rates rad/s) at ``t`` (s)."""
         dt = 0.0 if self._t is None else max(0.0, t - self._t)
         self._t = t
-        leak = 1.0 - math.exp(-dt / self.window_s) if math.isfinite(self.window_s) else 0.0
+        leak = 1.0 - math.exp(-dt / self.window_s)  # 0 for an infinite window
         # Python floats throughout: 3 feet x 3 axes is too small for numpy calls.
-        px, py, pz = p_W.tolist()
-        nx, ny, nz = n_W.tolist() if hasattr(n_W, "tolist") else n_W
+        px, py, pz = map(float, p_W)
+        nx, ny, nz = map(float, n_W)
         R = None
         for j in range(3):
             if not touching[j]:
@@ -193,9 +193,9 @@ class SlipMonitor:
                 R = R_W_B.tolist()
                 wx, wy, wz = w_B.tolist()
             rho = self._rho[j]
-            a0, a1, a2 = r_feet_B[j].tolist()
-            if rho is None:  # the lever from the attitude estimate, at touchdown only
-                rho = [R[i][0] * a0 + R[i][1] * a1 + R[i][2] * a2 for i in range(3)]
+            a0, a1, a2 = map(float, r_feet_B[j])
+            if rho is None:  # touchdown
+                rho = [0.0, 0.0, 0.0]
             else:  # turned by the body rates: rho += R (w x r) dt
                 c0, c1, c2 = (wy * a2 - wz * a1) * dt, (wz * a0 - wx * a2) * dt, (wx * a1 - wy * a0) * dt
                 rho = [rho[i] + R[i][0] * c0 + R[i][1] * c1 + R[i][2] * c2 for i in range(3)]

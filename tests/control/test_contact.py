@@ -1,6 +1,7 @@
 """Contact indicators: hysteresis, beta, d_CC, delta, slip, normal learning."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from align_agent.control import (
     dcc_of,
     delta_of,
 )
+from align_agent.control.contact import beta_from_axis
 from align_agent.geometry import euler_to_rot
 
 CEILING_N_W = np.array([0.0, 0.0, 1.0])  # from the ceiling down towards the vehicle (NED)
@@ -163,3 +165,189 @@ def test_surface_normal_learned_at_full_contact(ee):
     assert sn.learned
     np.testing.assert_allclose(sn.n_W, -R @ ee.a_B)
     assert SurfaceNormal(CEILING_N_W).known
+
+
+# Each indicator against a plain numpy statement of its definition, over random
+# inputs (docs/testing.md: these kill the arithmetic mutants of contact.py that the
+# axis-aligned cases above cannot tell apart).
+
+
+def _random_rotation(rng):
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _unit(rng):
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+class _SlipReference:
+    """SlipMonitor's documented behaviour, written with numpy vectors."""
+
+    def __init__(self, limit_m, window_s):
+        self.limit, self.window = limit_m, window_s
+        self.anchor, self.rho = [None] * 3, [None] * 3
+        self.travel, self.slipped, self.foot, self.t = [0.0] * 3, False, -1, None
+
+    def update(self, p, R, w, r_feet, touching, n, t):
+        dt = 0.0 if self.t is None else max(0.0, t - self.t)
+        self.t = t
+        leak = 1.0 - math.exp(-dt / self.window) if math.isfinite(self.window) else 0.0
+        for j in range(3):
+            if not touching[j]:
+                self.anchor[j] = self.rho[j] = None
+                self.travel[j] = 0.0
+                continue
+            rho = R @ r_feet[j] if self.rho[j] is None else self.rho[j] + R @ np.cross(w, r_feet[j]) * dt
+            self.rho[j] = rho
+            x = p + rho
+            if self.anchor[j] is None:
+                self.anchor[j] = x
+                continue
+            d = x - self.anchor[j]
+            self.anchor[j] = self.anchor[j] + leak * d
+            tangential = d - (d @ n) * n
+            self.travel[j] = float(np.linalg.norm(tangential))
+            if self.travel[j] >= self.limit and not self.slipped:
+                self.slipped, self.foot = True, j
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_slip_monitor_matches_its_definition_on_random_motion(seed):
+    rng = np.random.default_rng(seed)
+    window = [math.inf, 0.3, 2.0][seed % 3]
+    r_feet = rng.uniform(-0.3, 0.3, (3, 3))
+    n = _unit(rng)
+    sm, ref = SlipMonitor(limit_m=0.02, window_s=window), _SlipReference(0.02, window)
+    p, R, touching = rng.normal(size=3), _random_rotation(rng), [True, False, True]
+    t = 0.0
+    for _ in range(400):
+        if rng.random() < 0.05:  # a foot lifts or lands
+            j = int(rng.integers(3))
+            touching[j] = not touching[j]
+        w = rng.normal(scale=0.5, size=3)
+        t += float(rng.uniform(0.001, 0.02))
+        p = p + rng.normal(scale=0.002, size=3)
+        R = R @ euler_to_rot(*(w * 0.01))
+        args = (p, R, w, r_feet, list(touching), n, t)
+        sm.update(*args)
+        ref.update(*args)
+        np.testing.assert_allclose(sm.travel, ref.travel, rtol=1e-9, atol=1e-12)
+        assert (sm.slipped, sm.slipped_foot) == (ref.slipped, ref.foot)
+    assert ref.slipped or max(ref.travel) > 0.0  # the motion moved the feet along the surface
+
+
+def test_slip_monitor_starts_and_restarts_clean(ee):
+    sm = SlipMonitor(limit_m=0.005)
+    assert sm.travel == [0.0, 0.0, 0.0] and sm.slipped is False and sm.slipped_foot == -1
+    R, w = np.eye(3), np.zeros(3)
+    sm.update(np.zeros(3), R, w, ee.r_feet_B, [True, True, True], CEILING_N_W, 0.0)
+    sm.update(np.array([0.003, 0.0, 0.0]), R, w, ee.r_feet_B, [True, True, True], CEILING_N_W, 0.1)
+    assert sm.travel == pytest.approx([0.003] * 3)
+    sm.update(np.array([0.003, 0.0, 0.0]), R, w, ee.r_feet_B, [False, True, True], CEILING_N_W, 0.2)
+    assert sm.travel[0] == 0.0
+    # Foot 1 lands again: a new anchor, where it is now.
+    sm.update(np.array([0.004, 0.0, 0.0]), R, w, ee.r_feet_B, [True, True, True], CEILING_N_W, 0.3)
+    sm.update(np.array([0.005, 0.0, 0.0]), R, w, ee.r_feet_B, [True, True, True], CEILING_N_W, 0.4)
+    assert sm.travel == pytest.approx([0.001, 0.005, 0.005])
+    assert sm.slipped and sm.slipped_foot == 1  # 5 mm reaches the limit (inclusive)
+    sm.reset()
+    assert sm.travel == [0.0, 0.0, 0.0] and sm.slipped is False and sm.slipped_foot == -1
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_dcc_matches_its_definition_on_random_geometry(seed):
+    rng = np.random.default_rng(100 + seed)
+    for _ in range(50):
+        R, n = _random_rotation(rng), _unit(rng)
+        r_cc, r_feet = rng.normal(size=3), rng.normal(size=(3, 3))
+        touching = rng.random(3) < 0.6
+        got = dcc_of(R, r_cc, r_feet, n, touching)
+        if not touching.any():
+            assert math.isnan(got)
+            continue
+        want = np.mean([abs(n @ (R @ (r_cc - r_feet[j]))) for j in range(3) if touching[j]])
+        assert got == pytest.approx(want, rel=1e-12, abs=1e-15)
+
+
+def test_beta_is_clamped_against_rounding():
+    axis = np.array([0.0, 0.0, 1.0])
+    assert beta_from_axis(axis, np.array([0.0, 0.0, -1.0000000001])) == 0.0
+    assert beta_from_axis(axis, np.array([0.0, 0.0, 1.0000000001])) == math.pi
+
+
+def test_delta_of_skips_unloaded_samples_without_warnings():
+    feet = np.array([[1.0, 0.5, 0.5], [0.0, 0.0, 0.0], [0.4, 0.3, 0.2]])
+    f_axis = np.array([2.0, 0.0, 0.9])  # S_ref 0.67, 0, 0.3 N: only the zero is skipped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = delta_of(feet, f_axis)
+        assert math.isnan(delta_of(np.zeros((4, 3)), np.zeros(4)))
+    ok = [0, 2]
+    e = feet[ok] / (f_axis[ok, None] / 3) - 1
+    assert got == pytest.approx(np.mean(np.sqrt(np.mean(e * e, axis=0))))
+
+
+def test_delta_window_default_and_its_load_threshold():
+    w = DeltaWindow()
+    for _ in range(600):
+        w.push([5.0, 5.0, 5.0], 15.0)
+    assert w.count == 500  # 1 s at the 500 Hz cycle
+    w = DeltaWindow(size=10, min_ref_n=1.0)
+    w.push([1.0, 1.0, 1.0], 3.0)  # S_ref exactly at the threshold counts
+    assert w.count == 1
+
+
+def test_contact_detector_thresholds_and_counters():
+    with pytest.raises(ValueError, match=r"^need 0 < off_n < on_n$"):
+        FootContactDetector(on_n=0.6, off_n=0.0, samples=2)
+    with pytest.raises(ValueError, match=r"^need 0 < off_n < on_n$"):
+        FootContactDetector(on_n=0.6, off_n=0.6, samples=2)
+    d = FootContactDetector(on_n=0.6, off_n=0.3, samples=2)
+    assert d.touching.dtype == bool and d.touching.shape == (3,) and d.n_contact == 0
+    for _ in range(5):
+        d.update([0.6, 0.6, 0.6])  # at on_n: not above it
+    assert d.n_contact == 0
+    d.update([0.7, 0.7, 0.7])
+    assert d.n_contact == 0  # one sample of two
+    d.update([0.7, 0.7, 0.7])
+    assert list(d.update([0.3, 0.3, 0.3])) == [True] * 3  # at off_n: not below it, and the count restarted
+    d.update([0.2, 0.2, 0.2])
+    assert d.n_contact == 3  # one below off_n of two
+    d.update([0.2, 0.2, 0.2])
+    assert d.n_contact == 0
+    d.update([0.7, 0.7, 0.7])
+    assert d.n_contact == 0  # the count restarted at the toggle: one sample again is not enough
+    d.reset()
+    d.update([0.7, 0.7, 0.7])
+    assert d.n_contact == 0
+
+
+def test_surface_normal_defaults():
+    sn = SurfaceNormal()
+    assert not sn.known and sn.learned is False
+    R = euler_to_rot(0.02, -0.01, 0.3)
+    a_B = np.array([0.0, 0.0, -1.0])
+    for k in range(50):
+        assert not sn.known, k
+        sn.observe(R, a_B, n_contact=3)
+    assert sn.known and sn.learned is True
+    sn.forget()  # a learned normal is dropped, and learning starts over
+    assert not sn.known and sn.learned is False
+    for k in range(50):
+        assert not sn.known, k
+        sn.observe(R, -a_B, n_contact=3)
+    np.testing.assert_allclose(sn.n_W, R @ a_B)  # the new surface's, nothing of the old one's sum
+    configured = SurfaceNormal([0, 0, 1])
+    assert configured.n_W.dtype == float and list(configured.n_W) == [0.0, 0.0, 1.0] and configured.learned is False
+    configured.forget()
+    assert configured.known  # a configured normal is kept

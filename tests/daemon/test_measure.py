@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from align_agent.config.model import MeasureConfig
 from align_agent.daemon.instrument import CommandTrigger
-from align_agent.daemon.measure import MeasureWindow, Sample
+from align_agent.daemon.measure import MeasureWindow, Result, Sample, measurement_text, parse_measurement_text
 
 CFG = MeasureConfig()
 DT = 0.002
@@ -183,3 +183,146 @@ def test_command_trigger_runs_without_a_shell_and_reads_json(tmp_path):
     t._thread.join(10)
     assert t.poll() == (None, "instrument-timeout")
     assert json.dumps({})  # the record is JSON
+
+
+# The window's edges and its record, one value at a time (each kills a mutant of
+# measure.py that the flights above cannot tell apart; docs/testing.md).
+
+
+def _settle_check(**kw):
+    """Whether a window settles on samples ``good(**kw)`` held for 1 s."""
+    w = MeasureWindow(CFG)
+    w.arm(20.0)
+    events = fly(w, [good(i * DT, **kw) for i in range(500)])
+    return bool(events) and events[0][1] == "opened"
+
+
+def test_each_settle_check_accepts_its_own_limit_and_rejects_beyond_it():
+    target = 20.0
+    edge = target + CFG.force_tol * target
+    assert abs(edge - target) == CFG.force_tol * target  # exactly on the limit
+    assert _settle_check(force_n=edge) and not _settle_check(force_n=edge + 0.01)
+    assert _settle_check(force_n=target - 0.9) and _settle_check(force_n=target + 0.9)
+    assert _settle_check(delta=CFG.max_delta) and not _settle_check(delta=CFG.max_delta + 1e-9)
+    assert _settle_check(slip_speed_m_s=CFG.max_slip_speed) and not _settle_check(
+        slip_speed_m_s=CFG.max_slip_speed * 1.01
+    )
+    assert _settle_check(rate_rad_s=CFG.max_rate) and not _settle_check(rate_rad_s=CFG.max_rate * 1.01)
+
+
+def test_settle_time_and_timeout_count_from_a_late_aligned():
+    w = MeasureWindow(CFG)
+    w.arm(20.0)
+    t0 = 5.0  # ALIGNED 5 s after the PUSH
+    (t_open, ev, _), (_, _, r) = fly(w, [good(t0 + i * DT) for i in range(1000)])
+    assert r.t_aligned == t0 and r.settle_s == pytest.approx(CFG.settle_time, abs=DT)
+    w.arm(20.0)
+    ((t, ev, r),) = fly(w, [good(t0 + i * DT, force_n=10.0) for i in range(3000)])
+    assert ev == "done" and t - t0 == pytest.approx(CFG.settle_timeout, abs=2 * DT)
+
+
+def test_the_settle_timeout_is_inclusive():
+    w = MeasureWindow(CFG)
+    w.arm(20.0)
+    assert w.update(good(0.0, force_n=10.0)) == (None, None)
+    assert w.update(good(CFG.settle_timeout, force_n=10.0)) == (None, None)  # exactly at the bound: still settling
+    ev, r = w.update(good(CFG.settle_timeout + DT, force_n=10.0))
+    assert ev == "done" and r.measured is False and r.reason == "not-settled: force"
+
+
+def test_a_new_window_starts_idle_and_counts_its_pushes():
+    w = MeasureWindow(CFG)
+    assert w.phase == "idle" and not w.active and w.result is None and w.count == 0
+    for k in (1, 2, 3):
+        w.arm(20.0)
+        assert w.phase == "armed" and w.active
+        assert w.result.index == k and w.result.measured is False and w.result.reason is None
+        assert w.result.target_force_n == 20.0
+        r = w.cancel("released")
+        assert r.index == k and r.measured is False and r.reason == "released" and w.phase == "idle"
+    assert w.cancel("released") is None  # nothing armed
+
+
+def test_the_window_length_a_push_may_ask_for():
+    cfg = dataclasses.replace(CFG, duration=2.0)
+    for asked, used in [(0.0, 2.0), (float("nan"), 2.0), (-1.0, 2.0), (0.5, 0.5), (600.0, 600.0), (600.5, 2.0)]:
+        w = MeasureWindow(cfg)
+        w.arm(20.0, asked)
+        assert w.duration == used, asked
+    w = MeasureWindow(cfg)
+    w.arm(20.0)
+    assert w.duration == 2.0
+
+
+def test_the_record_averages_each_foot_and_keeps_the_worst_slip():
+    w = MeasureWindow(CFG)
+    w.arm(20.0)
+    rows = []
+    for i in range(800):
+        k = i % 2
+        rows.append(
+            good(
+                i * DT,
+                feet_n=(6.0 + k, 7.0, 7.0 - k),
+                delta=0.1 + 0.2 * k,
+                dcc_m=0.001 * (1 + k),
+                slip_speed_m_s=0.002 * k + (0.004 if i == 400 else 0.0),
+            )
+        )
+    (_, _, _), (t_done, ev, r) = fly(w, rows)
+    assert ev == "done" and r.measured is True
+    assert r.feet_mean_n == pytest.approx([6.5, 7.0, 6.5], abs=0.01)
+    assert r.delta == pytest.approx(0.2, abs=0.01) and r.dcc_m == pytest.approx(0.0015, abs=1e-5)
+    assert r.slip_speed_max_m_s == 0.004  # the largest inside the window
+    assert r.window_s == pytest.approx(CFG.duration, abs=DT) and w.phase == "idle"
+    # The next measurement starts its worst slip afresh.
+    w.arm(20.0)
+    (_, _, _), (_, _, r2) = fly(w, [good(2.0 + i * DT) for i in range(800)])
+    assert r2.slip_speed_max_m_s == 0.0 and r2.index == 2 and r2.dcc_m is None and r2.delta == pytest.approx(0.2)
+
+
+def test_every_failed_end_is_done_unmeasured_and_timed():
+    cfg = dataclasses.replace(CFG, trigger="command", command=("x",))
+    w = MeasureWindow(cfg)
+    w.arm(20.0, 0.5)
+    fly(w, [good(i * DT) for i in range(200)])
+    w.instrument_done(None, "instrument: exit 3")
+    ev, r = w.update(good(0.5))
+    assert ev == "done" and r.measured is False and r.window_s == pytest.approx(0.5 - r.t_open)
+    w.arm(20.0, 0.5)
+    events = fly(w, [good(i * DT) for i in range(1000)])
+    t, ev, r = events[-1]
+    assert ev == "done" and r.measured is False and r.reason == "instrument-timeout"
+    assert r.window_s == pytest.approx(0.5, abs=DT)
+    w.arm(20.0)
+    fly(w, [good(i * DT) for i in range(200)])
+    ev, r = w.update(good(0.5, aligned=False))
+    assert ev == "done" and r.measured is False and r.reason == "contact-lost"
+
+
+@pytest.mark.parametrize(
+    "result",
+    [
+        Result(3, True, None, 20.0, force_mean_n=19.96, force_std_n=0.31, delta=0.27, settle_s=0.42),
+        Result(4, True, None, 20.0, force_mean_n=20.0, force_std_n=0.0, delta=None, settle_s=1.5),
+        Result(5, False, "not-settled: slip", 20.0),
+    ],
+)
+def test_the_measurement_text_reads_back(result):
+    text = measurement_text(result)
+    assert len(text) <= 100  # two STATUSTEXT chunks at most
+    back = parse_measurement_text(text)
+    assert back["index"] == result.index and back["measured"] is result.measured and back["reason"] == result.reason
+    if result.measured:
+        assert back["force_mean_n"] == pytest.approx(result.force_mean_n, abs=0.05)
+        assert back["force_std_n"] == pytest.approx(result.force_std_n, abs=0.005)
+        assert back["settle_s"] == pytest.approx(result.settle_s, abs=0.005)
+        assert back["delta"] == (None if result.delta is None else pytest.approx(result.delta, abs=0.005))
+    assert parse_measurement_text("PUSH denied: " + text) is None
+
+
+def test_the_record_as_json_has_no_nan_and_carries_its_extras():
+    r = Result(1, True, None, 20.0, delta=float("nan"), dcc_m=0.002, extra={"pose": [1, 2, 3]})
+    d = r.as_dict()
+    assert d["delta"] is None and d["dcc_m"] == 0.002 and d["pose"] == [1, 2, 3] and "extra" not in d
+    assert d["index"] == 1 and d["measured"] is True and d["target_force_n"] == 20.0
