@@ -126,6 +126,31 @@ def join_statustext(msgs) -> list[str]:
     return out
 
 
+class StatustextJoiner:
+    """Reassembles chunked STATUSTEXT (MAVLink 2 ``id``/``chunk_seq``) as messages arrive.
+
+    A chunk shorter than 50 characters ends its text (the daemon sends an empty
+    one after an exact multiple of 50), so a reason that trails its ACK is joined
+    however the link spaces its chunks.
+    """
+
+    def __init__(self):
+        self._chunks: dict[int, dict[int, str]] = {}
+
+    def add(self, m) -> str | None:
+        """The whole text once ``m`` completes it (at once for an unchunked one), else None."""
+        text = m.text if isinstance(m.text, str) else m.text.decode(errors="replace")
+        mid = getattr(m, "id", 0)
+        if not mid:
+            return text
+        parts = self._chunks.setdefault(mid, {})
+        parts[m.chunk_seq] = text
+        if len(text) == 50:
+            return None  # more chunks follow
+        del self._chunks[mid]
+        return "".join(parts[k] for k in sorted(parts))
+
+
 def send_command(conn, system: int, component: int, command: int, params, timeout: float, on_message=None):
     """COMMAND_LONG on ``conn`` with retries (``confirmation`` counting up) until its final
     ACK; returns ``(ack or None, the target's STATUSTEXTs around it)``.  ``on_message`` sees
@@ -196,7 +221,7 @@ class GroundStation:
         self.values: dict[str, float] = {}  # the daemon's NAMED_VALUE_FLOATs
         self.texts: list[str] = []  # the daemon's STATUSTEXTs, in order
         self.measurements: list[Measurement] = []
-        self._chunks: dict[int, dict[int, str]] = {}
+        self._joiner = StatustextJoiner()
         self.conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
 
     def __enter__(self) -> GroundStation:
@@ -221,24 +246,12 @@ class GroundStation:
         elif typ == "NAMED_VALUE_FLOAT" and comp == COMPONENT:
             self.values[m.name] = m.value
         elif typ == "STATUSTEXT" and comp == COMPONENT:
-            text = self._join(m)
+            text = self._joiner.add(m)
             if text is not None:
                 self.texts.append(text)
                 parsed = parse_measurement_text(text)
                 if parsed is not None:
                     self.measurements.append(Measurement(**parsed))
-
-    def _join(self, m) -> str | None:
-        text = m.text if isinstance(m.text, str) else m.text.decode(errors="replace")
-        mid = getattr(m, "id", 0)
-        if not mid:
-            return text
-        parts = self._chunks.setdefault(mid, {})
-        parts[m.chunk_seq] = text
-        if len(text) == 50:
-            return None  # more chunks follow
-        del self._chunks[mid]
-        return "".join(parts[k] for k in sorted(parts))
 
     def pump(self, timeout: float = 0.05) -> None:
         """Read what arrived (waiting up to ``timeout`` s for the first message)."""

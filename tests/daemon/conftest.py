@@ -10,7 +10,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
-from align_agent.cli.gcs import join_statustext, send_command  # noqa: E402
+from align_agent.client import StatustextJoiner, send_command  # noqa: E402
 from align_agent.daemon.state_machine import S  # noqa: E402
 
 M = mavutil.mavlink
@@ -67,14 +67,20 @@ class Gcs:
         self.states: list[int] = []
         self.seen: list[str] = []  # state names in the order the daemon reported them
         self._pos = 0  # wait_state consumes self.seen from here
+        self._joiner = StatustextJoiner()  # a reason's chunks may straddle its ACK
+
+    def _take(self, m, component: int = 191) -> None:
+        if m.get_type() == "STATUSTEXT" and m.get_srcComponent() in (191, component):
+            text = self._joiner.add(m)
+            if text is not None:
+                self._text(text)
 
     def command(self, component, cmd, *params, timeout=5.0):
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
-        ack, texts = send_command(self.conn, 1, component, cmd, p, timeout)
-        for t in texts:
-            self._text(t)
+        n0 = len(self.texts)
+        ack, _ = send_command(self.conn, 1, component, cmd, p, timeout, on_message=lambda m: self._take(m, component))
         assert ack is not None, f"no ACK for {cmd}"
-        return ack.result, " ".join(texts)
+        return ack.result, " ".join(self.texts[n0:])
 
     def arm_offboard(self):
         assert self.command(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)[0] == 0
@@ -90,8 +96,8 @@ class Gcs:
             if time.monotonic() - t0 >= timeout:
                 return False
             m = self.conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.2)
-            if m is not None and m.get_srcComponent() == 191:
-                self._text(join_statustext([m])[0])
+            if m is not None:
+                self._take(m)
 
     def _text(self, text: str) -> None:
         self.texts.append(text)
@@ -121,7 +127,7 @@ class Gcs:
                     self._pos = len(self.seen)
                     return time.monotonic() - t0
             else:
-                self._text(join_statustext([m])[0])
+                self._take(m)
                 if self._consume(state.name):
                     return time.monotonic() - t0
         raise AssertionError(f"daemon never reached {state.name}; texts: {self.texts[-8:]}")
