@@ -353,3 +353,32 @@ def test_touchdown_peak_is_the_one_dof_impact_of_the_foot(engine, tilt_deg, spee
     assert loaded.sum() == (3 if tilt_deg == 0.0 else 1), peak
     ratio = peak[loaded] / elastic
     assert ((ratio > 0.85) & (ratio < 1.45)).all(), ratio
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_touchdown_peak_does_not_depend_on_the_state_period(engine):
+    """A level touchdown (three feet together, nothing turns, so the held command is the
+    same whatever the period) read at 2 ms and at 8 ms state periods: each foot's
+    per-physics-step peak is the same, while the forces sampled at the end of each 8 ms
+    period miss it.  Must fail: the peak taken as the period's last sample."""
+
+    def touchdown(n_steps):
+        scn, plant = quiet(engine)
+        on_surface(scn, plant, np.eye(3))
+        n = plant.surface.n_W
+        plant.place(np.array(plant.state.p_W) + 0.002 * n, plant.state.q, v_W=tuple(-0.08 * n))
+        fl = Flyer(scn, plant)
+        command = fl.command(np.zeros(6))
+        plant.rotors.thrust = plant.rotors.target_thrust(command, True)
+        peak, sampled = np.zeros(3), np.zeros(3)
+        for _ in range(int(round(0.1 / (n_steps * STATE_DT / 2)))):
+            plant.step(STATE_DT / 2, command, True, n_steps)
+            peak = np.maximum(peak, plant.last.feet_fn_peak)
+            sampled = np.maximum(sampled, plant.last.feet_fn)
+        return peak, sampled
+
+    peak_2ms, _ = touchdown(2)
+    peak_8ms, sampled_8ms = touchdown(8)
+    assert (peak_2ms > 20.0).all(), peak_2ms
+    np.testing.assert_allclose(peak_8ms, peak_2ms, rtol=1e-6)
+    assert (sampled_8ms < 0.9 * peak_8ms).all(), (sampled_8ms, peak_8ms)  # the case tells them apart
