@@ -89,6 +89,7 @@ class MotionGains:
 class ObserverConfig:
     gain: tuple[float, ...]  # 1/s per wrench channel [fx fy fz tx ty tz]
     max_gap: float  # s: a longer gap between samples re-anchors the observer
+    bias_time: float  # s: the free-flight bias is a running mean of about this length
 
 
 @dataclass(frozen=True)
@@ -466,6 +467,7 @@ def _control(n: Node) -> ControlConfig:
     obs = ObserverConfig(
         gain=o.vector("gain", 6, (25.0, 25.0, 25.0, 25.0, 25.0, 25.0), gt=0.0),
         max_gap=o.number("max_gap", 0.05, gt=0.0),
+        bias_time=o.number("bias_time", 2.0, gt=0.0, le=60.0),
     )
     dt = 1.0 / rate
     for i, k in enumerate(obs.gain):

@@ -101,7 +101,7 @@ class ControlCore:
         self.r_cc_B = np.array(ee.r_cc_B)
         self.r_feet_B = np.array(ee.r_feet_B)
         oc = cfg.control.observer
-        self.observer = MomentumObserver(m.mass, m.J, oc.gain, oc.max_gap)
+        self.observer = MomentumObserver(m.mass, m.J, oc.gain, oc.max_gap, bias_time=oc.bias_time)
         fc = cfg.feet
         self.feet = FootContactDetector(fc.contact_on_n, fc.contact_off_n, fc.contact_samples)
         self.normal = SurfaceNormal(cfg.contact.surface_normal)

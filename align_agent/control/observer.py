@@ -27,9 +27,16 @@ from .state import VehicleState
 
 class MomentumObserver:
     def __init__(
-        self, mass: float, J: np.ndarray, gain: tuple[float, ...] | np.ndarray, max_gap: float, settle: int = 5
+        self,
+        mass: float,
+        J: np.ndarray,
+        gain: tuple[float, ...] | np.ndarray,
+        max_gap: float,
+        settle: int = 5,
+        bias_time: float = 0.0,
     ):
         self.mass = float(mass)
+        self.bias_time = float(bias_time)  # s: the bias's running mean forgets with this time constant (0: never)
         self.J = np.array(J, dtype=float)
         self.K = np.array(gain, dtype=float)
         if self.K.shape != (6,) or np.any(self.K <= 0):
@@ -46,7 +53,7 @@ class MomentumObserver:
         self._I = np.zeros(6)  # p(t0) + \int (...)
         self._n_prev = np.zeros(6)  # -C v - g at the previous sample
         self._good = 0
-        self._bias_sum = np.zeros(6)
+        self._bias_mean = np.zeros(6)
         self._bias_n = 0
         self.learning_bias = False
         self.reanchors = 0
@@ -85,26 +92,32 @@ class MomentumObserver:
             self.w_hat = self.K * (p - self._I)
             self._good += 1
             if self.learning_bias:
-                self._bias_sum += self.w_hat
+                # The plain mean of the samples so far, until it spans bias_time: from then
+                # on an exponential mean of that time constant (docs/architecture.md).
                 self._bias_n += 1
+                k = 1.0 / self._bias_n
+                if self.bias_time > 0.0:
+                    k = max(k, dt / self.bias_time)
+                self._bias_mean += k * (self.w_hat - self._bias_mean)
         if h is None:
             h = bias_wrench(self.mass, self.J, state.v_B, state.w_B, state.R_W_B)
         self._n_prev = -h
         self._t = state.t
         return self.estimate
 
-    # Bias: the mean raw estimate over a free-flight window (model error,
-    # thrust-coefficient mismatch, CoM offset) is removed from the output.
+    # Bias: the mean raw estimate over free flight (model error, thrust-coefficient
+    # mismatch, CoM offset) is removed from the output.  A window of about bias_time
+    # averages out a disturbance that varies faster; a short one would adopt it.
     def start_bias(self) -> None:
-        self._bias_sum[:] = 0.0
+        self._bias_mean[:] = 0.0
         self._bias_n = 0
         self.learning_bias = True
 
     def freeze_bias(self) -> int:
-        """Adopt the window's mean as the bias; returns the number of samples used."""
+        """Adopt the running mean as the bias; returns the number of samples it saw."""
         self.learning_bias = False
         if self._bias_n:
-            self.bias = self._bias_sum / self._bias_n
+            self.bias = self._bias_mean.copy()
         return self._bias_n
 
 

@@ -277,6 +277,10 @@ class Machine:
         self.state, self.t_enter = new, t
         text = f"{old.name} -> {new.name}" + (f": {why}" if why else "")
         out.events.append(Event(severity, text))
+        if new == S.FREE_FLIGHT:
+            # The observer's bias averages all of free flight (observer.bias_time) up to the
+            # end of the next HANDOVER's tare, not only the tare.
+            out.bias = "start"
 
     def _hold_here(self, st: VehicleState) -> None:
         """Hold the current position; attitude level at the current yaw, or, after an
@@ -467,7 +471,7 @@ class Machine:
         if self.exiting:
             return TEMPORARILY_REJECTED, "ENABLE rejected: shutting down"
         self.tare_pending = True
-        out.tare, out.bias = True, "start"
+        out.tare = True
         if self.cfg.contact.surface_normal is not None:
             self.ref = self._facing_surface(self.ref)
         self.R_free = np.array(self.ref.R_W_B)

@@ -92,3 +92,30 @@ def test_gap_reanchors_and_holds(model):
 def test_ee_force_sign():
     # The surface pushes the vehicle down (+z_B) while the EE (a = -z_B) pushes up.
     assert ee_force_on_surface(np.array([0, 0, 12.0, 0, 0, 0]), np.array([0, 0, -1.0])) == 12.0
+
+
+def test_the_bias_is_the_steady_error_of_the_last_bias_time_of_free_flight(model):
+    """A model error that changes after 10 s (1 N, 0.1 N m, then 2 N, -0.1 N m) under a
+    torque swinging +-0.2 N m at 0.5 Hz: after 16 s of learning, the bias is the second
+    error (about the last bias_time = 2 s), the swing averaged out.  A plain mean of the
+    whole flight would sit between the two errors."""
+    first = np.array([0.0, 0.0, 1.0, 0.1, 0.0, 0.0])
+    second = np.array([0.0, 0.0, 2.0, -0.1, 0.0, 0.0])
+
+    def w_ext(t):
+        swing = np.array([0, 0, 0, 0, 0.2 * math.sin(2 * math.pi * 0.5 * t), 0])
+        return (first if t < 10.0 else second) + swing
+
+    obs = MomentumObserver(model.mass, model.J, [25.0] * 6, max_gap=0.05, bias_time=2.0)
+    obs.start_bias()
+    _fly(model, obs, w_ext, 16.0)
+    assert obs.freeze_bias() == int(16.0 / DT) - 1
+    # e^-3 of the step is left after 6 s (0.05 N), the swing's residue is smaller; the
+    # plain mean of the flight would be 0.6 N off.
+    assert np.abs(obs.bias - second).max() < 0.08, obs.bias
+    # Until it spans bias_time, the running mean is the plain mean of what it saw.
+    plain = MomentumObserver(model.mass, model.J, [25.0] * 6, max_gap=0.05, bias_time=60.0)
+    plain.start_bias()
+    _, est = _fly(model, plain, w_ext, 1.0)
+    plain.freeze_bias()
+    np.testing.assert_allclose(plain.bias, est[1:].mean(axis=0), rtol=1e-9, atol=1e-12)

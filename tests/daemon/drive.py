@@ -83,7 +83,7 @@ class Drive:
     def to_handover(self):
         self.to_free_flight()
         out = self.step(Request("enable"))
-        assert out.ack == (ACCEPTED, "") and self.state == S.HANDOVER and out.tare and out.bias == "start"
+        assert out.ack == (ACCEPTED, "") and self.state == S.HANDOVER and out.tare
         out = self.run(self.cfg.sequence.tare_time + self.cfg.sequence.handover_time + 0.05)
         assert self.m.s_lin == 0.0  # z_E held by position control until a PUSH
 

@@ -300,6 +300,30 @@ def test_aligned_then_release_back_to_free_flight(cfg):
     assert rec.end_reason == "release" and rec.time_to_aligned_s > 0
 
 
+def test_the_observer_bias_learns_over_each_free_flight_until_the_tare_ends(cfg):
+    """The bias window opens at every FREE_FLIGHT entry (observer.bias_time of free flight,
+    not the tare's 0.4 s, goes into it) and closes at the end of the HANDOVER's tare;
+    ENABLE does not reopen it."""
+    d = Drive(cfg)
+    d.to_free_flight()
+    assert [o.bias for o in d.outs if o.bias] == ["start"]
+    d.run(3.0)
+    out = d.step(Request("enable"))
+    assert out.bias is None and d.state == S.HANDOVER
+    d.run(cfg.sequence.tare_time + 0.05)
+    assert [o.bias for o in d.outs if o.bias] == ["start", "freeze"]
+    d.step(Request("push"))
+    d.run(0.3)
+    d.contact(3)
+    d.run(cfg.sequence.aligned_dwell + 0.05)
+    d.step(Request("release"))
+    d.run(cfg.force.target / cfg.force.ramp + 0.05)
+    d.contact(0)
+    d.run(2 * cfg.sequence.restore_time + 0.05)
+    assert d.state == S.FREE_FLIGHT
+    assert [o.bias for o in d.outs if o.bias] == ["start", "freeze", "start"]  # learning again
+
+
 def test_release_retreats_holding_the_tilt_then_restores_the_free_flight_attitude(cfg):
     d = Drive(cfg)
     d.to_aligned()

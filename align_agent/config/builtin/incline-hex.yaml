@@ -77,6 +77,7 @@ control:
   observer:
     gain: [25.0, 25.0, 25.0, 25.0, 25.0, 25.0]   # 1/s (40 ms time constant)
     max_gap: 0.05                 # s
+    bias_time: 2.0                # s: the free-flight bias, a running mean of this length
 
 approach:
   speed: 0.04                     # m/s: the touchdown peak (align-agent check, docs/touchdown.md)
