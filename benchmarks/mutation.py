@@ -45,6 +45,7 @@ SELECTIONS: dict[str, tuple[str, ...]] = {
     ),
     "align_agent/daemon/state_machine.py": (
         "tests/daemon/test_state_machine.py",
+        "tests/daemon/test_machine_edges.py",
         "tests/daemon/test_sequence_exits.py",
         "tests/daemon/test_aligned_hold.py",
         "tests/daemon/test_interlocks.py",

@@ -31,6 +31,8 @@ class Drive:
         self.ind = Indicators()
         self.base = dict(armed=True, offboard=True, feet_ok=True, fc_ok=True)
         self.outs = []
+        self.times = []  # s, the sample time of each output in outs
+        self.entered = []  # s, the machine's t_enter after each output
 
     def step(self, request=None, **kw):
         st = VehicleState(self.t, self.p.copy(), np.zeros(3), self.R, self.w)
@@ -38,6 +40,8 @@ class Drive:
         inp = Inputs(t=self.t, state=st, ind=self.ind, request=request, **{**self.base, **kw})
         out = self.m.step(inp)
         self.outs.append(out)
+        self.times.append(self.t)
+        self.entered.append(self.m.t_enter)
         if self.follow and out.stream:
             self.p = self.p + (out.cmd.ref.p_W - self.p) * (DT / FOLLOW_TAU)
         if self.follow_attitude and out.stream:
@@ -73,6 +77,14 @@ class Drive:
 
     def events(self):
         return [e.text for o in self.outs for e in o.events]
+
+    def entries_timed(self) -> bool:
+        """Every transition so far set the machine's entry time to its own sample's time."""
+        return all(e == t for t, e, o in zip(self.times, self.entered, self.outs) if o.events)
+
+    def transcript(self):
+        """``(t, severity, text)`` of every event so far."""
+        return [(t, e.severity, e.text) for t, o in zip(self.times, self.outs) for e in o.events]
 
     def to_free_flight(self):
         self.step(armed=False, offboard=False)

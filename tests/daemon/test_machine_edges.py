@@ -1,0 +1,441 @@
+"""The state machine at its edges: the exact words and severities an operator reads, the
+push record's times, each threshold at its own value, and the paths out of HANDOVER
+with a foot down.  Each test kills mutants of ``state_machine.py`` that the flows in
+``test_state_machine.py`` cannot tell apart (docs/testing.md, "Mutation testing")."""
+
+import math
+
+import numpy as np
+import pytest
+
+from align_agent.daemon.state_machine import (
+    SEV_CRITICAL,
+    SEV_INFO,
+    SEV_NOTICE,
+    SEV_WARNING,
+    Request,
+    S,
+)
+from align_agent.geometry import euler_to_rot
+
+from .drive import DT, Drive
+
+
+def _at(d, text):
+    """The sample time of the event whose text starts with ``text``."""
+    return next(t for t, _, x in d.transcript() if x.startswith(text))
+
+
+def _released(d):
+    d.run(d.cfg.force.target / d.cfg.force.ramp + 0.05)
+    d.contact(0)
+    d.run(2 * d.cfg.sequence.restore_time + 0.05)
+    assert d.state == S.FREE_FLIGHT
+
+
+def test_a_push_cycle_reads_word_for_word_and_its_record_times_each_phase(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(Request("release"))
+    _released(d)
+    assert [(sev, text) for _, sev, text in d.transcript()] == [
+        (SEV_INFO, "BOOT -> IDLE: links up"),
+        (SEV_INFO, "IDLE -> FREE_FLIGHT: armed in offboard"),
+        (SEV_INFO, "FREE_FLIGHT -> HANDOVER: interaction engaged"),
+        (SEV_INFO, "HANDOVER -> APPROACH: push 20.0 N"),
+        (SEV_INFO, "APPROACH -> CONTACT: 1 feet touching"),
+        (SEV_INFO, "CONTACT -> ALIGNED: 3 feet loaded, least 1.00 of f/3"),
+        (SEV_INFO, "ALIGNED -> RELEASING: release"),
+        (SEV_INFO, "RELEASING -> FREE_FLIGHT: released"),
+    ]
+    assert d.entries_timed()
+    (rec,) = [o.push_record for o in d.outs if o.push_record]
+    t_push = _at(d, "HANDOVER -> APPROACH")
+    assert rec.t_push == t_push and rec.target_force_n == 20.0
+    assert rec.ramp_n_s == cfg.force.ramp and rec.hold_s == 0.0
+    assert rec.time_to_contact_s == pytest.approx(_at(d, "APPROACH -> CONTACT") - t_push, abs=1e-12)
+    assert rec.time_to_aligned_s == pytest.approx(_at(d, "CONTACT -> ALIGNED") - t_push, abs=1e-12)
+    assert rec.t_end == _at(d, "RELEASING -> FREE_FLIGHT")
+    assert rec.exit_s == pytest.approx(rec.t_end - _at(d, "ALIGNED -> RELEASING"), abs=1e-12)
+    assert rec.end_reason == "release"
+
+
+def test_an_abort_reads_critical_then_a_warning_naming_its_reason(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(Request("abort"))
+    d.run(0.5)
+    d.contact(0)
+    d.run(1.0)
+    assert d.state == S.FREE_FLIGHT
+    assert [(sev, text) for _, sev, text in d.transcript()][-2:] == [
+        (SEV_CRITICAL, "ALIGNED -> ABORTING: gcs-abort"),
+        (SEV_WARNING, "ABORTING -> FREE_FLIGHT: abort complete (gcs-abort)"),
+    ]
+    (rec,) = [o.push_record for o in d.outs if o.push_record]
+    assert rec.end_reason == "gcs-abort" and d.entries_timed()
+
+
+def test_a_push_with_a_hold_releases_itself_at_the_hold_time(cfg):
+    d = Drive(cfg)
+    d.to_handover()
+    d.step(Request("push", force=20.0, ramp=30.0, hold=1.0))
+    d.run(0.3)
+    d.contact(3)
+    d.run(cfg.sequence.aligned_dwell + 2 * DT)
+    assert d.state == S.ALIGNED
+    t_aligned = d.m.t_aligned
+    d.t = t_aligned + 1.0 - DT  # just short of the hold
+    d.step()
+    assert d.state == S.ALIGNED
+    d.t = t_aligned + 1.0  # exactly the hold
+    d.step()
+    assert d.state == S.RELEASING
+    assert d.transcript()[-1][1:] == (SEV_INFO, "ALIGNED -> RELEASING: hold time elapsed")
+    _released(d)
+    (rec,) = [o.push_record for o in d.outs if o.push_record]
+    assert rec.end_reason == "hold-complete" and rec.ramp_n_s == 30.0 and rec.hold_s == 1.0
+
+
+@pytest.mark.parametrize(
+    "leave, words",
+    [
+        (lambda d: d.step(Request("disable")), "HANDOVER -> FREE_FLIGHT: interaction disengaged"),
+        (lambda d: d.step(Request("release")), "HANDOVER -> FREE_FLIGHT: release before push"),
+    ],
+)
+def test_leaving_handover_names_why_and_aborts_instead_with_a_foot_down(cfg, leave, words):
+    d = Drive(cfg)
+    d.to_free_flight()
+    d.step(Request("enable"))
+    leave(d)
+    assert d.state == S.FREE_FLIGHT and d.transcript()[-1][1:] == (SEV_INFO, words)
+    assert d.m.t_enter == d.transcript()[-1][0]
+    # During the tare (a touch is not yet an abort) a foot comes down, then the operator leaves.
+    d = Drive(cfg)
+    d.to_free_flight()
+    d.step(Request("enable"))
+    d.contact(1)
+    d.step()
+    assert d.state == S.HANDOVER
+    leave(d)
+    assert d.state == S.ABORTING and d.transcript()[-1][2] == "HANDOVER -> ABORTING: contact-in-handover"
+
+
+def test_the_handover_timeout_is_inclusive_and_counts_from_its_entry(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    d.t = 100.0
+    d.step(Request("enable"))
+    assert d.m.t_enter == 100.0
+    d.run(cfg.sequence.tare_time + 0.05)
+    d.t = 100.0 + cfg.sequence.handover_timeout - DT
+    d.step()
+    assert d.state == S.HANDOVER and d.m.tare_pending is False
+    d.t = 100.0 + cfg.sequence.handover_timeout
+    d.step()
+    assert d.state == S.FREE_FLIGHT
+    assert d.transcript()[-1][1:] == (SEV_NOTICE, "HANDOVER -> FREE_FLIGHT: handover-timeout: no PUSH")
+    assert d.m.tare_pending is False
+
+
+def test_the_first_alignment_times_from_the_first_touch_even_after_a_bounce(cfg):
+    d = Drive(cfg)
+    d.to_approach(20.0)
+    d.run(0.3)
+    d.contact(1)
+    d.step()
+    t_touch = _at(d, "APPROACH -> CONTACT")
+    d.contact(0)
+    d.run(cfg.sequence.contact_lost_time + 2 * DT)
+    assert d.state == S.APPROACH  # bounced off
+    d.contact(1)
+    d.step()
+    assert d.state == S.CONTACT and d.m.t_enter > t_touch
+    d.t = t_touch + cfg.sequence.align_timeout  # at the bound: not yet
+    d.step()
+    assert d.state == S.CONTACT
+    d.t = t_touch + cfg.sequence.align_timeout + DT
+    d.step()
+    assert d.state == S.ABORTING and d.transcript()[-1][2] == "CONTACT -> ABORTING: align-timeout"
+
+
+def test_a_touch_in_a_slowed_approach_ramps_on_from_the_force_applied(cfg):
+    d = Drive(cfg)
+    d.to_approach(20.0)
+    d.run(0.3)
+    assert d.m.f_ref > 1.0
+    d.contact(1)
+    d.step(f_cmd=0.5)
+    # From the 0.5 N applied, then one sample of the ramp.
+    assert d.state == S.CONTACT and d.m.f_ref == pytest.approx(0.5 + cfg.force.ramp * DT)
+
+
+@pytest.mark.parametrize("foot", [0, 1, 2])
+def test_every_foot_must_carry_a_touch_for_aligned(cfg, foot):
+    """A light push whose shares are even enough but one foot (each in turn) reads under
+    ``feet.contact_on_n``: not ALIGNED.  At exactly ``contact_on_n`` and exactly the share
+    limit: ALIGNED."""
+    on = cfg.feet.contact_on_n
+    d = Drive(cfg)
+    d.to_contact(1)
+    loads = [0.9, 0.9, 0.9]
+    loads[foot] = on - 0.01
+    d.contact(3, loads=loads)
+    d.run(cfg.sequence.aligned_dwell + 0.05)
+    assert d.state == S.CONTACT
+    loads[foot] = on
+    d.contact(3, loads=loads)
+    d.run(cfg.sequence.aligned_dwell + 0.05)
+    assert d.state == S.ALIGNED
+
+
+def test_the_share_limit_for_aligned_is_inclusive(cfg):
+    d = Drive(cfg)
+    d.to_contact(1)
+    d.contact(3, loads=[6.0, 6.0, 6.0])
+    d.ind.foot_min_share = cfg.contact.aligned_min_share  # exactly the limit
+    d.run(cfg.sequence.aligned_dwell + 0.05)
+    assert d.state == S.ALIGNED
+
+
+def test_aligned_with_one_foot_left_goes_back_to_contact_saying_so(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.contact(1)
+    d.run(cfg.sequence.aligned_dwell + 2 * DT)
+    assert d.state == S.CONTACT
+    assert d.transcript()[-1][1:] == (SEV_NOTICE, "ALIGNED -> CONTACT: 1 feet touching")
+
+
+def test_the_tilt_beyond_the_free_flight_attitude_subtracts_that_attitude_s_own(cfg):
+    d = Drive(cfg)
+    m = d.m
+    R = euler_to_rot(math.radians(12.0), 0.0, 0.0)
+    assert m._tilt_beyond_free(R) == pytest.approx(12.0)  # no free-flight attitude yet: level
+    m.R_free = euler_to_rot(0.0, math.radians(5.0), 0.0)
+    assert m._tilt_beyond_free(R) == pytest.approx(12.0 - 5.0)
+    assert m._tilt_beyond_free(np.diag([1.0, -1.0, -1.0])) == pytest.approx(180.0 - 5.0)  # upside down
+
+
+def test_a_setpoint_is_refused_beyond_its_reach_and_sets_only_the_yaw(cfg):
+    from align_agent.daemon.state_machine import SETPOINT_MAX_M
+
+    d = Drive(cfg)
+    d.to_free_flight()
+    p = d.p.copy()
+    far = p + np.array([SETPOINT_MAX_M + 0.01, 0.0, 0.0])
+    assert d.step(Request("setpoint", xyz=tuple(far))).ack[0] != 0
+    edge = p + np.array([0.0, -SETPOINT_MAX_M * 0.999, 0.0])
+    assert d.step(Request("setpoint", xyz=tuple(edge), yaw=0.3)).ack[0] == 0
+    np.testing.assert_allclose(d.m.ref.p_W, edge)
+    np.testing.assert_allclose(d.m.ref.R_W_B, euler_to_rot(0.0, 0.0, 0.3), atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "request_kw, words",
+    [
+        (dict(force=45.0), "PUSH denied: force 45 N exceeds limits.max_force 40"),
+        (dict(force=-1.0), "PUSH denied: force must be > 0 N (0 = default), asked -1"),
+        (dict(ramp=250.0), "PUSH denied: ramp 250 N/s exceeds force.max_ramp 200"),
+        (dict(hold=700.0), "PUSH denied: hold 700 s exceeds sequence.max_hold 600"),
+        (dict(measure=True, measure_duration=601.0), "PUSH denied: window 601 s exceeds its limit 600"),
+        (dict(measure=False, measure_duration=601.0), None),  # no window asked: its length is not checked
+    ],
+)
+def test_each_push_parameter_is_denied_in_its_own_words(cfg, request_kw, words):
+    assert (cfg.limits.max_force, cfg.force.max_ramp, cfg.sequence.max_hold) == (40.0, 200.0, 600.0)
+    d = Drive(cfg)
+    d.to_handover()
+    ack = d.step(Request("push", **request_kw)).ack
+    if words is None:
+        assert ack[0] == 0 and d.state == S.APPROACH
+    else:
+        assert ack == (2, words) and d.state == S.HANDOVER
+
+
+def test_push_with_stale_feet_and_setpoint_with_nan_are_denied_in_their_own_words(cfg):
+    d = Drive(cfg)
+    d.to_handover()
+    assert d.step(Request("push", force=20.0), feet_ok=False).ack == (
+        2,
+        "PUSH denied: foot data stale, faulty or untared",
+    )
+    d = Drive(cfg)
+    d.to_free_flight()
+    assert d.step(Request("setpoint", xyz=(0.0, float("nan"), -2.0))).ack == (
+        2,
+        "SETPOINT denied: x, y, z must be finite",
+    )
+    d.step(Request("enable"))
+    assert d.step(Request("disable")).ack == (0, "")
+
+
+def test_a_bounce_and_an_uneven_hold_are_notices_in_their_own_words(cfg):
+    d = Drive(cfg)
+    d.to_contact(1)
+    d.contact(0)
+    d.run(cfg.sequence.contact_lost_time + 2 * DT)
+    assert d.transcript()[-1][1:] == (SEV_NOTICE, "CONTACT -> APPROACH: bounced off")
+    assert d.m.t_enter == d.transcript()[-1][0]
+    d = Drive(cfg)
+    d.to_aligned()
+    d.contact(3, loads=[0.6, 9.0, 9.0])  # three touching, one at 0.097 of f/3
+    d.run(cfg.sequence.aligned_dwell + 2 * DT)
+    assert d.transcript()[-1][1:] == (SEV_NOTICE, "ALIGNED -> CONTACT: a foot at 0.10 of f/3")
+
+
+def test_a_stuck_abort_is_a_critical_fault_naming_its_reason(cfg):
+    d = Drive(cfg, follow=False)
+    d.to_aligned()
+    d.step(Request("abort"))
+    while d.state == S.ABORTING:
+        d.step()
+    t, sev, text = d.transcript()[-1]
+    assert (sev, text) == (SEV_CRITICAL, "ABORTING -> FAULT: abort-stuck (gcs-abort): cannot clear the surface")
+    assert d.m.t_enter == t
+
+
+def test_push_is_rejected_during_the_tare_and_a_denial_is_not_undone_by_the_measure_flag(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    d.step(Request("enable"))
+    assert d.step(Request("push", force=20.0)).ack[0] == 1  # TEMPORARILY_REJECTED: still taring
+    d.run(cfg.sequence.tare_time + 0.05)
+    ack = d.step(Request("push", force=45.0, measure=True, measure_duration=2.0)).ack
+    assert ack == (2, "PUSH denied: force 45 N exceeds limits.max_force 40") and d.state == S.HANDOVER
+
+
+def test_disable_in_free_flight_is_accepted_as_a_retry(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    assert d.step(Request("disable")).ack == (0, "") and d.state == S.FREE_FLIGHT
+
+
+def _exact(cfg, **seq):
+    """The config with sequence times that are exact in binary, so a sample can land on a bound."""
+    import dataclasses
+
+    return dataclasses.replace(cfg, sequence=dataclasses.replace(cfg.sequence, **seq))
+
+
+def test_every_dwell_and_timeout_is_inclusive_at_its_own_value(cfg):
+    cfg = _exact(cfg, aligned_dwell=0.125, contact_lost_time=0.125, align_timeout=8.0)
+    d = Drive(cfg)
+    d.to_approach(20.0)
+    d.t = 64.0
+    d.contact(1)
+    d.step()
+    assert d.state == S.CONTACT
+    # Bounce: off for exactly contact_lost_time.
+    d.contact(0)
+    d.step()  # t_no_contact = 64.002 - the first sample without a foot
+    t_off = d.times[-1]
+    d.t = t_off + 0.125
+    d.step()
+    assert d.state == S.APPROACH and d.transcript()[-1][2] == "CONTACT -> APPROACH: bounced off"
+    # Back down; three feet even for exactly aligned_dwell.
+    d.t = 66.0
+    d.contact(1)
+    d.step()
+    d.t = 67.0
+    d.contact(3)
+    d.step()
+    d.t = 67.125
+    d.step()
+    assert d.state == S.ALIGNED
+    # One foot light for exactly aligned_dwell: back to CONTACT.
+    d.t = 68.0
+    d.contact(3, loads=[0.6, 9.0, 9.0])
+    d.step()
+    d.t = 68.125
+    d.step()
+    assert d.state == S.CONTACT
+    # Even again: ALIGNED again (the timers were cleared, not left half-set).
+    d.t = 69.0
+    d.contact(3)
+    d.step()
+    d.t = 69.125
+    d.step()
+    assert d.state == S.ALIGNED
+    # Twice bounced: the contact-lost timer was cleared too.
+    d.t = 70.0
+    d.contact(1)
+    d.step()
+    d.t = 70.125
+    d.step()
+    assert d.state == S.CONTACT
+    d.contact(0)
+    d.t = 71.0
+    d.step()
+    d.t = 71.125
+    d.step()
+    assert d.state == S.APPROACH
+
+
+def test_the_align_timeout_is_exclusive_at_its_own_value(cfg):
+    cfg = _exact(cfg, align_timeout=8.0)
+    d = Drive(cfg)
+    d.to_approach(20.0)
+    d.t = 64.0
+    d.contact(1)
+    d.step()
+    d.t = 72.0  # exactly the timeout: still trying
+    d.step()
+    assert d.state == S.CONTACT
+    d.t = 72.0 + DT
+    d.step()
+    assert d.state == S.ABORTING
+
+
+def test_a_second_push_retreats_from_its_own_start(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(Request("release"))
+    _released(d)
+    d.p = d.p + np.array([0.5, 0.0, 0.0])  # flown elsewhere
+    d.run(0.5)
+    d.step(Request("enable"))
+    d.run(cfg.sequence.tare_time + 0.05)
+    d.step(Request("push", force=20.0))
+    d.run(0.3)
+    d.contact(3)
+    d.run(cfg.sequence.aligned_dwell + 0.05)
+    assert d.state == S.ALIGNED
+    d.step(Request("release"))
+    _released(d)
+    recs = [o.push_record for o in d.outs if o.push_record]
+    assert len(recs) == 2
+    for rec in recs:
+        assert rec.retreat_m == pytest.approx(recs[0].retreat_m, abs=0.01)
+    from align_agent.daemon.state_machine import ExitPhase
+
+    assert d.m.exit_phase == ExitPhase.NONE
+
+
+def test_the_tilt_beyond_free_is_clamped_against_rounding(cfg):
+    m = Drive(cfg).m
+    assert m._tilt_beyond_free(np.diag([1.0, 1.0, 1.0000000001])) == 0.0
+    assert m._tilt_beyond_free(np.diag([1.0, -1.0, -1.0000000001])) == pytest.approx(180.0)
+
+
+def test_a_setpoint_exactly_at_its_reach_is_accepted(cfg):
+    from align_agent.daemon.state_machine import SETPOINT_MAX_M
+
+    d = Drive(cfg)
+    d.to_free_flight()
+    d.p = np.array([0.0, 0.0, -2.0])
+    target = (0.0, 0.0, -2.0 + SETPOINT_MAX_M)
+    assert float(np.linalg.norm(np.array(target) - d.p)) == SETPOINT_MAX_M
+    assert d.step(Request("setpoint", xyz=target)).ack[0] == 0
+
+
+def test_a_fault_commands_nothing(cfg):
+    d = Drive(cfg, follow=False)
+    d.to_aligned()
+    d.step(Request("abort"))
+    while d.state == S.ABORTING:
+        d.step()
+    out = d.step()
+    assert d.state == S.FAULT and not out.stream
+    assert (out.cmd.f_ref, out.cmd.s_lin, out.cmd.s_ang, out.cmd.balance) == (0.0, 0.0, 0.0, 0.0)
