@@ -439,3 +439,121 @@ def test_a_fault_commands_nothing(cfg):
     out = d.step()
     assert d.state == S.FAULT and not out.stream
     assert (out.cmd.f_ref, out.cmd.s_lin, out.cmd.s_ang, out.cmd.balance) == (0.0, 0.0, 0.0, 0.0)
+
+
+# ---------------------------------------------------------------- the exits' phases
+
+
+def test_an_abort_with_stale_feet_completes_on_the_retreat_alone(cfg):
+    """With foot data stale the feet are assumed off: the retreat distance decides alone,
+    and the abort ends in FREE_FLIGHT rather than waiting for feet it cannot read."""
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(feet_ok=False)
+    assert d.state == S.ABORTING and d.m.reason == "feet-stale"
+    d.run(3.0, feet_ok=False)  # the contact indicators still say 3 feet: they are stale
+    assert d.state == S.FREE_FLIGHT
+
+
+def test_the_feet_must_stay_off_for_contact_lost_time_before_an_exit_is_clear(cfg):
+    cfg = _exact(cfg, contact_lost_time=0.125)
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(Request("release"))
+    d.run(cfg.force.target / cfg.force.ramp + 0.05)
+    d.run(1.0)  # retreating with a foot still down: the retreat target is reached
+    from align_agent.daemon.state_machine import ExitPhase
+
+    assert d.state == S.RELEASING and d.m.exit_phase == ExitPhase.RETREAT
+    d.t = 1000.0  # a late clock: the dwell must count from the last touch, not from zero
+    d.step()  # the last sample touching
+    d.contact(0)
+    d.t = 1000.125 - DT
+    d.step()
+    assert d.m.exit_phase == ExitPhase.RETREAT  # off, but not yet for contact_lost_time
+    d.t = 1000.125
+    d.step()
+    assert d.m.exit_phase == ExitPhase.RESTORE
+
+
+@pytest.mark.parametrize("force_rate", [100.0, 1.0e5])
+def test_an_abort_retreats_only_once_unloaded_and_with_the_attitude_engaged(cfg, force_rate):
+    """The retreat starts on the sample after the force reached 0 and the released axes
+    were back under attitude control (s_ang 0), not before either: at 100 N/s the axes
+    are back first and the force passes through 1 N on the way; at 1e5 N/s the force is
+    gone at once and the axes are still released."""
+    from align_agent.daemon.state_machine import ExitPhase
+
+    d = Drive(_exact(cfg, abort_force_rate=force_rate))
+    d.to_aligned()
+    d.step(Request("abort"))
+    seen = [(d.m.exit_phase, d.m.f_ref, d.m.s_ang)]
+    while d.m.exit_phase == ExitPhase.UNLOAD:
+        d.step()
+        seen.append((d.m.exit_phase, d.m.f_ref, d.m.s_ang))
+    k = next(i for i, (ph, _, _) in enumerate(seen) if ph == ExitPhase.RETREAT)
+    _, f_before, s_before = seen[k - 1]
+    assert f_before <= 0.0 and s_before <= 0.0
+    unloading = seen[:k]
+    if force_rate == 100.0:
+        assert any(0.0 < f <= 1.0 and s <= 0.0 for _, f, s in unloading)
+    else:
+        assert any(f <= 0.0 and s > 0.0 for _, f, s in unloading)
+
+
+def test_a_release_holds_the_attitude_it_has_and_a_touch_mid_restore_holds_the_restore_s(cfg):
+    from align_agent.daemon.state_machine import ExitPhase
+
+    d = Drive(cfg)
+    d.to_aligned()
+    tilted = euler_to_rot(0.05, 0.0, 0.0)
+    d.R = tilted
+    d.step(Request("release"))
+    d.run(cfg.force.target / cfg.force.ramp + 0.05)
+    assert d.m.exit_phase == ExitPhase.RETREAT
+    np.testing.assert_allclose(d.m.ref.R_W_B, tilted)  # held as it was when unloaded
+    d.contact(0)
+    d.run(cfg.sequence.contact_lost_time + 0.05)
+    assert d.m.exit_phase == ExitPhase.RESTORE
+    d.run(0.5 * cfg.sequence.restore_time)
+    mid = np.array(d.m.ref.R_W_B)
+    assert 0.0 < d.m.restore_s < 1.0
+    d.contact(1)  # touched again mid-restore
+    d.step()
+    assert d.m.exit_phase == ExitPhase.RETREAT
+    np.testing.assert_allclose(d.m.R_hold, mid, atol=1e-12)  # held where the restore had got to
+    d.run(0.3)
+    np.testing.assert_allclose(d.m.ref.R_W_B, mid, atol=1e-12)
+    d.contact(0)
+    d.run(cfg.sequence.contact_lost_time + 0.05)
+    assert d.m.exit_phase == ExitPhase.RESTORE and d.m.restore_s < 0.5  # the restore starts over
+    d.run(2 * cfg.sequence.restore_time)
+    assert d.state == S.FREE_FLIGHT
+
+
+def test_each_exit_state_is_bounded_at_exactly_release_timeout(cfg):
+    cfg = _exact(cfg, release_timeout=4.0)
+    d = Drive(cfg, follow=False)
+    d.to_aligned()
+    d.t = 512.0
+    d.step(Request("release"))
+    d.t = 516.0 - DT
+    d.step()
+    assert d.state == S.RELEASING
+    d.t = 516.0
+    d.step()
+    assert d.state == S.ABORTING and d.m.reason == "release-stuck"
+
+
+def test_the_tilt_rate_abort_is_at_its_configured_rate(cfg):
+    import dataclasses
+
+    lim = dataclasses.replace(cfg.limits, max_release_rate_deg_s=30.0)
+    d = Drive(cfg, limits=lim)
+    d.to_contact(1)
+    d.w = np.array([math.radians(20.0), 0.0, 0.0])  # 20 deg/s about a released axis: under 30
+    d.run(0.05)
+    assert d.state == S.CONTACT
+    d.w = np.array([math.radians(40.0), 0.0, 0.0])
+    d.step()
+    assert d.state == S.ABORTING and d.m.reason == "tilt-rate"
