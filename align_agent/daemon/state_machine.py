@@ -574,8 +574,7 @@ class Machine:
         if not self.tare_pending:
             return
         if inp.tare_failed:
-            self.tare_pending = False
-            out.bias = "freeze"
+            self.tare_pending = False  # (back in FREE_FLIGHT the bias keeps learning)
             self._leave_handover(out, inp, f"tare implausible: {inp.tare_failed}", SEV_ERROR)
         elif inp.t - self.t_enter >= self.cfg.sequence.tare_time:
             self.tare_pending = False

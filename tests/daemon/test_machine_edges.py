@@ -10,6 +10,7 @@ import pytest
 
 from align_agent.daemon.state_machine import (
     SEV_CRITICAL,
+    SEV_ERROR,
     SEV_INFO,
     SEV_NOTICE,
     SEV_WARNING,
@@ -466,7 +467,8 @@ def test_the_feet_must_stay_off_for_contact_lost_time_before_an_exit_is_clear(cf
 
     assert d.state == S.RELEASING and d.m.exit_phase == ExitPhase.RETREAT
     d.t = 1000.0  # a late clock: the dwell must count from the last touch, not from zero
-    d.step()  # the last sample touching
+    d.contact(1)
+    d.step()  # the last sample touching, one foot
     d.contact(0)
     d.t = 1000.125 - DT
     d.step()
@@ -557,3 +559,96 @@ def test_the_tilt_rate_abort_is_at_its_configured_rate(cfg):
     d.w = np.array([math.radians(40.0), 0.0, 0.0])
     d.step()
     assert d.state == S.ABORTING and d.m.reason == "tilt-rate"
+
+
+def test_enable_turns_the_reference_to_face_a_configured_surface(cfg):
+    """With ``contact.surface_normal`` configured, ENABLE turns the reference by the smallest
+    rotation that points a at the surface; the free-flight attitude remembered is that one."""
+    import dataclasses
+
+    n_W = np.array([math.sin(math.radians(10.0)), 0.0, math.cos(math.radians(10.0))])  # a ceiling tilted 10 deg
+    d = Drive(cfg, contact=dataclasses.replace(cfg.contact, surface_normal=tuple(n_W)))
+    d.to_free_flight()
+    d.step(Request("enable"))
+    a_W = d.m.ref.R_W_B @ d.m.a_B
+    np.testing.assert_allclose(a_W, -n_W, atol=1e-12)
+    np.testing.assert_allclose(d.m.R_free, d.m.ref.R_W_B)
+    # The smallest rotation: a turn of 10 deg about the axis a x (-n), nothing about a.
+    R = d.m.ref.R_W_B
+    assert math.degrees(math.acos((np.trace(R) - 1.0) / 2.0)) == pytest.approx(10.0)
+
+
+# ---------------------------------------------------------------- links and SIGTERM
+
+
+def test_sigterm_reads_as_a_warning_in_its_own_words(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(sigterm=True)
+    assert d.transcript()[-1][1:] == (SEV_WARNING, "ALIGNED -> RELEASING: SIGTERM: releasing first")
+    assert d.m.reason == "sigterm"
+    d = Drive(cfg)
+    d.to_handover()
+    d.step(sigterm=True)
+    assert d.state == S.FREE_FLIGHT and d.transcript()[-1][1:] == (SEV_WARNING, "HANDOVER -> FREE_FLIGHT: SIGTERM")
+    assert d.entries_timed()
+
+
+def test_the_flight_controller_taking_over_or_going_silent_is_said_and_answered(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(offboard=False)
+    assert d.transcript()[-1][1:] == (SEV_WARNING, "ALIGNED -> IDLE: flight controller not armed in offboard")
+    d = Drive(cfg)
+    d.to_aligned()
+    out = d.step(Request("release"), fc_ok=False)
+    assert d.transcript()[-1][1:] == (SEV_CRITICAL, "ALIGNED -> FAULT: flight-controller state stale")
+    assert out.stream is False and out.ack == (1, "release rejected in FAULT")
+    assert out.cmd.ref is not None  # a defined command is still produced, not streamed
+    out = d.step(Request("abort"))  # state back, still in offboard: the FC's failsafe has not taken over
+    assert d.state == S.FAULT and out.stream is False and out.ack == (1, "abort rejected in FAULT")
+    d.step(offboard=False)
+    assert d.transcript()[-1][1:] == (SEV_INFO, "FAULT -> IDLE: flight-controller state back")
+    assert d.entries_timed()
+
+
+def test_an_implausible_tare_is_an_error_in_its_own_words(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    d.step(Request("enable"))
+    d.step(tare_failed="foot 2 spread 3 N")
+    assert d.transcript()[-1][1:] == (SEV_ERROR, "HANDOVER -> FREE_FLIGHT: tare implausible: foot 2 spread 3 N")
+
+
+def test_the_tare_ends_at_exactly_tare_time_and_resets_the_contact_indicators(cfg):
+    cfg = _exact(cfg, tare_time=0.375)
+    d = Drive(cfg)
+    d.to_free_flight()
+    d.t = 256.0
+    d.step(Request("enable"))
+    d.t = 256.375 - DT
+    out = d.step()
+    assert d.m.tare_pending and not out.reset_contact
+    d.t = 256.375
+    out = d.step()
+    assert d.m.tare_pending is False and out.reset_contact is True and out.bias == "freeze"
+
+
+def test_enable_is_refused_in_its_own_words(cfg):
+    d = Drive(cfg)
+    d.to_free_flight()
+    assert d.step(Request("enable"), params_ok=False, params_note="").ack == (2, "ENABLE denied: FC parameters differ")
+    d.step(sigterm=True)
+    d = Drive(cfg)
+    d.to_free_flight()
+    d.m.exiting = True  # shutting down, already out of every interaction
+    assert d.step(Request("enable")).ack == (1, "ENABLE rejected: shutting down")
+
+
+def test_a_gap_in_the_state_moves_a_ramp_by_at_most_a_tenth_of_a_second(cfg):
+    d = Drive(cfg)
+    d.to_approach(20.0)
+    f0 = d.m.f_ref
+    d.t += 0.9  # the state arrives 0.9 s late
+    d.step()
+    assert d.m.f_ref - f0 == pytest.approx(cfg.force.ramp * 0.1, rel=1e-6)
