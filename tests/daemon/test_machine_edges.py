@@ -112,6 +112,8 @@ def test_leaving_handover_names_why_and_aborts_instead_with_a_foot_down(cfg, lea
     leave(d)
     assert d.state == S.FREE_FLIGHT and d.transcript()[-1][1:] == (SEV_INFO, words)
     assert d.m.t_enter == d.transcript()[-1][0]
+    out = d.step()
+    np.testing.assert_allclose(out.cmd.ref.R_W_B, d.m.R_free)  # held at the attitude it had
     # During the tare (a touch is not yet an abort) a foot comes down, then the operator leaves.
     d = Drive(cfg)
     d.to_free_flight()
@@ -457,7 +459,8 @@ def test_an_abort_with_stale_feet_completes_on_the_retreat_alone(cfg):
 
 
 def test_the_feet_must_stay_off_for_contact_lost_time_before_an_exit_is_clear(cfg):
-    cfg = _exact(cfg, contact_lost_time=0.125)
+    # (release_timeout long: the clock jumps below, and the exit must not time out meanwhile)
+    cfg = _exact(cfg, contact_lost_time=0.125, release_timeout=2000.0)
     d = Drive(cfg)
     d.to_aligned()
     d.step(Request("release"))
@@ -599,6 +602,7 @@ def test_the_flight_controller_taking_over_or_going_silent_is_said_and_answered(
     d.to_aligned()
     d.step(offboard=False)
     assert d.transcript()[-1][1:] == (SEV_WARNING, "ALIGNED -> IDLE: flight controller not armed in offboard")
+    assert d.entries_timed()
     d = Drive(cfg)
     d.to_aligned()
     out = d.step(Request("release"), fc_ok=False)
@@ -607,8 +611,13 @@ def test_the_flight_controller_taking_over_or_going_silent_is_said_and_answered(
     assert out.cmd.ref is not None  # a defined command is still produced, not streamed
     out = d.step(Request("abort"))  # state back, still in offboard: the FC's failsafe has not taken over
     assert d.state == S.FAULT and out.stream is False and out.ack == (1, "abort rejected in FAULT")
-    d.step(offboard=False)
+    assert d.step(sigterm=True).exit is True  # SIGTERM in FAULT: out at once, the FC flies
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(fc_ok=False)
+    out = d.step(offboard=False)
     assert d.transcript()[-1][1:] == (SEV_INFO, "FAULT -> IDLE: flight-controller state back")
+    assert (out.cmd.f_ref, out.cmd.s_lin, out.cmd.s_ang, out.cmd.balance) == (0.0, 0.0, 0.0, 0.0)
     assert d.entries_timed()
 
 
@@ -652,3 +661,33 @@ def test_a_gap_in_the_state_moves_a_ramp_by_at_most_a_tenth_of_a_second(cfg):
     d.t += 0.9  # the state arrives 0.9 s late
     d.step()
     assert d.m.f_ref - f0 == pytest.approx(cfg.force.ramp * 0.1, rel=1e-6)
+
+
+def test_a_slip_abort_counts_one_slip_in_the_push_record(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.contact(3, slipped=True)
+    d.step()
+    assert d.state == S.ABORTING and d.m.reason == "slip"
+    d.contact(0, slipped=False)
+    d.run(3.0)
+    (rec,) = [o.push_record for o in d.outs if o.push_record]
+    assert rec.slips == 1 and rec.end_reason == "slip"
+
+
+def test_a_tilt_with_the_feet_off_and_the_attitude_back_is_no_abort(cfg):
+    """Restoring the free-flight attitude during a release turns a away from the surface
+    normal: once no foot touches and the axes are engaged again, the tilt indicator is not
+    an abort reason."""
+    from align_agent.daemon.state_machine import ExitPhase
+
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(Request("release"))
+    d.run(cfg.force.target / cfg.force.ramp + 0.05)
+    d.contact(0)
+    d.run(cfg.sequence.contact_lost_time + cfg.sequence.release_axes_time + 0.05)
+    assert d.m.exit_phase == ExitPhase.RESTORE and d.m.s_ang == 0.0
+    d.ind.tilt = math.radians(cfg.limits.max_tilt_deg + 5.0)
+    d.step()
+    assert d.state == S.RELEASING
