@@ -34,11 +34,17 @@ def _released(d):
     assert d.state == S.FREE_FLIGHT
 
 
-def test_a_push_cycle_reads_word_for_word_and_its_record_times_each_phase(cfg):
+def _one_push(cfg):
+    """A drive through one push, aligned, released and back in FREE_FLIGHT."""
     d = Drive(cfg)
     d.to_aligned()
     d.step(Request("release"))
     _released(d)
+    return d
+
+
+def test_a_push_cycle_reads_word_for_word_and_its_record_times_each_phase(cfg):
+    d = _one_push(cfg)
     assert [(sev, text) for _, sev, text in d.transcript()] == [
         (SEV_INFO, "BOOT -> IDLE: links up"),
         (SEV_INFO, "IDLE -> FREE_FLIGHT: armed in offboard"),
@@ -288,12 +294,18 @@ def test_a_bounce_and_an_uneven_hold_are_notices_in_their_own_words(cfg):
     assert d.transcript()[-1][1:] == (SEV_NOTICE, "ALIGNED -> CONTACT: a foot at 0.10 of f/3")
 
 
-def test_a_stuck_abort_is_a_critical_fault_naming_its_reason(cfg):
+def _stuck_abort(cfg):
+    """A drive whose vehicle does not move, aborted from ALIGNED until the abort gives up."""
     d = Drive(cfg, follow=False)
     d.to_aligned()
     d.step(Request("abort"))
     while d.state == S.ABORTING:
         d.step()
+    return d
+
+
+def test_a_stuck_abort_is_a_critical_fault_naming_its_reason(cfg):
+    d = _stuck_abort(cfg)
     t, sev, text = d.transcript()[-1]
     assert (sev, text) == (SEV_CRITICAL, "ABORTING -> FAULT: abort-stuck (gcs-abort): cannot clear the surface")
     assert d.m.t_enter == t
@@ -322,6 +334,16 @@ def _exact(cfg, **seq):
     return dataclasses.replace(cfg, sequence=dataclasses.replace(cfg.sequence, **seq))
 
 
+def _held(d, t0, n, loads=None, seconds=0.125):
+    """``n`` feet (``loads``) from ``t0`` and again exactly ``seconds`` later; the state then."""
+    d.contact(n, loads=loads)
+    d.t = t0
+    d.step()
+    d.t = t0 + seconds
+    d.step()
+    return d.state
+
+
 def test_every_dwell_and_timeout_is_inclusive_at_its_own_value(cfg):
     cfg = _exact(cfg, aligned_dwell=0.125, contact_lost_time=0.125, align_timeout=8.0)
     d = Drive(cfg)
@@ -331,49 +353,16 @@ def test_every_dwell_and_timeout_is_inclusive_at_its_own_value(cfg):
     d.step()
     assert d.state == S.CONTACT
     # Bounce: off for exactly contact_lost_time.
-    d.contact(0)
-    d.step()  # t_no_contact = 64.002 - the first sample without a foot
-    t_off = d.times[-1]
-    d.t = t_off + 0.125
-    d.step()
-    assert d.state == S.APPROACH and d.transcript()[-1][2] == "CONTACT -> APPROACH: bounced off"
-    # Back down; three feet even for exactly aligned_dwell.
+    assert _held(d, 64.5, 0) == S.APPROACH
+    assert d.transcript()[-1][2] == "CONTACT -> APPROACH: bounced off"
     d.t = 66.0
     d.contact(1)
     d.step()
-    d.t = 67.0
-    d.contact(3)
-    d.step()
-    d.t = 67.125
-    d.step()
-    assert d.state == S.ALIGNED
-    # One foot light for exactly aligned_dwell: back to CONTACT.
-    d.t = 68.0
-    d.contact(3, loads=[0.6, 9.0, 9.0])
-    d.step()
-    d.t = 68.125
-    d.step()
-    assert d.state == S.CONTACT
-    # Even again: ALIGNED again (the timers were cleared, not left half-set).
-    d.t = 69.0
-    d.contact(3)
-    d.step()
-    d.t = 69.125
-    d.step()
-    assert d.state == S.ALIGNED
-    # Twice bounced: the contact-lost timer was cleared too.
-    d.t = 70.0
-    d.contact(1)
-    d.step()
-    d.t = 70.125
-    d.step()
-    assert d.state == S.CONTACT
-    d.contact(0)
-    d.t = 71.0
-    d.step()
-    d.t = 71.125
-    d.step()
-    assert d.state == S.APPROACH
+    assert _held(d, 67.0, 3) == S.ALIGNED  # three feet even for exactly aligned_dwell
+    assert _held(d, 68.0, 3, [0.6, 9.0, 9.0]) == S.CONTACT  # one foot light as long: back
+    assert _held(d, 69.0, 3) == S.ALIGNED  # even again: the timers were cleared, not left half-set
+    assert _held(d, 70.0, 1) == S.CONTACT
+    assert _held(d, 71.0, 0) == S.APPROACH  # bounced twice: the contact-lost timer was cleared too
 
 
 def test_the_align_timeout_is_exclusive_at_its_own_value(cfg):
@@ -392,10 +381,7 @@ def test_the_align_timeout_is_exclusive_at_its_own_value(cfg):
 
 
 def test_a_second_push_retreats_from_its_own_start(cfg):
-    d = Drive(cfg)
-    d.to_aligned()
-    d.step(Request("release"))
-    _released(d)
+    d = _one_push(cfg)
     d.p = d.p + np.array([0.5, 0.0, 0.0])  # flown elsewhere
     d.run(0.5)
     d.step(Request("enable"))
@@ -434,11 +420,7 @@ def test_a_setpoint_exactly_at_its_reach_is_accepted(cfg):
 
 
 def test_a_fault_commands_nothing(cfg):
-    d = Drive(cfg, follow=False)
-    d.to_aligned()
-    d.step(Request("abort"))
-    while d.state == S.ABORTING:
-        d.step()
+    d = _stuck_abort(cfg)
     out = d.step()
     assert d.state == S.FAULT and not out.stream
     assert (out.cmd.f_ref, out.cmd.s_lin, out.cmd.s_ang, out.cmd.balance) == (0.0, 0.0, 0.0, 0.0)
