@@ -673,3 +673,174 @@ def test_a_tilt_with_the_feet_off_and_the_attitude_back_is_no_abort(cfg):
     d.ind.tilt = math.radians(cfg.limits.max_tilt_deg + 5.0)
     d.step()
     assert d.state == S.RELEASING
+
+
+# ---------------------------------------------------------------- the command's blends
+
+
+def test_the_restore_ends_at_the_free_flight_attitude_and_an_abort_restores_faster(cfg):
+    from align_agent.daemon.state_machine import ExitPhase
+
+    assert cfg.sequence.release_axes_time < cfg.sequence.restore_time
+    for kind, seconds in (("release", cfg.sequence.restore_time), ("abort", cfg.sequence.release_axes_time)):
+        d = Drive(cfg, follow=False)  # never clear: the restore runs on and must stop at 1
+        d.to_aligned()
+        d.R = euler_to_rot(0.06, 0.0, 0.0)  # tilted by the surface
+        d.step(Request(kind))
+        d.contact(0)
+        while d.m.exit_phase != ExitPhase.RESTORE:
+            d.step()
+        n = 0
+        while d.m.restore_s < 1.0:
+            d.step()
+            n += 1
+        assert n * DT == pytest.approx(seconds, abs=2 * DT), kind
+        d.run(3 * cfg.sequence.restore_time)
+        assert d.m.restore_s == 1.0
+        np.testing.assert_allclose(d.outs[-1].cmd.ref.R_W_B, d.m.R_free, atol=1e-12)
+
+
+def test_a_release_unloads_at_the_push_ramp_with_the_axes_still_released(cfg):
+    from align_agent.daemon.state_machine import ExitPhase
+
+    d = Drive(cfg)
+    d.to_aligned()
+    d.step(Request("release"))
+    f = d.m.f_ref
+    for _ in range(5):
+        out = d.step()
+        assert d.m.exit_phase == ExitPhase.UNLOAD
+        assert d.m.f_ref == pytest.approx(f - cfg.force.ramp * DT)  # the push's ramp, not the abort's
+        assert out.cmd.s_ang == 1.0 and out.cmd.s_lin == 1.0  # released and force-controlled while unloading
+        f = d.m.f_ref
+
+
+def test_contact_blends_stop_at_one_and_the_balance_acts_down_to_half_the_share(cfg):
+    d = Drive(cfg)
+    d.to_aligned()
+    d.run(1.0)
+    out = d.step()
+    assert (out.cmd.s_lin, out.cmd.s_ang) == (1.0, 1.0)
+    assert out.cmd.balance == 1.0
+    d.contact(3, loads=[1.0, 9.0, 9.0])  # a foot at 0.16 of f/3: over half the 0.2 share, still ALIGNED
+    d.run(0.5)
+    out = d.step()
+    assert d.state == S.ALIGNED and out.cmd.balance == 1.0
+
+
+def test_the_touchdown_brake_holds_the_force_for_its_dwell(cfg):
+    import dataclasses
+
+    d = Drive(cfg, approach=dataclasses.replace(cfg.approach, touchdown_dwell=0.125))
+    d.to_approach(20.0)
+    d.run(0.3)
+    d.t = 128.0
+    d.contact(1)
+    d.step(f_cmd=3.0)
+    assert d.state == S.CONTACT
+    held = d.m.f_ref
+    d.t = 128.0 + 0.125 - DT
+    out = d.step()
+    assert out.cmd.approach_speed == 0.0 and d.m.f_ref == held  # braking: the force waits
+    d.t = 128.125
+    out = d.step()
+    assert out.cmd.approach_speed is None and d.m.f_ref > held
+
+
+def test_the_tip_lateral_mode_swings_the_com_reference_about_the_held_tip(cfg):
+    import dataclasses
+
+    d = Drive(cfg, control=dataclasses.replace(cfg.control, contact_lateral="tip"))
+    d.to_contact(1)
+    R0 = np.array(d.m.ref.R_W_B)
+    tip = d.m.tip_anchor.copy()
+    d.R = euler_to_rot(0.05, 0.0, 0.0)  # pivoting
+    out = d.step()
+    np.testing.assert_allclose(out.cmd.ref.R_W_B, R0)  # the attitude reference is kept
+    np.testing.assert_allclose(out.cmd.ref.p_W + d.R @ d.m.r_cc_B, tip, atol=1e-12)
+
+
+# ---------------------------------------------------------------- abort triggers at their limits
+
+
+def _limits(cfg, **kw):
+    import dataclasses
+
+    return dataclasses.replace(cfg, limits=dataclasses.replace(cfg.limits, **kw))
+
+
+def test_contact_lost_and_saturation_abort_at_exactly_their_times(cfg):
+    cfg = _exact(_limits(cfg, saturation_time=0.25), contact_lost_time=0.125)
+    d = Drive(cfg)
+    d.to_aligned()
+    assert _held(d, 256.0, 0, seconds=0.125 - DT) == S.ALIGNED
+    d.t = 256.125
+    d.step()
+    assert d.state == S.ABORTING and d.m.reason == "contact-lost"
+    d = Drive(cfg)
+    d.to_aligned()
+    d.t = 512.0
+    d.step(saturated=True)
+    d.t = 512.25 - DT
+    d.step(saturated=True)
+    assert d.state == S.ALIGNED
+    d.t = 512.25
+    d.step(saturated=True)
+    assert d.state == S.ABORTING and d.m.reason == "saturation"
+
+
+@pytest.mark.parametrize("which", ["tilt", "tilt-rate", "over-force"])
+def test_an_abort_limit_is_not_crossed_at_its_own_value(cfg, which):
+    d = Drive(cfg)
+    d.to_contact(1)
+    m = d.m
+
+    def at(scale):
+        if which == "tilt":
+            d.ind.tilt = m.tilt_limit * scale
+        elif which == "tilt-rate":
+            d.w = np.array([m.rate_limit * scale, 0.0, 0.0])
+        else:
+            d.ind.observer_valid, d.ind.f_est = True, cfg.limits.max_force * scale
+        d.step()
+
+    at(1.0)
+    assert d.state == S.CONTACT, which
+    at(1.0 + 1e-9)
+    assert d.state == S.ABORTING and d.m.reason == which
+
+
+def test_an_exit_clear_only_at_its_bound_ends_there_in_free_flight(cfg):
+    """The retreat is done but a foot stayed down until just before release_timeout: at
+    the bound the exit is clear, though the restore has not finished, and ends there."""
+    cfg = _exact(cfg, release_timeout=4.0, contact_lost_time=0.125)
+    d = Drive(cfg)
+    d.to_aligned()
+    d.t = 512.0
+    d.step(Request("release"))
+    d.contact(1)
+    while d.t < 515.5:
+        d.step()
+    assert d.state == S.RELEASING  # a foot down: not clear
+    d.contact(0)
+    d.t = 515.5
+    d.step()
+    d.t = 515.75
+    d.step()  # off for 0.25 s: RESTORE has begun, the restore takes restore_time
+    d.t = 516.0
+    d.step()
+    assert d.state == S.FREE_FLIGHT and d.transcript()[-1][2] == "RELEASING -> FREE_FLIGHT: released"
+
+
+def test_an_abort_retreats_holding_the_attitude_it_had_when_it_began(cfg):
+    from align_agent.daemon.state_machine import ExitPhase
+
+    d = Drive(cfg)
+    d.to_aligned()
+    R0 = euler_to_rot(0.04, 0.0, 0.0)
+    d.R = R0
+    d.step(Request("abort"))
+    d.R = euler_to_rot(0.08, 0.0, 0.0)  # turned further while unloading
+    while d.m.exit_phase == ExitPhase.UNLOAD:
+        d.step()
+    np.testing.assert_allclose(d.m.R_hold, R0, atol=1e-12)
