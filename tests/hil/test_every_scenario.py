@@ -51,19 +51,24 @@ def test_no_scenario_crashes_and_every_exit_ends_clear(outcomes, name, plant):
     assert o["final_state"] == "FREE_FLIGHT"
 
 
-WALL_ROCKS = (
-    "wall-hex aligns 2 of seeds 1-5 by ground truth, on either plant: at the smallest surface "
-    "tilts (seeds 1 and 5) the vehicle pivots onto two feet and stalls there, the third short "
-    "of the wall (align-timeout); seed 4's push is refused by the envelope (README, wall status)"
-)
-
-
-@pytest.mark.parametrize(
-    "name", [pytest.param("wall", marks=pytest.mark.xfail(strict=True, reason=WALL_ROCKS)), "incline-45"]
-)
-def test_front_and_inclined_end_effectors_align_and_come_back(outcomes, name):
-    o = _outcome(outcomes, name)
+def test_the_inclined_end_effector_aligns_and_comes_back(outcomes):
+    o = _outcome(outcomes, "incline-45")
     assert o["aligned_truth"] and o["aligned"] and not o["aborted"], o["state_changes"]  # ground truth too
+
+
+def test_the_wall_push_aligns_or_runs_out_of_time_and_comes_back_clear(outcomes):
+    """wall-hex aligns 2 of seeds 1-5 by ground truth on either plant (README, wall status):
+    at its 0.6 m boom the lateral force error of the per-rotor thrust spread outweighs the
+    pivot's moment (docs/mujoco.md).  Seed 1 is marginal: it aligns, or loses the alignment
+    and runs out of realign time.  Either way the push ends in FREE_FLIGHT clear of the wall;
+    any other ending (a crash, a slip, another abort) fails."""
+    o = _outcome(outcomes, "wall")
+    assert not o["crashed"] and o["final_state"] == "FREE_FLIGHT", o["state_changes"]
+    if o["aborted"]:
+        assert o["abort_reason"] in ("align-timeout", "realign-timeout"), o["state_changes"]
+    else:
+        assert o["aligned_truth"] and o["aligned"], o["state_changes"]
+    assert o["gap_at_free_flight_m"] >= BACKOFF_FRACTION * o["backoff_m"]
 
 
 def test_a_push_that_tips_the_vehicle_aborts_by_name_and_ends_clear(outcomes):
