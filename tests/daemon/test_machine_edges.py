@@ -14,6 +14,7 @@ from align_agent.daemon.state_machine import (
     SEV_INFO,
     SEV_NOTICE,
     SEV_WARNING,
+    ExitPhase,
     Request,
     S,
 )
@@ -397,8 +398,6 @@ def test_a_second_push_retreats_from_its_own_start(cfg):
     assert len(recs) == 2
     for rec in recs:
         assert rec.retreat_m == pytest.approx(recs[0].retreat_m, abs=0.01)
-    from align_agent.daemon.state_machine import ExitPhase
-
     assert d.m.exit_phase == ExitPhase.NONE
 
 
@@ -448,8 +447,6 @@ def test_the_feet_must_stay_off_for_contact_lost_time_before_an_exit_is_clear(cf
     d.step(Request("release"))
     d.run(cfg.force.target / cfg.force.ramp + 0.05)
     d.run(1.0)  # retreating with a foot still down: the retreat target is reached
-    from align_agent.daemon.state_machine import ExitPhase
-
     assert d.state == S.RELEASING and d.m.exit_phase == ExitPhase.RETREAT
     d.t = 1000.0  # a late clock: the dwell must count from the last touch, not from zero
     d.contact(1)
@@ -469,8 +466,6 @@ def test_an_abort_retreats_only_once_unloaded_and_with_the_attitude_engaged(cfg,
     were back under attitude control (s_ang 0), not before either: at 100 N/s the axes
     are back first and the force passes through 1 N on the way; at 1e5 N/s the force is
     gone at once and the axes are still released."""
-    from align_agent.daemon.state_machine import ExitPhase
-
     d = Drive(_exact(cfg, abort_force_rate=force_rate))
     d.to_aligned()
     d.step(Request("abort"))
@@ -488,14 +483,18 @@ def test_an_abort_retreats_only_once_unloaded_and_with_the_attitude_engaged(cfg,
         assert any(f <= 0.0 and s > 0.0 for _, f, s in unloading)
 
 
-def test_a_release_holds_the_attitude_it_has_and_a_touch_mid_restore_holds_the_restore_s(cfg):
-    from align_agent.daemon.state_machine import ExitPhase
-
+def _exit_tilted(cfg, kind, roll):
+    """Aligned with the surface tilting the vehicle by ``roll`` (rad), then ``kind`` (release | abort)."""
     d = Drive(cfg)
     d.to_aligned()
+    d.R = euler_to_rot(roll, 0.0, 0.0)
+    d.step(Request(kind))
+    return d
+
+
+def test_a_release_holds_the_attitude_it_has_and_a_touch_mid_restore_holds_the_restore_s(cfg):
+    d = _exit_tilted(cfg, "release", 0.05)
     tilted = euler_to_rot(0.05, 0.0, 0.0)
-    d.R = tilted
-    d.step(Request("release"))
     d.run(cfg.force.target / cfg.force.ramp + 0.05)
     assert d.m.exit_phase == ExitPhase.RETREAT
     np.testing.assert_allclose(d.m.ref.R_W_B, tilted)  # held as it was when unloaded
@@ -661,8 +660,6 @@ def test_a_tilt_with_the_feet_off_and_the_attitude_back_is_no_abort(cfg):
     """Restoring the free-flight attitude during a release turns a away from the surface
     normal: once no foot touches and the axes are engaged again, the tilt indicator is not
     an abort reason."""
-    from align_agent.daemon.state_machine import ExitPhase
-
     d = Drive(cfg)
     d.to_aligned()
     d.step(Request("release"))
@@ -679,8 +676,6 @@ def test_a_tilt_with_the_feet_off_and_the_attitude_back_is_no_abort(cfg):
 
 
 def test_the_restore_ends_at_the_free_flight_attitude_and_an_abort_restores_faster(cfg):
-    from align_agent.daemon.state_machine import ExitPhase
-
     assert cfg.sequence.release_axes_time < cfg.sequence.restore_time
     for kind, seconds in (("release", cfg.sequence.restore_time), ("abort", cfg.sequence.release_axes_time)):
         d = Drive(cfg, follow=False)  # never clear: the restore runs on and must stop at 1
@@ -701,8 +696,6 @@ def test_the_restore_ends_at_the_free_flight_attitude_and_an_abort_restores_fast
 
 
 def test_a_release_unloads_at_the_push_ramp_with_the_axes_still_released(cfg):
-    from align_agent.daemon.state_machine import ExitPhase
-
     d = Drive(cfg)
     d.to_aligned()
     d.step(Request("release"))
@@ -833,13 +826,8 @@ def test_an_exit_clear_only_at_its_bound_ends_there_in_free_flight(cfg):
 
 
 def test_an_abort_retreats_holding_the_attitude_it_had_when_it_began(cfg):
-    from align_agent.daemon.state_machine import ExitPhase
-
-    d = Drive(cfg)
-    d.to_aligned()
+    d = _exit_tilted(cfg, "abort", 0.04)
     R0 = euler_to_rot(0.04, 0.0, 0.0)
-    d.R = R0
-    d.step(Request("abort"))
     d.R = euler_to_rot(0.08, 0.0, 0.0)  # turned further while unloading
     while d.m.exit_phase == ExitPhase.UNLOAD:
         d.step()
