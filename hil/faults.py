@@ -105,7 +105,9 @@ KINDS: dict[str, Kind] = {
         0.0,
         "daemon-killed",
         "FC failsafe holds; the restarted daemon logs the unclean stop, comes up IDLE (FC not in "
-        "offboard) and, re-entered into OFFBOARD, holds where it is without a setpoint jump",
+        "offboard) and, re-entered into OFFBOARD, holds where it is; the takeover steps the rotor "
+        "commands by about 0.06 (the FC hold levels the vehicle and has its own integral; the "
+        "daemon follows the vehicle with neither), under a third of the FC's own switch to failsafe",
     ),
     "cmd-flood": Kind(
         "RATE, commands/s for 2 s",

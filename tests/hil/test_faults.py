@@ -182,26 +182,13 @@ def test_sigkill_restart(sigkill_run):
     assert "did not stop cleanly, in ALIGNED" in log
     assert "FREE_FLIGHT" in r["states_after_restart"]  # re-entered into OFFBOARD, it holds
     assert len(o["tlogs"]) == 2  # the killed run's log is whole, the new run has its own
-    # The restarted daemon's takeover steps the rotors by the thrust mismatch its empty
-    # position integrator has not learned (the expected failure below): bounded well under
-    # the FC's own switch to failsafe, and under 0.08 (a 0.15 m/s touchdown stepped them 0.068).
+    # The takeover is not bumpless: the FC's hold levels the vehicle and carries its own
+    # integral, the daemon's IDLE setpoints follow the vehicle with neither (docs/reliability.md).
+    # The step is bounded well under the FC's own switch to failsafe, and under 0.08
+    # (a 0.15 m/s touchdown stepped the rotors 0.068).
     jump = r["setpoint_jump_after_restart"]
     assert jump is not None
     assert jump <= 0.5 * r["failsafe_switch_step"] and jump <= 0.08, (jump, r)
-
-
-TAKEOVER_STEP = (
-    "a takeover is not bumpless: the daemon's position integrator starts empty, and its first "
-    "setpoints differ from the FC's settled hold by the thrust mismatch (the harness's 3 % thrust "
-    "and mass: 0.057-0.067 of the rotor command, against 0.027 for the largest step in normal flight)"
-)
-
-
-@sitl
-@pytest.mark.xfail(strict=True, reason=TAKEOVER_STEP)
-def test_the_restarted_daemons_takeover_is_no_larger_than_normal_flights_steps(sigkill_run):
-    o, _ = sigkill_run
-    assert o["restart"]["setpoint_jump_after_restart"] <= o["setpoint_jump_before_fault"]
 
 
 @sitl
