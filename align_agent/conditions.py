@@ -10,6 +10,10 @@ Symbols follow the paper:
 - Condition 1 (friction): ``mu_lim(|beta|max) <= eta * mu_S``.
 - Condition 2 (rotation): ``|f_B| sqrt(1 - 3 sin^2|beta|max) d_r / 2 > |tau_d|max``.
 
+:func:`disturbance_torque` widens the paper's ``|tau_d|max`` by the moment, about
+the tip circle, of a force across the end-effector axis at the CoM that the
+controller does not see in contact (docs/conditions.md, "The lateral force").
+
 The bound only exists while ``1 - 3 sin^2|beta| > 0``, i.e. ``|beta| <``
 :data:`BETA_DOMAIN_RAD` (about 35.26 deg); outside that the functions raise
 :class:`DomainError` instead of returning NaN.  Angles are radians; forces N;
@@ -74,6 +78,20 @@ def condition2(force_n: float, beta_max_rad: float, d_r_m: float, tau_d_max_nm: 
     d = _check_positive("d_r", d_r_m)
     t = _check_positive("tau_d_max", tau_d_max_nm, allow_zero=True)
     return f * cos_theta_max(beta_max_rad) * d / 2.0 > t
+
+
+def disturbance_torque(tau_d_max_nm: float, lever_m: float = 0.0, lateral_force_n: float = 0.0) -> float:
+    """The torque (N m) Condition 2 must exceed: ``|tau_d|max + lever * F_lat``.
+
+    ``lever_m``: the CoM's distance from the tip circle along the end-effector axis,
+    m; ``lateral_force_n``: the largest force across that axis at the CoM that the
+    controller leaves unopposed in contact, N.  Its moment about the touching feet
+    acts on the released axes just as ``tau_d`` does.
+    """
+    t = _check_positive("tau_d_max", tau_d_max_nm, allow_zero=True)
+    lev = _check_positive("lever", lever_m, allow_zero=True)
+    f = _check_positive("lateral_force", lateral_force_n, allow_zero=True)
+    return t + lev * f
 
 
 def _check_eta(eta: float) -> float:

@@ -95,3 +95,18 @@ def test_max_beta_for_friction_inverts_min_mu_s(beta, eta):
     assert c.max_beta_for_friction(mu, eta) == pytest.approx(beta, abs=1e-9)
     assert c.condition1(beta, mu * (1 + 1e-9), eta)
     assert not c.condition1(beta, mu * (1 - 1e-6), eta)
+
+
+def test_the_disturbance_grows_by_the_lateral_forces_moment_about_the_tip_circle():
+    assert c.disturbance_torque(0.3) == 0.3  # the paper's condition
+    assert c.disturbance_torque(0.3, 0.6, 0.9) == pytest.approx(0.3 + 0.54)
+    # the wider disturbance raises the force Condition 2 needs, in proportion
+    assert c.min_force(0.1, 0.0525, c.disturbance_torque(0.3, 0.6, 0.9)) == pytest.approx(
+        c.min_force(0.1, 0.0525, 0.3) * 0.84 / 0.3
+    )
+
+
+@pytest.mark.parametrize(("lever", "force", "name"), [(-0.1, 0.5, "lever"), (0.6, -0.5, "lateral_force")])
+def test_a_negative_lever_or_lateral_force_is_named(lever, force, name):
+    with pytest.raises(c.DomainError, match=name):
+        c.disturbance_torque(0.3, lever, force)

@@ -16,7 +16,7 @@ from .. import vehicle as vehicle_mod
 from ..allocation import make_allocator
 from ..allocation.envelope import config_envelope
 from ..config import load_config
-from ..daemon.interlocks import tilt_limit
+from ..daemon.interlocks import condition2_torque, tilt_limit
 from ..geometry import GRAVITY_M_S2
 from ..touchdown import touchdown_figures
 from ._output import fmt, print_json
@@ -47,7 +47,7 @@ def report(cfg) -> dict:
         beta_max_deg=c.beta_max_deg,
         mu_s=c.mu_s,
         eta=c.eta,
-        tau_d_max=c.tau_d_max,
+        tau_d_max=condition2_torque(cfg),
         force=cfg.force.target,
     )
     model = vehicle_mod.build(cfg)
@@ -72,6 +72,9 @@ def report(cfg) -> dict:
         "min_mu_s": guide["min_mu_s"],
         "mu_s": c.mu_s,
         "min_force_n": guide["min_force_n"],
+        "tau_d_max_nm": c.tau_d_max,
+        "lateral_force_max_n": c.lateral_force_max,
+        "condition2_torque_nm": condition2_torque(cfg),
         "target_force_n": cfg.force.target,
         "max_force_n": cfg.limits.max_force,
         **envelope,
@@ -120,7 +123,9 @@ def run(args) -> int:
             f"configured {out['mu_s']}: {fmt(out['condition1_ok'])}"
         )
         print(
-            f"  Condition 2 (rotation): needs force > {fmt(out['min_force_n'], 'N')}, "
+            f"  Condition 2 (rotation): against {out['condition2_torque_nm']:.3f} N m "
+            f"(tau_d_max {out['tau_d_max_nm']} N m + lateral {out['lateral_force_max_n']} N at the CoM), "
+            f"needs force > {fmt(out['min_force_n'], 'N')}, "
             f"default push {out['target_force_n']} N: {fmt(out['condition2_ok'])}"
         )
         print(

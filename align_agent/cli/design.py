@@ -11,6 +11,7 @@ from .. import conditions as cond
 from .. import vehicle
 from ..allocation.envelope import config_envelope
 from ..config import load_config
+from ..daemon.interlocks import com_lever
 from ..touchdown import touchdown_figures
 from ._output import fmt, print_json
 
@@ -28,14 +29,32 @@ def add_parser(sub) -> None:
     p.add_argument("--mu-s", type=float, help="static friction coefficient")
     p.add_argument("--eta", type=float, help="safety factor of Condition 1, (0, 1]")
     p.add_argument("--tau-d-max", type=float, help="largest disturbance torque, N m")
+    p.add_argument(
+        "--lateral-force",
+        type=float,
+        dest="lateral_force",
+        help="largest force across the EE axis at the CoM left unopposed in contact, N",
+    )
+    p.add_argument("--lever", type=float, help="the CoM's distance from the tip circle along the EE axis, m")
     p.add_argument("--force", type=float, help="push force |f_B|, N")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
-def evaluate(d_r=None, beta_max_deg=None, mu_s=None, eta=None, tau_d_max=None, force=None) -> dict:
-    """All guideline figures computable from the given inputs (None where one is missing)."""
+def evaluate(
+    d_r=None, beta_max_deg=None, mu_s=None, eta=None, tau_d_max=None, force=None, lateral_force=None, lever=None
+) -> dict:
+    """All guideline figures computable from the given inputs (None where one is missing).
+
+    Units: ``d_r`` and ``lever`` m, ``beta_max_deg`` deg, ``tau_d_max`` N m, ``force`` and
+    ``lateral_force`` N.  Condition 2 is checked against ``tau_d_max`` plus
+    ``lever * lateral_force`` (:func:`align_agent.conditions.disturbance_torque`; both
+    default to 0, the paper's condition).
+    """
     b = None if beta_max_deg is None else math.radians(beta_max_deg)
+    tau_input = tau_d_max
+    if tau_d_max is not None:
+        tau_d_max = cond.disturbance_torque(tau_d_max, lever or 0.0, lateral_force or 0.0)
 
     def have(*xs):
         return all(x is not None for x in xs)
@@ -54,9 +73,12 @@ def evaluate(d_r=None, beta_max_deg=None, mu_s=None, eta=None, tau_d_max=None, f
             "beta_max_deg": beta_max_deg,
             "mu_s": mu_s,
             "eta": eta,
-            "tau_d_max_nm": tau_d_max,
+            "tau_d_max_nm": tau_input,
+            "lateral_force_n": lateral_force,
+            "lever_m": lever,
             "force_n": force,
         },
+        "condition2_torque_nm": tau_d_max,
     }
     if have(force, d_r, tau_d_max):
         try:
@@ -88,10 +110,12 @@ def hold_figure(cfg, min_force_n: float | None, entries: list | None = None) -> 
 
 
 def run(args) -> int:
-    vals = {"d_r": None, "beta_max_deg": None, "mu_s": None, "eta": None, "tau_d_max": None, "force": None}
+    vals = dict.fromkeys(("d_r", "beta_max_deg", "mu_s", "eta", "tau_d_max", "force", "lateral_force", "lever"))
     if args.config:
         cfg = load_config(args.config)
         vals.update(
+            lateral_force=cfg.contact.lateral_force_max,
+            lever=com_lever(cfg),
             d_r=cfg.end_effector.d_r,
             beta_max_deg=cfg.contact.beta_max_deg,
             mu_s=cfg.contact.mu_s,
@@ -114,6 +138,7 @@ def run(args) -> int:
     print("Inputs: " + ", ".join(f"{k}={v}" for k, v in i.items() if v is not None))
     print(f"  mu_lim(|beta|max)                 {fmt(out['mu_lim'])}")
     print(f"  minimum mu_S (Condition 1)        {fmt(out['min_mu_s'])}")
+    print(f"  Condition 2's disturbance         {fmt(out['condition2_torque_nm'], 'N m')}")
     print(f"  minimum force (Condition 2)       {fmt(out['min_force_n'], 'N')}")
     h = out.get("hold_margin")
     if h is not None:

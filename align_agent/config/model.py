@@ -60,6 +60,7 @@ class ContactConfig:
     eta: float  # safety factor of Condition 1, (0, 1]
     beta_max_deg: float  # largest expected |beta|
     tau_d_max: float  # N m, largest expected disturbance torque
+    lateral_force_max: float  # N, largest force across a at the CoM left unopposed in contact
     surface_normal: Vec3 | None  # unit, W, from the surface towards the vehicle; None = learn
     aligned_min_share: float  # ALIGNED needs every foot at this share of f/3 or more (f: the feet's sum)
 
@@ -428,6 +429,7 @@ def _contact(n: Node) -> ContactConfig:
         eta=n.number("eta", 0.4, gt=0.0, le=1.0),
         beta_max_deg=n.number("beta_max_deg", ge=0.0, lt=math.degrees(BETA_DOMAIN_RAD)),
         tau_d_max=n.number("tau_d_max", ge=0.0),
+        lateral_force_max=n.number("lateral_force_max", 0.0, ge=0.0),
         surface_normal=n.vector("surface_normal", 3, None, unit=True),
         aligned_min_share=n.number("aligned_min_share", 0.2, gt=0.0, le=1.0),
     )

@@ -11,6 +11,20 @@ from ..allocation.envelope import PushEnvelope
 from ..config.model import Config
 
 
+def com_lever(cfg: Config) -> float:
+    """The CoM's distance from the tip circle along the end-effector axis, m."""
+    ee = cfg.end_effector
+    a = np.asarray(ee.axis, dtype=float)
+    r = np.asarray(ee.position, dtype=float) - np.asarray(cfg.vehicle.com_offset, dtype=float)
+    return abs(float(a @ r)) / float(np.linalg.norm(a))
+
+
+def condition2_torque(cfg: Config) -> float:
+    """The disturbance (N m) Condition 2 is checked against: ``contact.tau_d_max`` plus
+    ``contact.lateral_force_max`` times :func:`com_lever`."""
+    return cond.disturbance_torque(cfg.contact.tau_d_max, com_lever(cfg), cfg.contact.lateral_force_max)
+
+
 def push_denial(cfg: Config, force_n: float) -> str | None:
     """Why a push of ``force_n`` (N) must be denied, or None when allowed.
 
@@ -29,8 +43,9 @@ def push_denial(cfg: Config, force_n: float) -> str | None:
     beta = math.radians(c.beta_max_deg)
     if not cond.condition1(beta, c.mu_s, c.eta):
         return f"PUSH denied: Condition 1 needs mu_S >= {cond.min_mu_s(beta, c.eta):.2f}, configured {c.mu_s:.2f}"
-    if not cond.condition2(force_n, beta, cfg.end_effector.d_r, c.tau_d_max):
-        need = cond.min_force(beta, cfg.end_effector.d_r, c.tau_d_max)
+    tau = condition2_torque(cfg)
+    if not cond.condition2(force_n, beta, cfg.end_effector.d_r, tau):
+        need = cond.min_force(beta, cfg.end_effector.d_r, tau)
         return f"PUSH denied: Condition 2 needs >= {need:.1f} N, asked {force_n:.1f} N"
     return None
 

@@ -48,6 +48,24 @@ def test_design_from_config_with_override(capsys):
     assert out["condition2_ok"] is False
 
 
+def test_design_and_check_count_the_lateral_force_at_the_coms_lever(capsys, tmp_path):
+    _, bare = run_json(capsys, ["design", *PAPER, "--force", "20", "--json"])
+    _, wide = run_json(capsys, ["design", *PAPER, "--force", "20", "--lateral-force", "1", "--lever", "0.3", "--json"])
+    assert bare["condition2_torque_nm"] == pytest.approx(0.5) and bare["condition2_ok"] is True
+    assert wide["condition2_torque_nm"] == pytest.approx(0.8) and wide["condition2_ok"] is False
+    assert wide["min_force_n"] == pytest.approx(bare["min_force_n"] * 0.8 / 0.5)
+    assert wide["inputs"]["tau_d_max_nm"] == 0.5  # the paper's term, as given
+    # From a config: the lever is the CoM's distance from the tip circle along a.
+    raw = yaml.safe_load(builtin_path("paper-hex").read_text())
+    raw["contact"]["lateral_force_max"] = 1.0
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    _, out = run_json(capsys, ["design", "--config", str(p), "--json"])
+    assert out["inputs"]["lever_m"] == pytest.approx(0.3) and out["condition2_torque_nm"] == pytest.approx(0.8)
+    assert main(["check", "--config", str(p)]) == 1
+    assert "against 0.800 N m" in capsys.readouterr().out
+
+
 def test_design_out_of_domain_exits_2(capsys):
     assert main(["design", "--beta-max-deg", "40"]) == 2
     assert "outside the domain" in capsys.readouterr().err

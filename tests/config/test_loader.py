@@ -72,6 +72,7 @@ RULES = [
     ("contact.eta", 1.2, "contact.eta", "<= 1"),
     ("contact.beta_max_deg", 40.0, "contact.beta_max_deg", "< 35.2"),
     ("contact.tau_d_max", -1.0, "contact.tau_d_max", ">= 0"),
+    ("contact.lateral_force_max", -0.1, "contact.lateral_force_max", ">= 0"),
     ("contact.surface_normal", [0.0, 0.0, 2.0], "contact.surface_normal", "unit"),
     ("force.target", 50.0, "force.target", "limits.max_force"),
     ("force.ramp", 0.0, "force.ramp", "> 0"),

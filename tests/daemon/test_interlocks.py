@@ -10,7 +10,14 @@ import pytest
 from align_agent import conditions as cond
 from align_agent.allocation.envelope import PushEnvelope
 from align_agent.config import load_config
-from align_agent.daemon.interlocks import envelope_denial, push_denial, push_parameter, tilt_limit
+from align_agent.daemon.interlocks import (
+    com_lever,
+    condition2_torque,
+    envelope_denial,
+    push_denial,
+    push_parameter,
+    tilt_limit,
+)
 from align_agent.vehicle import build
 
 PAPER = load_config("paper-hex")
@@ -72,3 +79,18 @@ def test_the_tilt_limit_and_what_sets_it():
     assert tilt_limit(unsafe) == (math.radians(15.0), "limits.max_tilt_deg (interlocks.allow_unsafe)")
     slippery = _with(_with(PAPER, "contact", mu_s=0.01), "limits", tilt_margin_deg=20.0)
     assert tilt_limit(slippery)[0] == 0.0  # never negative
+
+
+def test_condition_2_at_push_counts_the_lateral_forces_moment_at_the_coms_lever():
+    wall = load_config("wall-hex")
+    assert com_lever(wall) == pytest.approx(0.6) and com_lever(PAPER) == pytest.approx(0.3)
+    bare = _with(wall, "contact", lateral_force_max=0.0)
+    assert condition2_torque(bare) == pytest.approx(wall.contact.tau_d_max)
+    assert push_denial(bare, 12.0) is None  # the paper's condition alone: 11.6 N
+    wide = _with(bare, "contact", lateral_force_max=0.9)
+    assert condition2_torque(wide) == pytest.approx(wall.contact.tau_d_max + 0.6 * 0.9)
+    need = cond.min_force(math.radians(6.0), wall.end_effector.d_r, condition2_torque(wide))
+    assert push_denial(wide, 12.0) == f"PUSH denied: Condition 2 needs >= {need:.1f} N, asked 12.0 N"
+    # the lever is measured from the CoM: moving the CoM towards the feet shortens it
+    near = dataclasses.replace(wide, vehicle=dataclasses.replace(wide.vehicle, com_offset=(0.1, 0.0, 0.0)))
+    assert com_lever(near) == pytest.approx(0.5)

@@ -56,18 +56,14 @@ def test_the_inclined_end_effector_aligns_and_comes_back(outcomes):
     assert o["aligned_truth"] and o["aligned"] and not o["aborted"], o["state_changes"]  # ground truth too
 
 
-def test_the_wall_push_aligns_or_runs_out_of_time_and_comes_back_clear(outcomes):
-    """wall-hex aligns 2 of seeds 1-5 by ground truth on either plant (README, wall status):
-    at its 0.6 m boom the lateral force error of the per-rotor thrust spread outweighs the
-    pivot's moment (docs/mujoco.md).  Seed 1 is marginal: it aligns, or loses the alignment
-    and runs out of realign time.  Either way the push ends in FREE_FLIGHT clear of the wall;
-    any other ending (a crash, a slip, another abort) fails."""
-    o = _outcome(outcomes, "wall")
-    assert not o["crashed"] and o["final_state"] == "FREE_FLIGHT", o["state_changes"]
-    if o["aborted"]:
-        assert o["abort_reason"] in ("align-timeout", "realign-timeout"), o["state_changes"]
-    else:
-        assert o["aligned_truth"] and o["aligned"], o["state_changes"]
+@pytest.mark.parametrize("plant", _plants())
+def test_the_wall_push_aligns_by_ground_truth_and_comes_back_clear(outcomes, plant):
+    """wall-hex's tip circle is sized by Condition 2 with the lateral force at its 0.6 m
+    boom (``contact.lateral_force_max``, docs/mujoco.md): the push aligns by ground truth,
+    the daemon's ALIGNED is confirmed by it, and the release ends clear of the wall."""
+    o = _outcome(outcomes, "wall", plant)
+    assert not o["crashed"] and not o["aborted"] and o["final_state"] == "FREE_FLIGHT", o["state_changes"]
+    assert o["aligned_truth"] and o["aligned"] and o["claim_confirmed"], o["state_changes"]
     assert o["gap_at_free_flight_m"] >= BACKOFF_FRACTION * o["backoff_m"]
 
 

@@ -1,6 +1,7 @@
 # The paper's hexarotor with the end-effector mounted at the front, pushing a
-# wall (EE axis horizontal, a_B = +x_B).  Everything else as paper-hex.yaml:
-# the paper's platform (Hui et al., "Passive Aligning Physical Interaction of
+# wall (EE axis horizontal, a_B = +x_B), its tip circle widened to d_r = 0.135 m
+# for the lateral force at the 0.6 m boom (contact.lateral_force_max).
+# Everything else as paper-hex.yaml: the paper's platform (Hui et al., "Passive Aligning Physical Interaction of
 # Fully-Actuated Aerial Vehicles for Pushing Tasks") completed with documented
 # assumptions for a fixed-tilt hexarotor.
 #
@@ -38,7 +39,7 @@ end_effector:
   position: [0.60, 0.0, 0.0]      # m: tip-circle centre CC, beyond the front propeller tips
   axis: [1.0, 0.0, 0.0]           # a_B, towards the surface (the wall)
   x_axis: [0.0, 0.0, -1.0]        # x_E hint: up
-  d_r: 0.0525                     # m (paper)
+  d_r: 0.135                      # m: Condition 2 with the lateral force below (align-agent design)
   first_foot_deg: 0.0             # foot 1 azimuth from x_E
   foot_radius: 0.006              # m
 
@@ -46,12 +47,15 @@ contact:
   mu_s: 0.6                       # paper group 2
   eta: 0.4                        # paper
   beta_max_deg: 6.0               # paper range A
-  tau_d_max: 0.3                  # N m: a wall push leaves less lateral authority; Condition 2 needs 11.6 N
+  tau_d_max: 0.3                  # N m: a wall push leaves less lateral authority
+  lateral_force_max: 0.9          # N across a at the CoM, 0.6 m behind the feet: a 13 N push through rotors
+                                  # with +-3 % thrust spread (0.95 N at worst by the allocation, 0.5-0.9 N
+                                  # measured in contact, docs/mujoco.md); Condition 2 needs 12.7 N
   surface_normal: null            # learned at the first full contact
   aligned_min_share: 0.2          # ALIGNED: every foot carries at least this share of f/3 (f: the feet's sum)
 
 force:
-  target: 13.0                    # N: above Condition 2 (11.6 N), 1.3 N inside the push envelope (14.3 N at
+  target: 13.0                    # N: above Condition 2 (12.7 N), 1.3 N inside the push envelope (14.3 N at
                                   # level; 1.3 N less per degree of roll, 0.7 N per degree nose-up)
   ramp: 40.0                      # N/s: fast, a lightly loaded foot slips easily
   kp: 0.3
@@ -104,7 +108,7 @@ limits:
   max_release_rate_deg_s: 60.0    # deg/s about the released axes (roll/pitch about a): abort beyond
   control_margin: 0.12            # share of each rotor's range a push leaves free (PUSH denied beyond);
                                   # a sideways push drives four rotors towards idle: at 0.2 the envelope
-                                  # is 9.1 N, below Condition 2's 11.6 N
+                                  # is 9.1 N, below Condition 2's 12.7 N
   max_twist_deg: 15.0             # deg about the EE axis from the free-flight attitude: abort beyond
   tilt_margin_deg: 2.0            # deg: the tilt abort sits this far below where the feet slide
 
