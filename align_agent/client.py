@@ -126,6 +126,25 @@ def join_statustext(msgs) -> list[str]:
     return out
 
 
+@dataclass(frozen=True)
+class StateChange:
+    """A state-change STATUSTEXT, ``"OLD -> NEW[: why]"``."""
+
+    old: str
+    new: str
+    why: str
+
+
+def state_change(text: str) -> StateChange | None:
+    """The state change ``text`` reports, or None if it is another STATUSTEXT.  The
+    daemon sends one at every transition (the HEARTBEAT carries the state at 1 Hz)."""
+    if " -> " not in text:
+        return None
+    old, rest = text.split(" -> ", 1)
+    new, _, why = rest.partition(":")
+    return StateChange(old.strip(), new.strip(), why.strip())
+
+
 class StatustextJoiner:
     """Reassembles chunked STATUSTEXT (MAVLink 2 ``id``/``chunk_seq``) as messages arrive.
 

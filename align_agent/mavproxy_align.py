@@ -22,7 +22,7 @@ import time
 
 from MAVProxy.modules.lib import mp_module
 
-from .client import daemon_command
+from .client import daemon_command, state_change
 from .wire import COMPONENT, RESULT_NAMES, TEMPORARILY_REJECTED, S
 
 SHOWN = ("f_est", "n_contact", "delta", "foot_share")
@@ -102,9 +102,9 @@ class AlignModule(mp_module.MPModule):
                 self.values[name] = m.value
         elif t == "STATUSTEXT":
             text = m.text if isinstance(m.text, str) else m.text.decode(errors="replace")
-            if " -> " in text:  # a state change: newer than the last HEARTBEAT's state
-                new = text.split(" -> ", 1)[1].split(":", 1)[0].strip()
-                self.state = S.__members__.get(new, self.state)
+            change = state_change(text)
+            if change is not None:  # newer than the last HEARTBEAT's state
+                self.state = S.__members__.get(change.new, self.state)
             if "-> ABORTING: " in text:
                 self.last_abort = text.split("-> ABORTING: ", 1)[1]
         elif t == "COMMAND_ACK" and m.command in self.pending:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from align_agent.daemon.reasons import AbortReason, EndReason
 from align_agent.wire import COMPONENT as ONBOARD
 from align_agent.wire import Cmd
 
@@ -40,7 +41,7 @@ KINDS: dict[str, Kind] = {
         "DUR, s the companion link is cut both ways",
         1.0,
         None,
-        "fc-stale",
+        AbortReason.FC_STALE,
         "FAULT 'flight-controller state stale' after links.fc_stale_after; setpoints stop; "
         "the FC's offboard-loss failsafe holds after COM_OF_LOSS_T; IDLE once state returns",
     ),
@@ -48,7 +49,7 @@ KINDS: dict[str, Kind] = {
         "PERIOD, s of one off/on cycle (for 3 s)",
         0.3,
         3.0,
-        "fc-stale",
+        AbortReason.FC_STALE,
         "FAULT on the first gap longer than links.fc_stale_after, kept (no streaming) while the FC "
         "stays in offboard; FC failsafe; IDLE, FAULT per later gap, IDLE when the link settles",
     ),
@@ -56,7 +57,7 @@ KINDS: dict[str, Kind] = {
         "DUR, s unplugged (default: to the end)",
         None,
         None,
-        "feet-stale",
+        AbortReason.FEET_STALE,
         "abort 'feet-stale' within feet.stale_after: back off to free flight, FREE_FLIGHT",
     ),
     "feet-garbage": Kind(
@@ -88,7 +89,7 @@ KINDS: dict[str, Kind] = {
         "DUR, s the FC reports NaN position and attitude",
         0.5,
         None,
-        "fc-state-invalid",
+        AbortReason.FC_STATE_INVALID,
         "non-finite samples rejected and counted, never controlled on; FAULT "
         "'flight-controller state invalid' after links.fc_stale_after; FC failsafe; IDLE",
     ),
@@ -96,7 +97,7 @@ KINDS: dict[str, Kind] = {
         "",
         None,
         0.0,
-        "sigterm",
+        EndReason.SIGTERM,
         "RELEASING 'SIGTERM: releasing first', back off, FREE_FLIGHT, exit 0 (no restart); FC failsafe holds",
     ),
     "sigkill-restart": Kind(
@@ -128,7 +129,7 @@ KINDS: dict[str, Kind] = {
         "",
         None,
         0.0,
-        "no-contact",
+        AbortReason.NO_CONTACT,
         "nothing to touch within approach.max_distance: abort 'no-contact', back to FREE_FLIGHT",
     ),
 }

@@ -35,14 +35,15 @@ import struct
 
 import numpy as np
 
+from align_agent.wire import FC_COMPONENT, PX4_OFFBOARD
+
 from .links import mavlink2 as mav
 from .params import INT32, Param
 from .physics.body import quat_to_rot
 from .px4_control import Px4Multicopter
 
-PX4_MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6, "STABILIZED": 7}
+PX4_MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": PX4_OFFBOARD, "STABILIZED": 7}
 PX4_AUTO_LOITER = 3
-FC_COMPONENT = 1
 FIRMWARES = ("px4-1.13", "px4-1.15")
 # What the companion must stream to each (the daemon's links.fc_output).
 FC_OUTPUT = {"px4-1.13": "actuator_controls", "px4-1.15": "attitude_thrust"}

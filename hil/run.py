@@ -30,7 +30,9 @@ import sys
 import time
 from pathlib import Path
 
+from align_agent.client import state_change
 from align_agent.daemon.measure import parse_measurement_text
+from align_agent.daemon.reasons import NORMAL_ENDS
 from align_agent.report import read_pushes
 from align_agent.wire import COMPONENT, FC_COMPONENT, PX4_OFFBOARD, Cmd
 
@@ -375,8 +377,8 @@ def run(
     daemon = json.loads((log_dir / "daemon.json").read_text()) if (log_dir / "daemon.json").exists() else {}
     push = pushes[-1] if pushes else {}
     end = push.get("end_reason")
-    normal_end = end in (None, "release", "hold-complete")
-    states = [s for _, s in ((t, x) for t, x in h.daemon_texts) if " -> " in s]
+    normal_end = end in NORMAL_ENDS
+    states = [x for _, x in h.daemon_texts if state_change(x) is not None]
     win = _window_figures(h)
     d = h.truth.data
     exits = exits_to_free_flight(
@@ -462,7 +464,7 @@ def _fault_outcome(h: Harness, inj: Injector, proc: DaemonProcess, pushes, log_d
     t_fault = min((t0 + x for x in inj.started.values()), default=None)
     # Pushes that ended at or after the first injection (t_end is on the FC's clock: sim time).
     after = [p for p in pushes if t_fault is not None and (p.get("t_end") or -1.0) >= t_fault - 0.01]
-    ended = [p.get("end_reason") for p in after if p.get("end_reason") not in (None, "release", "hold-complete")]
+    ended = [p.get("end_reason") for p in after if p.get("end_reason") not in NORMAL_ENDS]
     if ended:
         reason = ended[0]
     elif proc.restarts:
@@ -472,11 +474,8 @@ def _fault_outcome(h: Harness, inj: Injector, proc: DaemonProcess, pushes, log_d
     texts = [text for t, text in h.daemon_texts if t_fault is not None and t >= t_fault]
     restart = None
     if inj.restart_t is not None:
-        after_states = [
-            text.split(" -> ", 1)[1].split(":", 1)[0]
-            for t, text in h.daemon_texts
-            if t > inj.restart_t and " -> " in text
-        ]
+        changes = (state_change(text) for t, text in h.daemon_texts if t > inj.restart_t)
+        after_states = [c.new for c in changes if c is not None]
         restart = {
             "killed_at_s": round(inj.restart_t - t0, 3),
             "state_after_restart": after_states[0] if after_states else None,

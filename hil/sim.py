@@ -28,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
+from align_agent.client import StatustextJoiner, state_change
 from align_agent.px4 import px4_params, write_params
+from align_agent.wire import COMPONENT, PX4_OFFBOARD, S
 
 from .fc import FC_OUTPUT, PX4_MAIN, FakeFlightController
 from .feet_mcu import FootMcu
@@ -43,13 +45,8 @@ from .scenario import Scenario, write_daemon_config
 from .sensors import PressureSensors, StateEstimate
 from .truth import TruthLog, outcome_figures
 
-# The daemon's state numbers (DESIGN §5.4), as its HEARTBEAT custom_mode carries them.
-DAEMON_STATES = {
-    name: n
-    for n, name in enumerate(
-        ("BOOT", "IDLE", "FREE_FLIGHT", "HANDOVER", "APPROACH", "CONTACT", "ALIGNED", "RELEASING", "ABORTING", "FAULT")
-    )
-}
+# The daemon's state numbers, as its HEARTBEAT custom_mode carries them.
+DAEMON_STATES = {s.name: int(s) for s in S}
 
 
 _NAN9 = [math.nan] * 9
@@ -159,7 +156,7 @@ class Harness:
         self._last_state_wall = -math.inf
         self.daemon_state = -1  # the companion's state number, from its HEARTBEAT
         self.daemon_texts: list[tuple[float, str]] = []
-        self._chunks: dict[int, list[str]] = {}
+        self._texts = StatustextJoiner()  # chunked STATUSTEXTs, whole
         self.daemon_acks: list[tuple[float, int, int]] = []
         self.autostart = autostart
         self.wall_start = None
@@ -235,36 +232,21 @@ class Harness:
 
     def _observe(self, link: str, msg) -> None:
         """What the companion says about itself: its state (HEARTBEAT custom_mode) and texts."""
-        if link != "companion" or msg.get_srcComponent() != 191:
+        if link != "companion" or msg.get_srcComponent() != COMPONENT:
             return
         typ = msg.get_type()
         if typ == "HEARTBEAT":
             self.daemon_state = msg.custom_mode
         elif typ == "STATUSTEXT":
-            text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
-            text = self._join_chunks(msg, text)
+            text = self._texts.add(msg)
             if text is None:
                 return
             self.daemon_texts.append((self.t, text))
-            # "OLD -> NEW[: why]": the state change at once (the HEARTBEAT comes at 1 Hz).
-            if " -> " in text:
-                new = text.split(" -> ", 1)[1].split(":", 1)[0].strip()
-                if new in DAEMON_STATES:
-                    self.daemon_state = DAEMON_STATES[new]
+            change = state_change(text)  # at once: the HEARTBEAT comes at 1 Hz
+            if change is not None and change.new in DAEMON_STATES:
+                self.daemon_state = DAEMON_STATES[change.new]
         elif typ == "COMMAND_ACK":
             self.daemon_acks.append((self.t, msg.command, msg.result))
-
-    def _join_chunks(self, msg, text: str) -> str | None:
-        """A chunked STATUSTEXT (MAVLink 2 ``id``/``chunk_seq``) whole, or None until its last chunk."""
-        tid = getattr(msg, "id", 0)
-        if not tid:
-            return text
-        parts = self._chunks.setdefault(tid, [])
-        parts.append(text)
-        if len(text.encode()) >= 50:
-            return None
-        del self._chunks[tid]
-        return "".join(parts)
 
     def _note_setpoints(self) -> None:
         if self.fc.sp_count != self._sp_count_seen:
@@ -302,7 +284,7 @@ class Harness:
             fc.hold_engage_requested = True
             fc._event(self.t, "armed")
         if fc.armed and not fc.offboard and self.t >= self.t_ready + 1.0 and not fc.events_has("mode main=6"):
-            fc.main_mode, fc.sub_mode = 6, 0
+            fc.main_mode, fc.sub_mode = PX4_OFFBOARD, 0
             fc._event(self.t, "mode main=6 sub=0")
 
     @property

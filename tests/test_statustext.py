@@ -38,3 +38,13 @@ def test_chunks_are_joined_however_they_are_spaced_and_interleaved():
     j = StatustextJoiner()
     got = [j.add(m) for m in order]
     assert got == [None, None, None, denied, exact, "CONTACT -> ALIGNED"]
+
+
+def test_a_state_change_text_is_read_into_old_new_and_why():
+    from align_agent.client import StateChange, state_change
+
+    assert state_change("CONTACT -> ABORTING: tilt 14.2 deg > 13.3") == StateChange(
+        "CONTACT", "ABORTING", "tilt 14.2 deg > 13.3"
+    )
+    assert state_change("IDLE -> FREE_FLIGHT") == StateChange("IDLE", "FREE_FLIGHT", "")
+    assert state_change("release rejected in IDLE") is None

@@ -38,6 +38,7 @@ from .measure import MeasureWindow, measurement_text
 from .measure import Sample as MeasureSample
 from .notify import Notifier
 from .params_check import ParamCheck
+from .reasons import AbortReason
 from .state_machine import INTERACTION, PUSHING, Inputs, Machine, Request
 from .telemetry import Telemetry
 from .timing import LoopTiming
@@ -463,7 +464,7 @@ class Daemon:
             state=st,
             ind=self.core.ind,
             fc_ok=False,
-            fc_why="fc-state-invalid" if self.state_rejected_last > self.state_last else "fc-stale",
+            fc_why=AbortReason.FC_STATE_INVALID if self.state_rejected_last > self.state_last else AbortReason.FC_STALE,
             armed=self.armed,
             offboard=self.offboard,
             feet_ok=self.feet_in.ok(time.monotonic()),

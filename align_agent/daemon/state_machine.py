@@ -70,6 +70,7 @@ from ..wire import (
 )
 from .interlocks import envelope_denial, push_denial, push_parameter, tilt_limit
 from .measure import MAX_DURATION_S as MAX_WINDOW_S
+from .reasons import AbortReason, EndReason
 
 __all__ = [
     "ACCEPTED",
@@ -367,7 +368,7 @@ class Machine:
     def _leave_handover(self, out: Output, inp: Inputs, why: str, severity: int = SEV_INFO) -> None:
         """HANDOVER back to FREE_FLIGHT, or through an abort if a foot touches."""
         if inp.ind.n_contact > 0:
-            self._start_abort(out, inp, "contact-in-handover")
+            self._start_abort(out, inp, AbortReason.CONTACT_IN_HANDOVER)
             return
         # Zero force held the free-flight position: back to it, at the operator's attitude.
         self.ref = MotionReference(
@@ -389,11 +390,13 @@ class Machine:
         # Link health first: without state we cannot control at all.
         if not inp.fc_ok:
             if self.state not in (S.BOOT, S.FAULT):
-                why = inp.fc_why or "fc-stale"
+                why = inp.fc_why or AbortReason.FC_STALE
                 self._finish_push(out, inp, why)
                 self._end_interaction()
                 text = (
-                    "flight-controller state invalid" if why == "fc-state-invalid" else "flight-controller state stale"
+                    "flight-controller state invalid"
+                    if why == AbortReason.FC_STATE_INVALID
+                    else "flight-controller state stale"
                 )
                 self._go(out, S.FAULT, t, text, SEV_CRITICAL)
                 self._reset_blends()
@@ -416,7 +419,7 @@ class Machine:
         if inp.sigterm and not self.exiting:
             self.exiting = True
             if self.state in PUSHING:
-                self._start_release(out, inp, "sigterm", "SIGTERM: releasing first", SEV_WARNING)
+                self._start_release(out, inp, EndReason.SIGTERM, "SIGTERM: releasing first", SEV_WARNING)
             elif self.state == S.HANDOVER:
                 self._leave_handover(out, inp, "SIGTERM", SEV_WARNING)
 
@@ -523,14 +526,14 @@ class Machine:
     def _on_release(self, out: Output, inp: Inputs, r: Request) -> tuple[int, str]:
         st = self.state
         if st in PUSHING:
-            self._start_release(out, inp, "release", "release")
+            self._start_release(out, inp, EndReason.RELEASE, "release")
         elif st == S.HANDOVER:
             self._leave_handover(out, inp, "release before push")
         return ACCEPTED, ""
 
     def _on_abort(self, out: Output, inp: Inputs, r: Request) -> tuple[int, str]:
         if self.state in (S.HANDOVER, *PUSHING, S.RELEASING):
-            self._start_abort(out, inp, "gcs-abort")
+            self._start_abort(out, inp, AbortReason.GCS_ABORT)
         return ACCEPTED, ""
 
     def _on_setpoint(self, out: Output, inp: Inputs, r: Request) -> tuple[int, str]:
@@ -565,7 +568,7 @@ class Machine:
     def _in_handover(self, out: Output, inp: Inputs) -> None:
         if inp.ind.n_contact > 0 and not self.tare_pending:
             # Nothing should touch at zero force: the vehicle drifted onto the surface.
-            self._start_abort(out, inp, "contact-in-handover")
+            self._start_abort(out, inp, AbortReason.CONTACT_IN_HANDOVER)
             return
         if inp.t - self.t_enter >= self.cfg.sequence.handover_timeout:
             self.tare_pending = False
@@ -598,16 +601,16 @@ class Machine:
         if self.p_approach is not None:
             travelled = float(self.a_B @ (inp.state.R_W_B.T @ (inp.state.p_W - self.p_approach)))
             if travelled > self.cfg.approach.max_distance:
-                self._start_abort(out, inp, "no-contact")
+                self._start_abort(out, inp, AbortReason.NO_CONTACT)
 
     def _in_contact(self, out: Output, inp: Inputs) -> None:
         t, ind, q = inp.t, inp.ind, self.cfg.sequence
         # The first alignment times from the first touch; a re-alignment from its own CONTACT entry.
         if self.ever_aligned:
-            t0, timeout, reason = self.t_enter, q.realign_timeout, "realign-timeout"
+            t0, timeout, reason = self.t_enter, q.realign_timeout, AbortReason.REALIGN_TIMEOUT
         else:
             t0 = self.t_first_contact if self.t_first_contact is not None else self.t_enter
-            timeout, reason = q.align_timeout, "align-timeout"
+            timeout, reason = q.align_timeout, AbortReason.ALIGN_TIMEOUT
         even = self._loads_even(ind, self.cfg.contact.aligned_min_share)
         if even and self.t_even is None:
             self.t_even = t
@@ -655,7 +658,7 @@ class Machine:
             )
             self._go(out, S.CONTACT, t, why, SEV_NOTICE)
         elif self.hold > 0 and self.t_aligned is not None and t - self.t_aligned >= self.hold:
-            self._start_release(out, inp, "hold-complete", "hold time elapsed")
+            self._start_release(out, inp, EndReason.HOLD_COMPLETE, "hold time elapsed")
 
     def _tilt_beyond_free(self, R_W_B: np.ndarray) -> float:
         """Degrees the body's z axis is tilted beyond the free-flight attitude's."""
@@ -684,7 +687,7 @@ class Machine:
             if clear:
                 self._finish_exit(out, inp)
             elif self.state == S.RELEASING:
-                self._start_abort(out, inp, "release-stuck")  # the retreat keeps its origin
+                self._start_abort(out, inp, AbortReason.RELEASE_STUCK)  # the retreat keeps its origin
             else:
                 self._finish_push(out, inp, self.reason)
                 self._end_interaction()
@@ -727,7 +730,7 @@ class Machine:
     def _finish_exit(self, out: Output, inp: Inputs) -> None:
         why = "released" if self.state == S.RELEASING else f"abort complete ({self.reason})"
         sev = SEV_INFO if self.state == S.RELEASING else SEV_WARNING
-        self._finish_push(out, inp, self.reason or "release")
+        self._finish_push(out, inp, self.reason or EndReason.RELEASE)
         # Hold the backed-off pose with the free-flight attitude, not wherever the vehicle is.
         self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=self.exit_R_end)
         self._end_interaction()
@@ -735,50 +738,23 @@ class Machine:
 
     # --------------------------------------------------------- abort triggers
     def _abort_triggers(self, out: Output, inp: Inputs) -> None:
-        st, ind, lim = self.state, inp.ind, self.cfg.limits
+        st, lim = self.state, self.cfg.limits
         if st not in PUSHING and st != S.RELEASING:
             self.t_sat = None
             return
-        reason = ""
-        touching = ind.n_contact > 0
-        released = touching or self.s_ang > 0.0
-        if not inp.feet_ok:
-            reason = "feet-stale"
-        elif float(np.max(ind.feet_n)) > self.cfg.feet.max_force_n:
-            # Beyond the sensor's range the reading means nothing and the probe is at risk.
-            reason = "foot-overload"
-        elif st in (S.CONTACT, S.ALIGNED) and ind.slipped:
-            reason = "slip"
-            if self.push is not None:
-                self.push.slips += 1
-        elif released and ind.tilt > self.tilt_limit:
-            # (not once the feet are off and attitude control is back: restoring the
-            # free-flight attitude during a release turns a away from the surface normal)
-            reason = "tilt"
-        elif released and self._release_rate(inp.state) > self.rate_limit:
-            reason = "tilt-rate"
-        elif self._twist(inp.state.R_W_B) > self.twist_limit:
-            # (the tilt indicator cannot see a rotation about the EE axis: a moves not at all)
-            reason = "twist"
-        elif ind.observer_valid and ind.f_est > lim.max_force:
-            reason = "over-force"
-        elif st == S.ALIGNED and ind.n_contact == 0:
-            if self.t_lost is None:
-                self.t_lost = inp.t
-            elif inp.t - self.t_lost >= self.cfg.sequence.contact_lost_time:
-                reason = "contact-lost"
-        else:
-            self.t_lost = None
+        released = inp.ind.n_contact > 0 or self.s_ang > 0.0
+        reason = next((r for r in (check(self, inp, released) for check in ABORT_TRIGGERS) if r), None)
+        # Saturation only names the abort when nothing above did; its timer runs regardless.
         if st in PUSHING and inp.saturated:
             if self.t_sat is None:
                 self.t_sat = inp.t
             elif inp.t - self.t_sat >= lim.saturation_time and not reason:
-                reason = "saturation"
+                reason = AbortReason.SATURATION
         else:
             self.t_sat = None
         if reason:
             self._start_abort(out, inp, reason)
-            if reason == "saturation":
+            if reason == AbortReason.SATURATION:
                 # The rotors cannot give what is asked: the push goes at once, and the motion
                 # reference starts from where the vehicle is, so that the position error the
                 # saturation built up does not come back as a new demand.
@@ -911,6 +887,64 @@ _HANDLERS = {
     RequestKind.ABORT: Machine._on_abort,
     RequestKind.SETPOINT: Machine._on_setpoint,
 }
+
+# ----------------------------------------------------------- abort triggers
+# Each check sees the machine, the inputs and whether the released axes are free
+# (a foot touches or they are still released), and names an abort or returns None.
+
+
+def _feet_stale(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
+    return AbortReason.FEET_STALE if not inp.feet_ok else None
+
+
+def _foot_overload(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
+    # Beyond the sensor's range the reading means nothing and the probe is at risk.
+    return AbortReason.FOOT_OVERLOAD if float(np.max(inp.ind.feet_n)) > m.cfg.feet.max_force_n else None
+
+
+def _slip(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
+    if m.state not in (S.CONTACT, S.ALIGNED) or not inp.ind.slipped:
+        return None
+    if m.push is not None:
+        m.push.slips += 1
+    return AbortReason.SLIP
+
+
+def _tilt(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
+    # Not once the feet are off and attitude control is back: restoring the free-flight
+    # attitude during a release turns a away from the surface normal.
+    return AbortReason.TILT if released and inp.ind.tilt > m.tilt_limit else None
+
+
+def _tilt_rate(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
+    return AbortReason.TILT_RATE if released and m._release_rate(inp.state) > m.rate_limit else None
+
+
+def _twist(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
+    # The tilt indicator cannot see a rotation about the EE axis: a moves not at all.
+    return AbortReason.TWIST if m._twist(inp.state.R_W_B) > m.twist_limit else None
+
+
+def _over_force(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
+    ind = inp.ind
+    return AbortReason.OVER_FORCE if ind.observer_valid and ind.f_est > m.cfg.limits.max_force else None
+
+
+def _contact_lost(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
+    if not (m.state == S.ALIGNED and inp.ind.n_contact == 0):
+        m.t_lost = None
+        return None
+    if m.t_lost is None:
+        m.t_lost = inp.t
+        return None
+    return AbortReason.CONTACT_LOST if inp.t - m.t_lost >= m.cfg.sequence.contact_lost_time else None
+
+
+ABORT_TRIGGERS = (_feet_stale, _foot_overload, _slip, _tilt, _tilt_rate, _twist, _over_force, _contact_lost)
+"""The abort checks of a push or release, in priority order: the first that names a
+reason aborts (``saturation``, timed on its own, only when none did).  A stale or
+overloaded foot comes first, since every later check reads the feet or needs them."""
+
 _TRANSITIONS = {
     S.BOOT: Machine._in_boot,
     S.IDLE: Machine._in_idle,
