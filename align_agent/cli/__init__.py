@@ -8,7 +8,7 @@ import sys
 
 from ..conditions import DomainError
 from ..config import ConfigError
-from . import allocate, check, demo, design, gcs, px4_params, qgc_actions, report, run
+from . import allocate, check, design, gcs, px4_params, qgc_actions, report, run
 from .cli_errors import UsageError
 
 SUBCOMMANDS = {
@@ -20,8 +20,22 @@ SUBCOMMANDS = {
     "run": run,
     "gcs": gcs,
     "report": report,
-    "demo": demo,
 }
+PLUGIN_GROUP = "align_agent.commands"
+"""Entry points adding subcommands from other packages (the harness's ``demo``): each names
+a module with ``add_parser(sub)``, as the modules above have."""
+
+
+def _plugins() -> list:
+    from importlib.metadata import entry_points
+
+    mods = []
+    for ep in sorted(entry_points(group=PLUGIN_GROUP), key=lambda e: e.name):
+        try:
+            mods.append(ep.load())
+        except ImportError:  # a plugin whose package is not installed: its command is absent
+            continue
+    return mods
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -30,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Passive-aligning push control for fully-actuated aerial vehicles.",
     )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for mod in SUBCOMMANDS.values():
+    for mod in (*SUBCOMMANDS.values(), *_plugins()):
         mod.add_parser(sub)
     return p
 

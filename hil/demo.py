@@ -1,9 +1,19 @@
-"""``align-agent demo``: the paper's group-2 push in SITL (lockstep), with plots."""
+"""``align-agent demo``: the paper's group-2 push in SITL (lockstep), with plots.
+
+The harness adds this command to ``align-agent`` as a plugin (the
+``align_agent.commands`` entry point in pyproject.toml): ``align_agent`` itself
+never imports ``hil``.
+"""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+
+from align_agent.report import make_report
+
+from .run import progress_to_terminal
+from .run import run as sitl_run
 
 
 def add_parser(sub) -> None:
@@ -15,10 +25,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from hil.run import progress_to_terminal
-    from hil.run import run as sitl_run
-
-    from ..report import make_report
 
     out = Path(args.out).resolve()
     print(f"SITL push: scenario {args.scenario}, seed {args.seed} (harness + daemon + scripted ground station)")
