@@ -25,7 +25,6 @@ from ..config.model import Config
 from ..control.attitude_thrust import TYPE_MASK as ATTITUDE_TARGET_MASK
 from ..control.attitude_thrust import AttitudeThrustOutput
 from ..control.core import ControlCore
-from ..geometry import rot_to_quat
 from ..mavlink_ext import send_set_attitude_target
 from ..wire import SEV_ERROR, SEV_INFO, SEV_WARNING, TEMPORARILY_REJECTED, S
 from .commands import CommandGate
@@ -34,8 +33,7 @@ from .health import RunMarker, SkipReport, write_replacing
 from .instrument import make_trigger
 from .io_worker import IoWorker, log_off_thread
 from .mavlink_io import COMPONENT, FC_COMPONENT, M, StateDecoder, fc_mode, link_fd, open_link
-from .measure import MeasureWindow, measurement_text
-from .measure import Sample as MeasureSample
+from .measure import MachineView, MeasureDriver
 from .notify import Notifier
 from .params_check import ParamCheck
 from .reasons import AbortReason
@@ -118,16 +116,16 @@ class Daemon:
         self.skips = SkipReport()
         self.next_skip_report = 0.0
         self.timing = LoopTiming(cfg.logging.pause_warn_ms)
-        self.measure = MeasureWindow(cfg.measure)
-        self.trigger = make_trigger(cfg.measure, self._fc_command)
-        self._own_request: Request | None = None  # the release a finished measurement asks for
-        self._slip_f, self._slip_t = 0.0, 0.0  # filtered contact-point speed (m/s) and its time
-        self.last_measurement: dict | None = None
-        try:
-            self.measurements = open(self.log_dir / "measurements.jsonl", "a", buffering=1)
-        except OSError as e:
-            log.error("measurements not logged: %s", e)
-            self.measurements = None
+        self.measuring = MeasureDriver(
+            cfg.measure,
+            make_trigger(cfg.measure, self._fc_command),
+            self._say,
+            self.telemetry.named_int,
+            self.io.submit,
+            self.log_dir / "measurements.jsonl",
+        )
+        if self.measuring.open_error is not None:
+            log.error("measurements not logged: %s", self.measuring.open_error)
         self._t_wake = 0.0  # perf_counter at the current wake-up
         self._what: list[str] = []  # what the current wake-up did (named in a pause warning)
         self.marker = RunMarker(self.log_dir / "daemon.run")
@@ -157,8 +155,7 @@ class Daemon:
         self.commands.save()
         if self.pushes is not None:
             self.io.submit(self.pushes.close)  # after the records queued before it
-        if self.measurements is not None:
-            self.io.submit(self.measurements.close)
+        self.measuring.close()
         self.tlog.close()
         self._write_status()
         self.io.close()
@@ -285,7 +282,7 @@ class Daemon:
             offboard=self.offboard,
             feet_ok=self.feet_in.ok(now),
             saturated=bool(core.last is not None and core.last.saturated),
-            request=self.commands.request or self._own_request,
+            request=self.commands.request or self.measuring.own_request,
             sigterm=self.sigterm,
             tare_failed=self.tare_failed,
             f_cmd=core.law.last_f_axis,
@@ -296,7 +293,15 @@ class Daemon:
         self.tare_failed = ""
         request = inp.request
         out = self.sm.step(inp)
-        self._measure_step(st, ind, feet_n, request, out)
+        sm = self.sm
+        view = MachineView(
+            sm.state.name,
+            sm.state in PUSHING,
+            sm.state == S.ALIGNED,
+            sm.f_target,
+            sm.push.end_reason if sm.push is not None else None,
+        )
+        self.measuring.step(view, core, st, ind, feet_n, request, out, Request("release"))
         if out.stream:
             res = core.act(st, out.cmd)
             self._send(time_usec, st, out.cmd, res)
@@ -330,83 +335,6 @@ class Daemon:
             text = f"state stream at {hz:.0f} Hz, configured {want:.0f} Hz (FC link budget?)"
             log.warning("%s", text)
             self._statustext(SEV_WARNING, text)
-
-    # ------------------------------------------------------------ measuring
-    def _measure_step(self, st, ind, feet_n, request, out) -> None:
-        """The measurement window beside the machine (docs/inspection.md): armed by an accepted
-        PUSH with the measure flag, fed one sample a cycle; when it is done the daemon releases."""
-        if request is not None and request is self._own_request:
-            self._own_request = None  # the machine has seen our release
-        m = self.measure
-        accepted = out.ack is not None and out.ack[0] == 0
-        if request is not None and request.kind == "push" and request.measure and accepted and self.sm.state in PUSHING:
-            m.arm(self.sm.f_target, request.measure_duration)
-        if not m.active:
-            return
-        if self.sm.state not in PUSHING:
-            end = self.sm.push.end_reason if self.sm.push is not None else None
-            self._measure_done(m.cancel(f"push ended: {end or self.sm.state.name}"), st)
-            return
-        polled = self.trigger.poll()
-        if polled is not None:
-            m.instrument_done(*polled)
-        event, result = m.update(self._measure_sample(st, ind, feet_n))
-        if event == "opened":
-            opened = {"index": m.count, "t_open": st.t, "target_force_n": m.result.target_force_n}
-            self.trigger.fire(self._measure_pose(st, opened))
-            self.telemetry.named_int(st.t, b"measure", 1)
-            self._statustext(SEV_INFO, f"measurement {m.count}: settled in {m.result.settle_s:.2f} s, window open")
-        elif event == "done":
-            self._measure_done(result, st)
-            self._own_request = Request("release")
-
-    def _measure_sample(self, st, ind, feet_n) -> MeasureSample:
-        core = self.core
-        n_W = core.normal.n_W
-        n_B = st.R_W_B.T @ n_W if n_W is not None else -core.a_B
-        slip = 0.0
-        if ind.n_contact:
-            v = st.v_B + np.cross(st.w_B, core.r_feet_B)  # contact points, B
-            v_t = v - np.outer(v @ n_B, n_B)
-            speeds = np.linalg.norm(v_t, axis=1)[ind.touching]
-            slip = float(speeds.max()) if speeds.size else 0.0
-            # Low-passed (SLIP_SPEED_TAU_S): the velocity estimate's noise alone is ~5 mm/s a sample.
-            a = min(1.0, max(0.0, st.t - self._slip_t) / SLIP_SPEED_TAU_S)
-            slip = self._slip_f = self._slip_f + a * (slip - self._slip_f)
-        else:
-            self._slip_f = 0.0
-        self._slip_t = st.t
-        return MeasureSample(
-            t=st.t,
-            aligned=self.sm.state == S.ALIGNED,
-            force_n=ind.f_feet,
-            delta=core.delta.delta(),
-            slip_speed_m_s=slip,
-            rate_rad_s=float(np.linalg.norm(st.w_B)),
-            feet_n=tuple(float(x) for x in feet_n),
-            dcc_m=ind.dcc,
-        )
-
-    def _measure_pose(self, st, d: dict) -> dict:
-        n_W = self.core.normal.n_W
-        d.update(
-            position_m=[float(x) for x in st.p_W],
-            attitude_q=[float(x) for x in rot_to_quat(st.R_W_B)],
-            normal_W=None if n_W is None else [float(x) for x in n_W],
-        )
-        return d
-
-    def _measure_done(self, result, st) -> None:
-        if result is None:
-            return
-        self.trigger.close()
-        self.telemetry.named_int(st.t, b"measure", 0)
-        rec = self._measure_pose(st, result.as_dict())
-        self.last_measurement = rec
-        if self.measurements is not None:
-            self.io.submit(self.measurements.write, json.dumps(rec) + "\n")
-        self._statustext(SEV_INFO if result.measured else SEV_WARNING, measurement_text(result))
-        log.info("measurement %d: %s", result.index, "ok" if result.measured else result.reason)
 
     def _send_actuator_controls(self, time_usec: int, st, cmd, res) -> None:
         """PX4 <= 1.13: per-rotor commands (group 0) and tilt servos (group 1)."""
@@ -501,7 +429,7 @@ class Daemon:
         if out.push_record is not None:
             rec = out.push_record.as_dict()
             rec["delta"] = _num(self.core.delta.delta())
-            lm = self.last_measurement
+            lm = self.measuring.last
             if lm is not None and lm.get("t_aligned") is not None and lm["t_aligned"] >= rec["t_push"]:
                 rec["measurement"] = {k: lm.get(k) for k in ("index", "measured", "reason", "force_mean_n", "settle_s")}
             if self.pushes is not None:
@@ -599,6 +527,11 @@ class Daemon:
     def _statustext(self, severity: int, text: str) -> None:
         self.telemetry.statustext(severity, text)
 
+    def _say(self, severity: int, text: str) -> None:
+        """Log and STATUSTEXT at once (MAV_SEVERITY ``severity``)."""
+        log.log(_LOG_LEVEL.get(severity, logging.INFO), "%s", text)
+        self.telemetry.statustext(severity, text)
+
     def status(self) -> dict:
         return {
             "state": self.sm.state.name,
@@ -636,8 +569,6 @@ STATE_STREAMS = {
         (M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, True),
     ),
 }
-
-SLIP_SPEED_TAU_S = 0.05  # s, the contact-point speed's low-pass for measure.max_slip_speed
 
 STATE_SOURCE = {"odometry": "ODOMETRY", "quaternion_position": "ATTITUDE_QUATERNION"}
 

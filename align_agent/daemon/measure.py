@@ -14,11 +14,13 @@ when a foot lifted).  Leaving ALIGNED while the window is open fails it
 
 Time enters as the flight controller's state time; no clock, no I/O.  The
 caller fires the trigger on ``opened`` and feeds the instrument's answer back
-with :meth:`MeasureWindow.instrument_done`.
+with :meth:`MeasureWindow.instrument_done`.  :class:`MeasureDriver` is that
+caller in the daemon: it does its I/O through the callables it is given.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -26,6 +28,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config.model import MeasureConfig
+from ..geometry import rot_to_quat
+from ..wire import SEV_INFO, SEV_WARNING
 
 # The STATUSTEXT that ends a measurement, written by the daemon and read by align_agent.client.
 OK_TEXT = "measurement {index} ok: {force:.1f}+-{std:.2f} N, delta {delta}, settled {settle:.2f} s"
@@ -231,3 +235,129 @@ class MeasureWindow:
         self._forces, self._feet, self._deltas, self._dccs = [], [], [], []
         self._slip_max, self._answer, self._answer_failed = 0.0, None, None
         return r
+
+
+# --------------------------------------------------------------- the driver
+@dataclass(frozen=True)
+class MachineView:
+    """What the driver needs of the machine after its step: its state's name, whether a
+    push is on (APPROACH, CONTACT, ALIGNED), ALIGNED, the push's target (N) and, once the
+    push has ended, why."""
+
+    state_name: str
+    pushing: bool
+    aligned: bool
+    f_target: float
+    end_reason: str | None
+
+
+SLIP_SPEED_TAU_S = 0.05  # s, the contact-point speed's low-pass for measure.max_slip_speed
+
+
+class MeasureDriver:
+    """The daemon's side of a measurement: the window beside the machine, fed one sample a
+    cycle, its trigger fired and polled, its records written; when the window is done it
+    asks for the release (:attr:`own_request`, which the daemon hands the machine as a
+    ground-station request).
+
+    Everything it says goes through ``say(severity, text)`` (log and STATUSTEXT),
+    ``named_int(t, name, value)`` (telemetry) and ``submit(fn, *args)`` (the I/O worker),
+    so that the loop owns no part of it.  ``path``: ``measurements.jsonl`` (None: not
+    logged).
+    """
+
+    def __init__(self, cfg: MeasureConfig, trigger, say, named_int, submit, path=None):
+        self.window = MeasureWindow(cfg)
+        self.trigger = trigger
+        self.say, self.named_int, self.submit = say, named_int, submit
+        self.own_request = None  # the release a finished measurement asks for
+        self.last: dict | None = None  # the last measurement's record
+        self._slip_f, self._slip_t = 0.0, 0.0  # filtered contact-point speed (m/s) and its time
+        self.file = None
+        self.open_error: str | None = None
+        if path is not None:
+            try:
+                self.file = open(path, "a", buffering=1)
+            except OSError as e:
+                self.open_error = str(e)
+
+    def close(self) -> None:
+        if self.file is not None:
+            self.submit(self.file.close)
+
+    def step(self, mach: MachineView, core, st, ind, feet_n, request, out, release_request) -> None:
+        """One cycle after the machine's step: ``mach`` what the machine is now, ``core``
+        the control core, ``st`` the state sample, ``ind`` its indicators, ``feet_n`` the
+        foot forces (N), ``request`` what the machine was handed, ``out`` its output;
+        ``release_request`` the request to hand the machine when the window is done."""
+        if request is not None and request is self.own_request:
+            self.own_request = None  # the machine has seen our release
+        m = self.window
+        accepted = out.ack is not None and out.ack[0] == 0
+        if request is not None and request.kind == "push" and request.measure and accepted and mach.pushing:
+            m.arm(mach.f_target, request.measure_duration)
+        if not m.active:
+            return
+        if not mach.pushing:
+            self._done(m.cancel(f"push ended: {mach.end_reason or mach.state_name}"), core, st)
+            return
+        polled = self.trigger.poll()
+        if polled is not None:
+            m.instrument_done(*polled)
+        event, result = m.update(self._sample(mach.aligned, core, st, ind, feet_n))
+        if event == "opened":
+            opened = {"index": m.count, "t_open": st.t, "target_force_n": m.result.target_force_n}
+            self.trigger.fire(_with_pose(core, st, opened))
+            self.named_int(st.t, b"measure", 1)
+            self.say(SEV_INFO, f"measurement {m.count}: settled in {m.result.settle_s:.2f} s, window open")
+        elif event == "done":
+            self._done(result, core, st)
+            self.own_request = release_request
+
+    def _sample(self, aligned: bool, core, st, ind, feet_n) -> Sample:
+        n_W = core.normal.n_W
+        n_B = st.R_W_B.T @ n_W if n_W is not None else -core.a_B
+        slip = 0.0
+        if ind.n_contact:
+            v = st.v_B + np.cross(st.w_B, core.r_feet_B)  # contact points, B
+            v_t = v - np.outer(v @ n_B, n_B)
+            speeds = np.linalg.norm(v_t, axis=1)[ind.touching]
+            slip = float(speeds.max()) if speeds.size else 0.0
+            # Low-passed (SLIP_SPEED_TAU_S): the velocity estimate's noise alone is ~5 mm/s a sample.
+            a = min(1.0, max(0.0, st.t - self._slip_t) / SLIP_SPEED_TAU_S)
+            slip = self._slip_f = self._slip_f + a * (slip - self._slip_f)
+        else:
+            self._slip_f = 0.0
+        self._slip_t = st.t
+        return Sample(
+            t=st.t,
+            aligned=aligned,
+            force_n=ind.f_feet,
+            delta=core.delta.delta(),
+            slip_speed_m_s=slip,
+            rate_rad_s=float(np.linalg.norm(st.w_B)),
+            feet_n=tuple(float(x) for x in feet_n),
+            dcc_m=ind.dcc,
+        )
+
+    def _done(self, result, core, st) -> None:
+        if result is None:
+            return
+        self.trigger.close()
+        self.named_int(st.t, b"measure", 0)
+        rec = _with_pose(core, st, result.as_dict())
+        self.last = rec
+        if self.file is not None:
+            self.submit(self.file.write, json.dumps(rec) + "\n")
+        self.say(SEV_INFO if result.measured else SEV_WARNING, measurement_text(result))
+
+
+def _with_pose(core, st, d: dict) -> dict:
+    """``d`` with where the measurement was taken: position (m, W), attitude and normal (W)."""
+    n_W = core.normal.n_W
+    d.update(
+        position_m=[float(x) for x in st.p_W],
+        attitude_q=[float(x) for x in rot_to_quat(st.R_W_B)],
+        normal_W=None if n_W is None else [float(x) for x in n_W],
+    )
+    return d
