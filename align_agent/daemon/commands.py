@@ -19,9 +19,9 @@ from pathlib import Path
 from ..config.model import Config
 from ..wire import ACCEPTED, COMPONENT, RESULT_NAMES, SEV_INFO, SEV_WARNING, TEMPORARILY_REJECTED, UNSUPPORTED
 from .health import Throttle
+from .machine_io import Request
 from .mavlink_io import request_from_command, send_statustext
 from .signing import SignatureCheck, load_key, signing_time
-from .state_machine import Request
 
 log = logging.getLogger("align_agent")
 

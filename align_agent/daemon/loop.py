@@ -32,12 +32,13 @@ from .feet_link import FeetInput
 from .health import RunMarker, SkipReport, write_replacing
 from .instrument import make_trigger
 from .io_worker import IoWorker, log_off_thread
+from .machine_io import INTERACTION, PUSHING, Inputs, Request, RequestKind
 from .mavlink_io import COMPONENT, FC_COMPONENT, M, StateDecoder, fc_mode, link_fd, open_link
 from .measure import MachineView, MeasureDriver
 from .notify import Notifier
 from .params_check import ParamCheck
 from .reasons import AbortReason
-from .state_machine import INTERACTION, PUSHING, Inputs, Machine, Request
+from .state_machine import Machine
 from .telemetry import Telemetry
 from .timing import LoopTiming
 from .tlog import TlogWriter
@@ -301,7 +302,7 @@ class Daemon:
             sm.f_target,
             sm.push.end_reason if sm.push is not None else None,
         )
-        self.measuring.step(view, core, st, ind, feet_n, request, out, Request("release"))
+        self.measuring.step(view, core, st, ind, feet_n, request, out, Request(RequestKind.RELEASE))
         if out.stream:
             res = core.act(st, out.cmd)
             self._send(time_usec, st, out.cmd, res)

@@ -20,7 +20,7 @@ from .. import mavlink_ext  # noqa: E402,F401  (SET_ATTITUDE_TARGET with thrust_
 from ..control.state import VehicleState  # noqa: E402
 from ..geometry import quat_to_rot  # noqa: E402
 from ..wire import COMPONENT, FC_COMPONENT, PX4_OFFBOARD, Cmd  # noqa: E402,F401  (re-exported)
-from .state_machine import Request  # noqa: E402
+from .machine_io import Request, RequestKind  # noqa: E402
 
 M = mavutil.mavlink
 
@@ -127,15 +127,20 @@ class StateDecoder:
 
 
 _REQUESTS = {
-    Cmd.ENABLE: lambda m: Request("enable" if m.param1 >= 0.5 else "disable"),
+    Cmd.ENABLE: lambda m: Request(RequestKind.ENABLE if m.param1 >= 0.5 else RequestKind.DISABLE),
     # Parameters as sent: 0 and NaN mean "the default"; the machine denies the rest out of range.
     # p4 = 1: measure, p5 the window's duration in s (docs/inspection.md); 0 or NaN: a plain push.
     Cmd.PUSH: lambda m: Request(
-        "push", force=m.param1, ramp=m.param2, hold=m.param3, measure=m.param4 >= 0.5, measure_duration=m.param5
+        RequestKind.PUSH,
+        force=m.param1,
+        ramp=m.param2,
+        hold=m.param3,
+        measure=m.param4 >= 0.5,
+        measure_duration=m.param5,
     ),
-    Cmd.RELEASE: lambda m: Request("release"),
-    Cmd.ABORT: lambda m: Request("abort"),
-    Cmd.SETPOINT: lambda m: Request("setpoint", xyz=(m.param1, m.param2, m.param3), yaw=m.param4),
+    Cmd.RELEASE: lambda m: Request(RequestKind.RELEASE),
+    Cmd.ABORT: lambda m: Request(RequestKind.ABORT),
+    Cmd.SETPOINT: lambda m: Request(RequestKind.SETPOINT, xyz=(m.param1, m.param2, m.param3), yaw=m.param4),
 }
 
 

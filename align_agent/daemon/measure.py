@@ -30,6 +30,7 @@ import numpy as np
 from ..config.model import MeasureConfig
 from ..geometry import rot_to_quat
 from ..wire import SEV_INFO, SEV_WARNING
+from .machine_io import RequestKind
 
 # The STATUSTEXT that ends a measurement, written by the daemon and read by align_agent.client.
 OK_TEXT = "measurement {index} ok: {force:.1f}+-{std:.2f} N, delta {delta}, settled {settle:.2f} s"
@@ -294,7 +295,7 @@ class MeasureDriver:
             self.own_request = None  # the machine has seen our release
         m = self.window
         accepted = out.ack is not None and out.ack[0] == 0
-        if request is not None and request.kind == "push" and request.measure and accepted and mach.pushing:
+        if request is not None and request.kind == RequestKind.PUSH and request.measure and accepted and mach.pushing:
             m.arm(mach.f_target, request.measure_duration)
         if not m.active:
             return

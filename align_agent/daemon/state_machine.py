@@ -42,7 +42,6 @@ the same time ends in FAULT (the flight controller's failsafe takes over).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
 from enum import Enum
 
 import numpy as np
@@ -50,7 +49,7 @@ import numpy as np
 from ..allocation.envelope import PushEnvelope
 from ..config.model import Config
 from ..control.balance import HoldQuality
-from ..control.core import Command, Indicators
+from ..control.core import Command
 from ..control.state import MotionReference, VehicleState
 from ..geometry import axis_angle_to_rot, blend_rotation, cross, euler_to_rot, rot_to_quat, yaw_of
 from ..touchdown import ImpactRecord
@@ -69,6 +68,17 @@ from ..wire import (
     S,
 )
 from .interlocks import envelope_denial, push_denial, push_parameter, tilt_limit
+from .machine_io import (
+    EXITS,
+    FREE,
+    PUSHING,
+    Event,
+    Inputs,
+    Output,
+    PushRecord,
+    Request,
+    RequestKind,
+)
 from .measure import MAX_DURATION_S as MAX_WINDOW_S
 from .reasons import AbortReason, EndReason
 
@@ -90,10 +100,6 @@ __all__ = [
     "S",
 ]
 
-INTERACTION = (S.HANDOVER, S.APPROACH, S.CONTACT, S.ALIGNED, S.RELEASING, S.ABORTING)
-PUSHING = (S.APPROACH, S.CONTACT, S.ALIGNED)  # force applied, feet may touch
-EXITS = (S.RELEASING, S.ABORTING)
-FREE = (S.BOOT, S.IDLE, S.FREE_FLIGHT, S.FAULT)
 
 BACKOFF_FRACTION = 0.8  # of sequence.backoff: the tip's distance from the surface an exit must leave
 # The machine measures the retreat along the approach's EE axis (the normal may be unknown),
@@ -116,100 +122,6 @@ class ExitPhase(Enum):
     UNLOAD = "unload"
     RETREAT = "retreat"
     RESTORE = "restore"
-
-
-class RequestKind(Enum):
-    ENABLE = "enable"
-    DISABLE = "disable"
-    PUSH = "push"
-    RELEASE = "release"
-    ABORT = "abort"
-    SETPOINT = "setpoint"
-
-
-@dataclass
-class Request:
-    """A ground-station command; ``kind`` is a :class:`RequestKind` value.
-
-    Push parameters follow MAVLink's convention: 0 or NaN = the config default.
-    """
-
-    kind: str
-    force: float = 0.0  # push: N
-    ramp: float = 0.0  # push: N/s
-    hold: float = 0.0  # push: s after aligned (default: until release)
-    xyz: tuple[float, float, float] | None = None  # setpoint, NED m
-    yaw: float = math.nan  # setpoint, rad (NaN keeps)
-    measure: bool = False  # push: open a measurement window once the contact settles
-    measure_duration: float = 0.0  # push: s the window stays open (0 or NaN: measure.duration)
-
-
-@dataclass
-class Inputs:
-    t: float  # s, flight-controller time of the state sample
-    state: VehicleState
-    ind: Indicators
-    fc_ok: bool = True  # state samples arriving
-    fc_why: str = ""  # when not fc_ok: "fc-stale" (nothing arrives) or "fc-state-invalid" (rejected samples)
-    armed: bool = False
-    offboard: bool = False
-    feet_ok: bool = True  # foot data fresh, tared, no sensor fault
-    params_checked: bool = True  # the parameter check has finished (either way)
-    params_ok: bool = True  # flight-controller parameters verified
-    params_note: str = ""
-    saturated: bool = False  # the last allocation was saturated
-    request: Request | None = None
-    sigterm: bool = False
-    tare_failed: str = ""  # the tare asked for last cycle was implausible (why)
-    f_cmd: float = 0.0  # N, the push force the law applied last cycle (speed-limited in APPROACH)
-
-
-@dataclass
-class Event:
-    severity: int
-    text: str
-
-
-@dataclass
-class PushRecord:
-    """One push, one line of ``pushes.jsonl`` (times in s of flight-controller time)."""
-
-    t_push: float
-    target_force_n: float
-    ramp_n_s: float
-    hold_s: float
-    time_to_contact_s: float | None = None
-    time_to_aligned_s: float | None = None
-    impact_speed_m_s: float | None = None  # largest approach speed in approach.impact_window before contact
-    impact_peak_n: float | None = None  # N, largest foot reading in the IMPACT_PEAK_S after it
-    slips: int = 0
-    end_reason: str | None = None  # release, hold-complete, or the abort / fault reason
-    t_end: float | None = None  # when the push ended (the exit finished, or FAULT / IDLE)
-    retreat_m: float | None = None  # m retreated along -a when the exit ended
-    exit_s: float | None = None  # s from the start of the exit to its end
-    # The hold, from the first ALIGNED to the start of the exit (None: never ALIGNED):
-    aligned_share: float | None = None  # share of that time the daemon said ALIGNED
-    foot_min_share_p5: float | None = None  # 5th percentile of the least-loaded foot / (f/3)
-    cop_mm_p95: float | None = None  # mm, 95th percentile of the centre of pressure's offset
-    delta_mean: float | None = None  # the paper's delta over that time
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-@dataclass
-class Output:
-    cmd: Command
-    stream: bool = True
-    ack: tuple[int, str] | None = None  # (MAV_RESULT, reason)
-    events: list[Event] = field(default_factory=list)
-    tare: bool = False  # start a foot tare now
-    bias: str | None = None  # "start" / "freeze" the observer bias
-    reset_contact: bool = False  # forget contact/slip history (after a tare)
-    new_push: bool = False  # a push starts: forget the learned surface normal, slip and delta
-    tilt_axis_W: np.ndarray | None = None  # EE axis in W to measure tilt from while the normal is unknown
-    push_record: PushRecord | None = None  # a finished push (for pushes.jsonl)
-    exit: bool = False  # the daemon may exit now (after SIGTERM)
 
 
 def _level(R: np.ndarray) -> np.ndarray:
