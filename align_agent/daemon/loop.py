@@ -125,6 +125,7 @@ class Daemon:
             self.io.submit,
             self.log_dir / "measurements.jsonl",
         )
+        self._release = Request(RequestKind.RELEASE)  # the one a finished measurement asks for
         if self.measuring.open_error is not None:
             log.error("measurements not logged: %s", self.measuring.open_error)
         self._t_wake = 0.0  # perf_counter at the current wake-up
@@ -294,15 +295,8 @@ class Daemon:
         self.tare_failed = ""
         request = inp.request
         out = self.sm.step(inp)
-        sm = self.sm
-        view = MachineView(
-            sm.state.name,
-            sm.state in PUSHING,
-            sm.state == S.ALIGNED,
-            sm.f_target,
-            sm.push.end_reason if sm.push is not None else None,
-        )
-        self.measuring.step(view, core, st, ind, feet_n, request, out, Request(RequestKind.RELEASE))
+        if self.measuring.busy(request):
+            self.measuring.step(self._machine_view(), core, st, ind, feet_n, request, out, self._release)
         if out.stream:
             res = core.act(st, out.cmd)
             self._send(time_usec, st, out.cmd, res)
@@ -311,6 +305,11 @@ class Daemon:
         self.cycles += 1
         self._after_step(out)
         self._debug_array(time_usec, out, feet_n)
+
+    def _machine_view(self) -> MachineView:
+        sm = self.sm
+        end = sm.push.end_reason if sm.push is not None else None
+        return MachineView(sm.state.name, sm.state in PUSHING, sm.state == S.ALIGNED, sm.f_target, end)
 
     def _fc_command(self, command: int, params) -> None:
         self.fc.mav.command_long_send(self.sysid, FC_COMPONENT, command, 0, *params)

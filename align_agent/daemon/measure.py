@@ -286,6 +286,11 @@ class MeasureDriver:
         if self.file is not None:
             self.submit(self.file.close)
 
+    def busy(self, request) -> bool:
+        """Whether :meth:`step` has anything to do this cycle: a window armed or open, or a
+        request the machine was handed (a PUSH may arm one; our release is seen)."""
+        return request is not None or self.window.active
+
     def step(self, mach: MachineView, core, st, ind, feet_n, request, out, release_request) -> None:
         """One cycle after the machine's step: ``mach`` what the machine is now, ``core``
         the control core, ``st`` the state sample, ``ind`` its indicators, ``feet_n`` the
