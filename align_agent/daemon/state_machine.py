@@ -655,7 +655,11 @@ class Machine:
             self.t_sat = None
             return
         released = inp.ind.n_contact > 0 or self.s_ang > 0.0
-        reason = next((r for r in (check(self, inp, released) for check in ABORT_TRIGGERS) if r), None)
+        reason = None
+        for check in ABORT_TRIGGERS:  # the first that names a reason wins
+            reason = check(self, inp, released)
+            if reason:
+                break
         # Saturation only names the abort when nothing above did; its timer runs regardless.
         if st in PUSHING and inp.saturated:
             if self.t_sat is None:
