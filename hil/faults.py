@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from align_agent.client import state_change
 from align_agent.daemon.reasons import AbortReason, EndReason
 from align_agent.wire import COMPONENT as ONBOARD
 from align_agent.wire import Cmd
@@ -296,9 +297,7 @@ class Injector:
         """After a restart, the operator re-enters OFFBOARD once the daemon reports IDLE (2 s later)."""
         if self.restart_t is None or self.recovery_sent or not self.daemon.restarted:
             return
-        idle_since = next(
-            (t for t, text in h.daemon_texts if t > self.restart_t and text.endswith("-> IDLE: links up")), None
-        )
+        idle_since = next((t for t, text in h.daemon_texts if t > self.restart_t and _entered(text, "IDLE")), None)
         if idle_since is not None and h.t >= idle_since + 2.0:
             self.recovery_sent = True
             self.recovery_t = h.t
@@ -363,6 +362,12 @@ class Injector:
                 }
             )
         return out
+
+
+def _entered(text: str, state: str) -> bool:
+    """``text`` is the daemon's STATUSTEXT of a change into ``state``."""
+    change = state_change(text)
+    return change is not None and change.new == state
 
 
 def _r(x):
