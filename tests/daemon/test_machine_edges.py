@@ -832,3 +832,16 @@ def test_an_abort_retreats_holding_the_attitude_it_had_when_it_began(cfg):
     while d.m.exit_phase == ExitPhase.UNLOAD:
         d.step()
     np.testing.assert_allclose(d.m.R_hold, R0, atol=1e-12)
+
+
+def test_when_several_abort_limits_are_crossed_at_once_the_first_in_priority_names_it(cfg):
+    """Tilt, tilt rate and over-force in the same sample: ``ABORT_TRIGGERS``' order decides
+    (tilt comes first), not the last check that fired."""
+    d = Drive(cfg)
+    d.to_contact(1)
+    m = d.m
+    d.ind.tilt = m.tilt_limit * 1.1
+    d.w = np.array([m.rate_limit * 1.1, 0.0, 0.0])
+    d.ind.observer_valid, d.ind.f_est = True, cfg.limits.max_force * 1.1
+    d.step()
+    assert d.state == S.ABORTING and d.m.reason == "tilt"
