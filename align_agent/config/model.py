@@ -140,6 +140,7 @@ class LimitsConfig:
     control_margin: float  # share of each rotor's thrust range a steady push must leave free (both sides)
     max_twist_deg: float  # deg of rotation about the EE axis from the free-flight attitude: beyond it, abort
     tilt_margin_deg: float  # deg kept below the tilt at which the feet slide (Condition 1 at eta 1)
+    max_tilt_away_deg: float  # deg the EE axis may turn outside a pivot's wedge while the normal is unknown
 
 
 @dataclass(frozen=True)
@@ -541,6 +542,7 @@ def _limits(n: Node) -> LimitsConfig:
         control_margin=n.number("control_margin", 0.2, ge=0.0, lt=0.5),
         max_twist_deg=n.number("max_twist_deg", 15.0, gt=0.0, le=180.0),
         tilt_margin_deg=n.number("tilt_margin_deg", 2.0, ge=0.0, lt=30.0),
+        max_tilt_away_deg=n.number("max_tilt_away_deg", 4.0, gt=0.0, lt=90.0),
     )
     n.finish()
     return lim

@@ -215,3 +215,75 @@ class SlipMonitor:
             if travel >= self.limit_m and not self.slipped:
                 self.slipped, self.slipped_foot = True, j
         return self.slipped
+
+
+class TiltAway:
+    """How far (rad) the EE axis has turned where no pivot on the feet takes it,
+    while the surface normal is unknown (docs/architecture.md, "Before the normal is known").
+
+    The foot (or feet) that touch first are the nearest to the surface, so the
+    surface normal leans from the EE axis at that moment, ``a0``, towards them:
+    within 60 deg of their centroid's direction ``c``, the *wedge*.  A passive
+    pivot turns the axis into that wedge (about one foot towards it, about the
+    edge of two towards their midpoint, on the wedge's side) and no further than
+    the normal.  A turn outside it is the vehicle rolling off its feet, which no
+    alignment needs; about the edge of two feet it swings the EE face towards the
+    surface, faster than the tilt from the approach axis shows, which does not
+    know the direction.
+
+    ``angle`` is the distance of the axis's displacement from ``a0`` (across
+    ``a0``) to the wedge: 0 inside it, ``|d| sin(psi - 60 deg)`` at ``psi`` from
+    ``c`` (``|d|`` beyond 150 deg).  It is 0 until a foot touches, and stays 0 if
+    all three land at once (no direction).
+    """
+
+    HALF_WEDGE = math.radians(60.0)
+
+    def __init__(self, a_B, r_cc_B, r_feet_B):
+        self._a_B = tuple(float(v) for v in a_B)
+        cc = np.asarray(r_cc_B, dtype=float)
+        self._feet_B = [tuple(float(v) for v in np.asarray(r, dtype=float) - cc) for r in r_feet_B]
+        self._cos_half = math.cos(self.HALF_WEDGE)
+        self._sin_half = math.sin(self.HALF_WEDGE)
+        self.reset()
+
+    def reset(self) -> None:
+        self.angle = 0.0
+        self._a0: tuple[float, float, float] | None = None
+        self._c: tuple[float, float, float] | None = None
+
+    def update(self, R_W_B: np.ndarray, touching) -> float:
+        """Feed the attitude and the touching feet; the angle outside the wedge (rad)."""
+        if self._a0 is None:
+            if not (touching[0] or touching[1] or touching[2]):
+                return 0.0
+            self._start(R_W_B, touching)
+        if self._c is None:
+            return 0.0
+        R = R_W_B.tolist()
+        a = self._a_B
+        x = [R[i][0] * a[0] + R[i][1] * a[1] + R[i][2] * a[2] for i in range(3)]
+        a0, c = self._a0, self._c
+        k = x[0] * a0[0] + x[1] * a0[1] + x[2] * a0[2]
+        d = [x[i] - k * a0[i] for i in range(3)]
+        n = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        if n < 1e-12:
+            self.angle = 0.0
+            return 0.0
+        cos_psi = (d[0] * c[0] + d[1] * c[1] + d[2] * c[2]) / n
+        if cos_psi >= self._cos_half:
+            self.angle = 0.0
+        else:  # sin(psi - 60 deg), capped at 1 beyond 150 deg
+            sin_psi = math.sqrt(max(0.0, 1.0 - cos_psi * cos_psi))
+            s = sin_psi * self._cos_half - cos_psi * self._sin_half
+            self.angle = math.asin(min(1.0, n)) * (1.0 if cos_psi < -self._sin_half else s)
+        return self.angle
+
+    def _start(self, R_W_B: np.ndarray, touching) -> None:
+        R = np.asarray(R_W_B, dtype=float)
+        a0 = R @ np.array(self._a_B)
+        c = R @ np.mean([self._feet_B[j] for j in range(3) if touching[j]], axis=0)
+        c = c - (c @ a0) * a0
+        nc = float(np.linalg.norm(c))
+        self._a0 = tuple(float(v) for v in a0)
+        self._c = tuple(float(v) for v in c / nc) if nc > 1e-9 else None

@@ -15,7 +15,15 @@ from ..allocation.envelope import wrench_reach
 from ..config.model import Config
 from ..vehicle import VehicleModel, build
 from .balance import FootBalance, load_figures
-from .contact import DeltaWindow, FootContactDetector, SlipMonitor, SurfaceNormal, beta_from_axis, dcc_of
+from .contact import (
+    DeltaWindow,
+    FootContactDetector,
+    SlipMonitor,
+    SurfaceNormal,
+    TiltAway,
+    beta_from_axis,
+    dcc_of,
+)
 from .dynamics import bias_wrench
 from .law import HybridController
 from .observer import MomentumObserver, ee_force_on_surface
@@ -65,6 +73,7 @@ class Indicators:
     beta: float = math.nan  # rad, EE axis vs the surface normal (NaN: normal unknown)
     dcc: float = math.nan  # m
     tilt: float = 0.0  # rad, EE axis vs the normal (while unknown: vs the EE axis the approach keeps)
+    tilt_away: float = 0.0  # rad, EE axis turned outside where a pivot on the feet goes (normal unknown)
     slipped: bool = False
     observer_valid: bool = False
     v_axis: float = 0.0  # m/s, CoM velocity along a (towards the surface)
@@ -78,7 +87,7 @@ class ControlCore:
     1. ``sense(state, feet_n)``: ``state`` is a :class:`VehicleState` (s, m, m/s in B,
        R_W_B, rad/s in B) and ``feet_n`` the three foot forces (N).  It advances the
        momentum observer with the wrench applied since the previous sample and returns
-       :class:`Indicators` (``f_est`` N along a, ``n_contact``, ``beta``/``tilt``/``dcc``
+       :class:`Indicators` (``f_est`` N along a, ``n_contact``, ``beta``/``tilt``/``tilt_away``/``dcc``
        in rad and m, slip, ``observer_valid``, ``foot_min_share`` and ``cop_mm``).
     2. The caller (the state machine) chooses a :class:`Command` from them.
     3. ``act(state, cmd)`` with the *same* sample: hybrid law (plus the foot-balancing
@@ -106,6 +115,7 @@ class ControlCore:
         self.feet = FootContactDetector(fc.contact_on_n, fc.contact_off_n, fc.contact_samples)
         self.normal = SurfaceNormal(cfg.contact.surface_normal)
         self.slip = SlipMonitor(cfg.limits.slip_distance, cfg.limits.slip_window)
+        self.away = TiltAway(self.a_B, self.r_cc_B, self.r_feet_B)
         self.delta = DeltaWindow(size=int(cfg.control.state_rate_hz))  # the last second
         cc = cfg.control
         self.balance = FootBalance(
@@ -142,6 +152,7 @@ class ControlCore:
         """A push starts: the surface may be another one (normal, slip, delta forgotten)."""
         self.normal.forget()
         self.slip.reset()
+        self.away.reset()
         self.delta.reset()
         self.balance.reset()
 
@@ -172,6 +183,7 @@ class ControlCore:
         if n_W is not None:
             ind.beta = beta_from_axis(axis_W, n_W)
             ind.tilt = ind.beta
+            ind.tilt_away = 0.0
             ind.dcc = dcc_of(R, self.r_cc_B, self.r_feet_B, n_W, touching) if n else math.nan
             proxy = n_W
         else:
@@ -179,6 +191,7 @@ class ControlCore:
             x, y, z = axis_W.tolist()
             rx, ry, rz = self._tilt_ref if self._tilt_ref is not None else level_axis(R, self._a)
             ind.tilt = math.acos(max(-1.0, min(1.0, x * rx + y * ry + z * rz)))
+            ind.tilt_away = self.away.update(R, touching)
             proxy = -axis_W
         if n:
             ind.slipped = self.slip.update(state.p_W, R, state.w_B, self.r_feet_B, touching, proxy, state.t)

@@ -16,6 +16,7 @@ class AbortReason(StrEnum):
     FOOT_OVERLOAD = "foot-overload"  # a foot beyond its sensor's range (feet.max_force_n)
     SLIP = "slip"  # a touching foot travelled limits.slip_distance
     TILT = "tilt"  # the EE axis beyond the tilt limit (interlocks.tilt_limit)
+    TILT_AWAY = "tilt-away"  # normal unknown: the EE axis turned limits.max_tilt_away_deg off the pivot's wedge
     TILT_RATE = "tilt-rate"  # rate about the released axes beyond limits.max_release_rate_deg_s
     TWIST = "twist"  # rotation about the EE axis beyond limits.max_twist_deg
     OVER_FORCE = "over-force"  # estimated force beyond limits.max_force

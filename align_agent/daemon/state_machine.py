@@ -139,6 +139,7 @@ class Machine:
         self.cfg = cfg
         self.a_B = np.asarray(a_B, dtype=float)
         self.tilt_limit, self.tilt_limit_source = tilt_limit(cfg)
+        self.tilt_away_limit = math.radians(cfg.limits.max_tilt_away_deg)
         self.rate_limit = math.radians(cfg.limits.max_release_rate_deg_s)
         self.envelope = PushEnvelope(build(cfg), cfg.limits.control_margin)
         self.twist_limit = math.radians(cfg.limits.max_twist_deg)
@@ -832,6 +833,11 @@ def _tilt(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
     return AbortReason.TILT if released and inp.ind.tilt > m.tilt_limit else None
 
 
+def _tilt_away(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
+    # The tilt from the approach axis cannot tell a pivot towards the surface from one away.
+    return AbortReason.TILT_AWAY if released and inp.ind.tilt_away > m.tilt_away_limit else None
+
+
 def _tilt_rate(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
     return AbortReason.TILT_RATE if released and m._release_rate(inp.state) > m.rate_limit else None
 
@@ -856,7 +862,7 @@ def _contact_lost(m: Machine, inp: Inputs, released: bool) -> AbortReason | None
     return AbortReason.CONTACT_LOST if inp.t - m.t_lost >= m.cfg.sequence.contact_lost_time else None
 
 
-ABORT_TRIGGERS = (_feet_stale, _foot_overload, _slip, _tilt, _tilt_rate, _twist, _over_force, _contact_lost)
+ABORT_TRIGGERS = (_feet_stale, _foot_overload, _slip, _tilt, _tilt_away, _tilt_rate, _twist, _over_force, _contact_lost)
 """The abort checks of a push or release, in priority order: the first that names a
 reason aborts (``saturation``, timed on its own, only when none did).  A stale or
 overloaded foot comes first, since every later check reads the feet or needs them."""

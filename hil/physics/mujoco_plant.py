@@ -48,6 +48,7 @@ SOLVER = {"timestep_substeps": 2, "impratio": 10.0, "noslip_iterations": 20, "it
 ARM_RADIUS = 0.01  # m
 BODY_HALF = (0.08, 0.08, 0.04)  # m, the central box
 DISC_HALF_HEIGHT = 0.004  # m, a rotor disc
+FACE_HALF_THICKNESS = 0.002  # m, the EE face disc
 SLIDE_SPEED = 0.002  # m/s: a touching foot moving faster along the surface is sliding
 
 
@@ -109,9 +110,11 @@ class MujocoPlant(Plant):
                     f'pos="{_fmt(r)}" quat="{_fmt(_quat_z_to(u))}"/>'
                 )
         e = cfg.end_effector
-        face = self.cc_B - scn.plant.foot_protrusion * self.a_B
+        # The disc's front (towards the surface) in the face's plane, foot_protrusion behind the tips.
+        face = self.cc_B - (scn.plant.foot_protrusion + FACE_HALF_THICKNESS) * self.a_B
         geoms.append(
-            f'<geom name="hull_ee_face" type="cylinder" size="{e.d_r + scn.plant.ee_rim_margin:.6g} 0.002" '
+            f'<geom name="hull_ee_face" type="cylinder" '
+            f'size="{e.d_r + scn.plant.ee_rim_margin:.6g} {FACE_HALF_THICKNESS}" '
             f'pos="{_fmt(face)}" quat="{_fmt(_quat_z_to(self.a_B))}"/>'
         )
         mast_end = face - 0.003 * self.a_B

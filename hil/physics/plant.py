@@ -125,7 +125,7 @@ class Plant:
         self.feet_B = foot_points_ref(cfg) - com_true  # contact points, about the true CoM
         self.cc_B = np.asarray(e.position, dtype=float) - com_true
         centres = self.feet_B - e.foot_radius * self.a_B
-        # Hull: rotor hubs and prop tips, and the rim of the EE face.
+        # Hull: rotor hubs and prop tips (points), and the EE face (a disc, _check_crash).
         hull = []
         rp = pl.prop_radius
         for r, u in zip(self.rotors.r_B, self.rotors.u_B):
@@ -133,15 +133,10 @@ class Plant:
             t2 = np.cross(u, t1)
             hull.append(r)
             hull += [r + rp * (math.cos(k * math.pi / 2) * t1 + math.sin(k * math.pi / 2) * t2) for k in range(4)]
-        # The EE face: a disc just enclosing the feet, set back by the feet's protrusion.
-        rim = e.d_r + pl.ee_rim_margin
-        recess = pl.foot_protrusion
-        for k in range(12):
-            ang = k * math.pi / 6
-            hull.append(
-                self.cc_B - recess * self.a_B + rim * (math.cos(ang) * self.E_B[:, 0] + math.sin(ang) * self.E_B[:, 1])
-            )
         self.hull_B = np.array(hull)
+        # The EE face: a disc just enclosing the feet, set back by the feet's protrusion.
+        self.face_B = self.cc_B - pl.foot_protrusion * self.a_B
+        self.face_radius = e.d_r + pl.ee_rim_margin
         # Initial state and the surface placed relative to the initial EE tip.
         ini = scn.initial
         R0 = _rot_about([0, 0, 1], math.radians(draw(self.rng, ini.yaw_deg)))
@@ -350,8 +345,13 @@ class Plant:
             return
         s = self.state
         if self.surface is not None:
-            d = (self.hull_B @ R.T + s.p_W - self.surface.P_W) @ self.surface.n_W
-            if float(d.min()) < 0.0:
+            n = self.surface.n_W
+            d = (self.hull_B @ R.T + s.p_W - self.surface.P_W) @ n
+            # The face disc's nearest point to the plane lies on its rim, where the rim
+            # leans most towards the plane: centre height less radius x |n across the disc|.
+            e1, e2 = n @ (R @ self.E_B[:, 0]), n @ (R @ self.E_B[:, 1])
+            face = (R @ self.face_B + s.p_W - self.surface.P_W) @ n - self.face_radius * math.hypot(e1, e2)
+            if min(float(d.min()), float(face)) < 0.0:
                 self.crashed, self.crash_reason = True, "a non-foot part hit the surface"
                 return
         if R[2, 2] < math.cos(math.radians(70.0)):

@@ -351,3 +351,78 @@ def test_surface_normal_defaults():
     assert configured.n_W.dtype == float and list(configured.n_W) == [0.0, 0.0, 1.0] and configured.learned is False
     configured.forget()
     assert configured.known  # a configured normal is kept
+
+
+# ------------------------------------------------------------ tilt away
+
+
+def _away_setup():
+    from align_agent.control.contact import TiltAway
+
+    m = vehicle.build(load_config("paper-hex"))
+    a = np.array(m.ee.a_B)
+    lateral = np.array(m.ee.r_feet_B) - np.array(m.ee.r_cc_B)
+    lateral = lateral - np.outer(lateral @ a, a)
+    return TiltAway(m.ee.a_B, m.ee.r_cc_B, m.ee.r_feet_B), a, lateral / np.linalg.norm(lateral, axis=1)[:, None]
+
+
+def _tilted_towards(a, u, deg):
+    """Attitude that turns the EE axis ``deg`` towards the unit direction ``u`` (across a)."""
+    from align_agent.geometry import axis_angle_to_rot
+
+    k = np.cross(a, u)
+    return axis_angle_to_rot(k / np.linalg.norm(k), math.radians(deg))
+
+
+def _turned(a, u, deg):
+    """``u`` turned ``deg`` about the EE axis ``a``."""
+    from align_agent.geometry import axis_angle_to_rot
+
+    return axis_angle_to_rot(a, math.radians(deg)) @ u
+
+
+@pytest.mark.parametrize("towards_deg", [0.0, 30.0, -55.0])
+def test_a_pivot_into_the_first_feet_wedge_is_not_tilt_away(towards_deg):
+    """Turning towards the first foot, or anywhere within 60 deg of it, is what a pivot does."""
+    ta, a, c = _away_setup()
+    one = np.array([True, False, False])
+    assert ta.update(np.eye(3), one) == 0.0
+    for deg in (2.0, 6.0, 11.0):
+        assert ta.update(_tilted_towards(a, _turned(a, c[0], towards_deg), deg), one) == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("psi_deg, share", [(90.0, 0.5), (120.0, math.sin(math.radians(60.0))), (180.0, 1.0)])
+def test_a_turn_outside_the_wedge_counts_its_distance_from_it(psi_deg, share):
+    """5 deg at psi from the first foot's direction: 5 sin(psi - 60 deg), all of it beyond 150."""
+    ta, a, c = _away_setup()
+    one = np.array([True, False, False])
+    ta.update(np.eye(3), one)
+    got = ta.update(_tilted_towards(a, _turned(a, c[0], psi_deg), 5.0), one)
+    assert math.degrees(got) == pytest.approx(5.0 * share, rel=1e-3)
+
+
+def test_two_feet_first_make_the_wedge_about_their_midpoint():
+    ta, a, c = _away_setup()
+    two = np.array([True, True, False])
+    mid = (c[0] + c[1]) / np.linalg.norm(c[0] + c[1])
+    ta.update(np.eye(3), two)
+    assert ta.update(_tilted_towards(a, _turned(a, mid, 59.0), 8.0), two) == pytest.approx(0.0, abs=1e-12)
+    assert math.degrees(ta.update(_tilted_towards(a, -mid, 4.0), two)) == pytest.approx(4.0, rel=1e-3)
+
+
+def test_tilt_away_waits_for_a_foot_and_is_forgotten_at_reset():
+    ta, a, c = _away_setup()
+    none, one = np.zeros(3, bool), np.array([True, False, False])
+    away = _tilted_towards(a, -c[0], 6.0)
+    assert ta.update(away, none) == 0.0  # before any foot: the approach's own attitude
+    ta.update(np.eye(3), one)
+    assert math.degrees(ta.update(away, one)) == pytest.approx(6.0, rel=1e-3)
+    assert math.degrees(ta.update(away, none)) == pytest.approx(6.0, rel=1e-3)  # a bounce keeps it
+    ta.reset()
+    assert ta.angle == 0.0 and ta.update(away, none) == 0.0
+
+
+def test_three_feet_at_once_give_no_direction_to_leave():
+    ta, a, c = _away_setup()
+    ta.update(np.eye(3), np.ones(3, bool))
+    assert ta.update(_tilted_towards(a, -c[0], 6.0), np.ones(3, bool)) == 0.0

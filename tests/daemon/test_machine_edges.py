@@ -782,7 +782,7 @@ def test_contact_lost_and_saturation_abort_at_exactly_their_times(cfg):
     assert d.state == S.ABORTING and d.m.reason == "saturation"
 
 
-@pytest.mark.parametrize("which", ["tilt", "tilt-rate", "over-force"])
+@pytest.mark.parametrize("which", ["tilt", "tilt-away", "tilt-rate", "over-force"])
 def test_an_abort_limit_is_not_crossed_at_its_own_value(cfg, which):
     d = Drive(cfg)
     d.to_contact(1)
@@ -791,6 +791,8 @@ def test_an_abort_limit_is_not_crossed_at_its_own_value(cfg, which):
     def at(scale):
         if which == "tilt":
             d.ind.tilt = m.tilt_limit * scale
+        elif which == "tilt-away":
+            d.ind.tilt_away = m.tilt_away_limit * scale
         elif which == "tilt-rate":
             d.w = np.array([m.rate_limit * scale, 0.0, 0.0])
         else:

@@ -29,6 +29,7 @@ def test_the_triggers_are_named_after_their_reasons_in_priority_order():
         "foot-overload",
         "slip",
         "tilt",
+        "tilt-away",
         "tilt-rate",
         "twist",
         "over-force",
