@@ -94,6 +94,29 @@ def disturbance_torque(tau_d_max_nm: float, lever_m: float = 0.0, lateral_force_
     return t + lev * f
 
 
+def face_clearance(d_r_m: float, foot_radius_m: float, face_radius_m: float | None, protrusion_m: float) -> float:
+    """Tilt (rad) about the edge between two feet at which the EE face meets a flat surface.
+
+    The face is a disc of ``face_radius_m`` whose plane is ``protrusion_m`` behind the
+    foot tips; the feet are spheres of ``foot_radius_m`` on a circle of ``d_r_m`` (all m).
+    About that edge (``d_r / 2`` from the centre) the rim is ``L = face_radius - d_r / 2``
+    beyond it and ``h = protrusion - foot_radius`` behind the spheres' centres, and it
+    reaches the surface where ``foot_radius + h cos(t) = L sin(t)``.  The worst direction:
+    tipping about one foot the rim is only ``face_radius - d_r`` beyond it.  ``pi / 2``
+    when there is no face (None) or it lies within the edge.
+    """
+    d = _check_positive("d_r", d_r_m)
+    rho = _check_positive("foot_radius", foot_radius_m, allow_zero=True)
+    if face_radius_m is None:
+        return math.pi / 2.0
+    L = _check_positive("face_radius", face_radius_m) - d / 2.0
+    h = _check_positive("protrusion", protrusion_m, allow_zero=True) - rho
+    if L <= 0.0:
+        return math.pi / 2.0
+    r = math.hypot(h, L)
+    return min(math.pi / 2.0, math.atan2(h, L) + math.asin(min(1.0, rho / r)))
+
+
 def _check_eta(eta: float) -> float:
     e = float(eta)
     if not (math.isfinite(e) and 0.0 < e <= 1.0):

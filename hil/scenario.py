@@ -46,8 +46,6 @@ DEFAULTS: dict[str, Any] = {
         "ceiling_effect": False,
         "ceiling_k": 0.0625,
         "prop_radius": 0.165,
-        "foot_protrusion": 0.015,
-        "ee_rim_margin": 0.0075,
         "engine": "python",
         "weak_rotor": -1,
         "weak_rotor_max_scale": 1.0,
@@ -133,8 +131,6 @@ class PlantSpec:
     ceiling_effect: bool  # thrust gain of rotors whose inflow faces the surface
     ceiling_k: float  # gain = 1 / (1 - k (R/z)^2); 1/16 is the mirrored ground-effect form
     prop_radius: float  # m (hull for crash detection)
-    foot_protrusion: float  # m, foot tips ahead of the EE face
-    ee_rim_margin: float  # m, EE face radius beyond d_r
     engine: str  # python | mujoco: which physics solves the rigid body and the contacts
     weak_rotor: int  # index of a rotor (from 0) that gives less than the config says; -1: none
     weak_rotor_max_scale: float  # that rotor's maximum thrust, as a share of the config's thrust_max
@@ -341,8 +337,6 @@ def _parse(m: dict) -> dict:
         pl.boolean("ceiling_effect"),
         pl.number("ceiling_k", ge=0.0, le=1.0),
         pl.number("prop_radius", ge=0.0),
-        pl.number("foot_protrusion", ge=0.0),
-        pl.number("ee_rim_margin", ge=0.0),
         pl.string("engine", choices=ENGINES),
         pl.integer("weak_rotor", ge=-1),
         pl.number("weak_rotor_max_scale", gt=0.0, le=1.0),

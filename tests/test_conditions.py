@@ -110,3 +110,18 @@ def test_the_disturbance_grows_by_the_lateral_forces_moment_about_the_tip_circle
 def test_a_negative_lever_or_lateral_force_is_named(lever, force, name):
     with pytest.raises(c.DomainError, match=name):
         c.disturbance_torque(0.3, lever, force)
+
+
+def test_the_face_meets_the_surface_about_a_two_foot_edge_at_the_angle_worked_by_hand():
+    """paper-hex: rim 60 mm, feet 6 mm spheres on 52.5 mm, face 15 mm behind the tips.
+    About the edge (26.25 mm out) the rim is 33.75 mm beyond it and 9 mm behind the
+    spheres' centres: atan(9 / 33.75) + asin(6 / 34.93) = 14.93 + 9.89 = 24.82 deg."""
+    got = math.degrees(c.face_clearance(0.0525, 0.006, 0.06, 0.015))
+    assert got == pytest.approx(24.82, abs=0.01)
+    # Point feet: the rim's own angle; a deeper face clears more; none or within the edge: never.
+    assert math.degrees(c.face_clearance(0.0525, 0.0, 0.06, 0.015)) == pytest.approx(
+        math.degrees(math.atan2(15.0, 33.75)), abs=1e-9
+    )
+    assert c.face_clearance(0.0525, 0.006, 0.06, 0.025) > c.face_clearance(0.0525, 0.006, 0.06, 0.015)
+    assert c.face_clearance(0.0525, 0.006, None, 0.015) == math.pi / 2
+    assert c.face_clearance(0.0525, 0.006, 0.025, 0.015) == math.pi / 2

@@ -1,8 +1,10 @@
 """``align-agent check``: validate a config and report the design conditions.
 
 Exit 0 when the config is valid and both conditions hold, 1 when a condition,
-the push envelope or the touchdown (``approach.speed`` against ``feet.max_force_n``,
-``limits.max_force`` against one foot's range) fails, 2 when the config is invalid.
+the push envelope, the touchdown (``approach.speed`` against ``feet.max_force_n``,
+``limits.max_force`` against one foot's range) or the face clearance (the tilt abort
+against the tilt at which the EE face meets the surface) fails, 2 when the config is
+invalid.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import math
 
 import numpy as np
 
+from .. import conditions
 from .. import vehicle as vehicle_mod
 from ..allocation import make_allocator
 from ..allocation.envelope import config_envelope
@@ -55,14 +58,18 @@ def report(cfg) -> dict:
     hover = alloc.allocate(np.array([0.0, 0.0, -model.mass * GRAVITY_M_S2, 0.0, 0.0, 0.0]))
     envelope = config_envelope(cfg, model)
     touchdown = touchdown_figures(cfg, model.mass)
+    tilt, tilt_source = tilt_limit(cfg)
+    e = cfg.end_effector
+    face = math.degrees(conditions.face_clearance(e.d_r, e.foot_radius, e.face_radius, e.foot_protrusion))
+    face_ok = math.degrees(tilt) < face
     ok = bool(
         guide["condition1_ok"]
         and guide["condition2_ok"]
         and envelope["envelope_ok"]
         and touchdown["touchdown_ok"]
         and touchdown["foot_range_ok"]
+        and face_ok
     )
-    tilt, tilt_source = tilt_limit(cfg)
     return {
         "ok": ok,
         "config": cfg.source,
@@ -82,6 +89,9 @@ def report(cfg) -> dict:
         "allow_unsafe": cfg.interlocks.allow_unsafe,
         "tilt_limit_deg": math.degrees(tilt),
         "tilt_limit_source": tilt_source,
+        "face_clearance_deg": face,
+        "face_ok": face_ok,
+        "max_tilt_away_deg": cfg.limits.max_tilt_away_deg,
         "allocator": cfg.vehicle.allocator,
         "fc_output": cfg.links.fc_output,
         "hover_thrust_n": hover.thrust_n,
@@ -139,6 +149,11 @@ def run(args) -> int:
             )
         print(f"  tilt abort at {out['tilt_limit_deg']:.2f} deg, set by {out['tilt_limit_source']}")
         print(
+            f"  EE face meets the surface at {out['face_clearance_deg']:.2f} deg about two feet "
+            f"(end_effector.face_radius, foot_protrusion), above the tilt abort: {fmt(out['face_ok'])}; "
+            f"before the normal is known, a turn {out['max_tilt_away_deg']:g} deg off the pivot's wedge aborts"
+        )
+        print(
             f"  touchdown: {out['approach_speed_m_s']} m/s on {out['contact_stiffness_n_m']:.3g} N/m peaks near "
             f"{out['touchdown_peak_n']:.1f} N; feet.max_force_n {out['foot_max_force_n']} N allows up to "
             f"{out['max_approach_speed_m_s']:.3f} m/s (margin {out['touchdown_margin']}): {fmt(out['touchdown_ok'])}"
@@ -153,5 +168,5 @@ def run(args) -> int:
             print(f"  FC parameters ({args.params}): " + ("match" if not diffs else "DIFFER: " + "; ".join(diffs)))
         if not out["ok"]:
             extra = " (interlocks.allow_unsafe is set)" if out["allow_unsafe"] else ""
-            print(f"  a design condition, the push envelope or the touchdown fails{extra}")
+            print(f"  a design condition, the push envelope, the touchdown or the face clearance fails{extra}")
     return 0 if out["ok"] else 1

@@ -52,6 +52,8 @@ class EndEffectorConfig:
     d_r: float  # m, radius of the foot circle
     first_foot_deg: float  # azimuth of foot 1 from x_E about z_E
     foot_radius: float  # m, radius of each spherical foot
+    face_radius: float | None  # m, the EE face's disc behind the feet; None: nothing wider than the feet
+    foot_protrusion: float  # m, the foot tips ahead of that face
 
 
 @dataclass(frozen=True)
@@ -410,9 +412,13 @@ def _end_effector(n: Node) -> EndEffectorConfig:
         d_r=n.number("d_r", gt=0.0, le=1.0),
         first_foot_deg=n.number("first_foot_deg", 0.0),
         foot_radius=n.number("foot_radius", 0.0, ge=0.0),
+        face_radius=n.number("face_radius", gt=0.0, le=1.0) if n.has("face_radius") else n.raw_value("face_radius"),
+        foot_protrusion=n.number("foot_protrusion", 0.015, gt=0.0, le=0.5),
     )
     if e.foot_radius >= e.d_r:
         raise ConfigError(n.key_path("foot_radius"), f"must be smaller than d_r ({e.d_r})")
+    if e.face_radius is not None and e.foot_protrusion < e.foot_radius:
+        raise ConfigError(n.key_path("foot_protrusion"), f"must be at least foot_radius ({e.foot_radius})")
     if e.x_axis is not None:
         nx = math.sqrt(sum(c * c for c in e.x_axis))
         dot = abs(sum(a * b for a, b in zip(e.x_axis, e.axis)))

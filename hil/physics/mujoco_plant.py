@@ -111,12 +111,12 @@ class MujocoPlant(Plant):
                 )
         e = cfg.end_effector
         # The disc's front (towards the surface) in the face's plane, foot_protrusion behind the tips.
-        face = self.cc_B - (scn.plant.foot_protrusion + FACE_HALF_THICKNESS) * self.a_B
-        geoms.append(
-            f'<geom name="hull_ee_face" type="cylinder" '
-            f'size="{e.d_r + scn.plant.ee_rim_margin:.6g} {FACE_HALF_THICKNESS}" '
-            f'pos="{_fmt(face)}" quat="{_fmt(_quat_z_to(self.a_B))}"/>'
-        )
+        face = self.cc_B - (e.foot_protrusion + FACE_HALF_THICKNESS) * self.a_B
+        if e.face_radius:
+            geoms.append(
+                f'<geom name="hull_ee_face" type="cylinder" size="{e.face_radius:.6g} {FACE_HALF_THICKNESS}" '
+                f'pos="{_fmt(face)}" quat="{_fmt(_quat_z_to(self.a_B))}"/>'
+            )
         mast_end = face - 0.003 * self.a_B
         geoms.append(f'<geom name="hull_ee_mast" type="capsule" size="0.008" fromto="0 0 0 {_fmt(mast_end)}"/>')
         world = ""

@@ -134,9 +134,9 @@ class Plant:
             hull.append(r)
             hull += [r + rp * (math.cos(k * math.pi / 2) * t1 + math.sin(k * math.pi / 2) * t2) for k in range(4)]
         self.hull_B = np.array(hull)
-        # The EE face: a disc just enclosing the feet, set back by the feet's protrusion.
-        self.face_B = self.cc_B - pl.foot_protrusion * self.a_B
-        self.face_radius = e.d_r + pl.ee_rim_margin
+        # The EE face (end_effector.face_radius, foot_protrusion behind the tips); 0: none.
+        self.face_B = self.cc_B - e.foot_protrusion * self.a_B
+        self.face_radius = e.face_radius or 0.0
         # Initial state and the surface placed relative to the initial EE tip.
         ini = scn.initial
         R0 = _rot_about([0, 0, 1], math.radians(draw(self.rng, ini.yaw_deg)))
@@ -349,9 +349,12 @@ class Plant:
             d = (self.hull_B @ R.T + s.p_W - self.surface.P_W) @ n
             # The face disc's nearest point to the plane lies on its rim, where the rim
             # leans most towards the plane: centre height less radius x |n across the disc|.
-            e1, e2 = n @ (R @ self.E_B[:, 0]), n @ (R @ self.E_B[:, 1])
-            face = (R @ self.face_B + s.p_W - self.surface.P_W) @ n - self.face_radius * math.hypot(e1, e2)
-            if min(float(d.min()), float(face)) < 0.0:
+            hit = float(d.min()) < 0.0
+            if self.face_radius:
+                e1, e2 = n @ (R @ self.E_B[:, 0]), n @ (R @ self.E_B[:, 1])
+                face = (R @ self.face_B + s.p_W - self.surface.P_W) @ n - self.face_radius * math.hypot(e1, e2)
+                hit = hit or float(face) < 0.0
+            if hit:
                 self.crashed, self.crash_reason = True, "a non-foot part hit the surface"
                 return
         if R[2, 2] < math.cos(math.radians(70.0)):

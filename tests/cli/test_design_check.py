@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from align_agent.cli import main
-from align_agent.config import builtin_path, load_config
+from align_agent.config import ConfigError, builtin_path, load_config
 
 PAPER = ["--d-r", "0.0525", "--beta-max-deg", "6", "--tau-d-max", "0.5", "--eta", "0.4"]
 KEYS = {"mu_lim", "min_mu_s", "min_force_n", "min_d_r_m", "condition1_ok", "condition2_ok"}
@@ -229,3 +229,32 @@ def test_check_fails_when_the_touchdown_can_exceed_a_foots_range(tmp_path, capsy
     assert "touchdown" in capsys.readouterr().out
     _, d = run_json(capsys, ["design", "--config", str(p), "--json"])
     assert d["max_approach_speed_m_s"] == pytest.approx(out["max_approach_speed_m_s"])
+
+
+@pytest.mark.parametrize(
+    "end_effector, face_ok",
+    [
+        ({}, True),  # paper-hex: 24.8 deg against the 13.3 deg tilt abort
+        ({"foot_protrusion": 0.007}, False),  # the face 7 mm behind the tips meets it at 11.9 deg
+        ({"face_radius": None}, True),  # no face beyond the feet
+    ],
+)
+def test_check_fails_when_the_ee_face_meets_the_surface_before_the_tilt_abort(tmp_path, capsys, end_effector, face_ok):
+    raw = yaml.safe_load(builtin_path("paper-hex").read_text())
+    raw["end_effector"].update(end_effector)
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    code, out = run_json(capsys, ["check", "--config", str(p), "--json"])
+    assert out["face_ok"] is face_ok and code == (0 if face_ok else 1)
+    assert (out["face_clearance_deg"] > out["tilt_limit_deg"]) is face_ok
+    if not end_effector:
+        assert out["face_clearance_deg"] == pytest.approx(24.82, abs=0.01)
+
+
+def test_a_face_without_room_for_its_feet_is_a_config_error_naming_the_key(tmp_path):
+    raw = yaml.safe_load(builtin_path("paper-hex").read_text())
+    raw["end_effector"]["foot_protrusion"] = 0.004  # under the 6 mm feet
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError, match=r"end_effector\.foot_protrusion"):
+        load_config(str(p))

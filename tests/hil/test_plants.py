@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from align_agent.allocation import command_to_thrust, make_allocator, thrust_to_command
+from align_agent.conditions import face_clearance
 from align_agent.geometry import GRAVITY_M_S2, axis_angle_to_rot, rot_to_quat
 from align_agent.vehicle import build, effectiveness
 from hil.physics.body import quat_to_rot
@@ -387,23 +388,12 @@ def test_the_touchdown_peak_does_not_depend_on_the_state_period(engine):
 # ------------------------------------------------------------ 6. the EE face
 
 
-def face_clearance_about_an_edge(scn) -> float:
-    """Tilt (rad) about the edge between two feet at which the EE face's rim meets the
-    surface: foot spheres of radius rho on the edge, the rim L beyond it across the edge
-    and h behind the spheres' centres, so rho + h cos(t) = L sin(t)."""
-    e, pl = scn.config.end_effector, scn.plant
-    rho = e.foot_radius
-    h = pl.foot_protrusion - rho
-    L = e.d_r + pl.ee_rim_margin - e.d_r / 2.0
-    return math.atan2(h, L) + math.asin(rho / math.hypot(h, L))
-
-
 @pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("first_foot_deg", [0.0, 15.0])
 @pytest.mark.parametrize("offset_deg, crashed", [(-0.5, False), (0.5, True)])
 def test_the_face_rim_meets_the_surface_at_the_edge_tilt_worked_by_hand(engine, first_foot_deg, offset_deg, crashed):
     """Tipped about the edge of feet 2 and 3, away from foot 1, the face's rim touches
-    (a crash) within half a degree of the angle worked by hand (24.8 deg on paper-hex),
+    (a crash) within half a degree of ``conditions.face_clearance`` (24.8 deg on paper-hex),
     and not before, whatever the feet's azimuth on the face: the rim is a circle."""
     scn, _ = quiet(engine)
     cfg = scn.config
@@ -414,7 +404,8 @@ def test_the_face_rim_meets_the_surface_at_the_edge_tilt_worked_by_hand(engine, 
     mid = (xy[1] + xy[2]) / 2.0
     out_E = mid - xy[0]  # from foot 1 across the edge
     axis_B = np.cross(plant.a_B, plant.E_B[:, 0] * out_E[0] + plant.E_B[:, 1] * out_E[1])
-    theta = face_clearance_about_an_edge(scn) + math.radians(offset_deg)
+    e = cfg.end_effector
+    theta = face_clearance(e.d_r, e.foot_radius, e.face_radius, e.foot_protrusion) + math.radians(offset_deg)
     best = None
     for sign in (1.0, -1.0):  # the sense that lifts foot 1
         R = axis_angle_to_rot(axis_B / np.linalg.norm(axis_B), sign * theta)

@@ -39,6 +39,8 @@ end_effector:
   d_r: 0.0525                     # m (paper)
   first_foot_deg: 0.0             # foot 1 azimuth from x_E
   foot_radius: 0.006              # m
+  face_radius: 0.06               # m: the EE face's disc, 7.5 mm beyond d_r (assumed)
+  foot_protrusion: 0.015          # m: the foot tips ahead of the face (assumed)
 
 contact:
   mu_s: 0.6                       # paper group 2

@@ -42,6 +42,8 @@ end_effector:
   d_r: 0.135                      # m: Condition 2 with the lateral force below (align-agent design)
   first_foot_deg: 0.0             # foot 1 azimuth from x_E
   foot_radius: 0.006              # m
+  face_radius: 0.1425             # m: the EE face's disc, 7.5 mm beyond d_r (assumed)
+  foot_protrusion: 0.025          # m: the tips ahead of the face, which then meets the surface at 18.7 deg, above the tilt abort (check)
 
 contact:
   mu_s: 0.6                       # paper group 2
