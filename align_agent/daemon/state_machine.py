@@ -559,17 +559,20 @@ class Machine:
 
     def _in_aligned(self, out: Output, inp: Inputs) -> None:
         t, ind = inp.t, inp.ind
+        if 0 < ind.n_contact < 3:
+            # A foot off the surface is not aligned, however briefly: no dwell (that is for a
+            # low share, where the foot still touches).  No foot at all is contact-lost's.
+            self.t_uneven = self.t_even = None
+            self._go(out, S.CONTACT, t, f"{ind.n_contact} feet touching", SEV_NOTICE)
+            return
         held = ind.n_contact == 0 or self._loads_even(ind, 0.5 * self.cfg.contact.aligned_min_share)
         if held:
-            self.t_uneven = None  # (no foot at all is the contact-lost abort's)
+            self.t_uneven = None
         elif self.t_uneven is None:
             self.t_uneven = t
         if self.t_uneven is not None and t - self.t_uneven >= self.cfg.sequence.aligned_dwell:
             self.t_uneven = self.t_even = None
-            why = (
-                f"{ind.n_contact} feet touching" if ind.n_contact < 3 else f"a foot at {ind.foot_min_share:.2f} of f/3"
-            )
-            self._go(out, S.CONTACT, t, why, SEV_NOTICE)
+            self._go(out, S.CONTACT, t, f"a foot at {ind.foot_min_share:.2f} of f/3", SEV_NOTICE)
         elif self.hold > 0 and self.t_aligned is not None and t - self.t_aligned >= self.hold:
             self._start_release(out, inp, EndReason.HOLD_COMPLETE, "hold time elapsed")
 

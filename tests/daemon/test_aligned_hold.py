@@ -71,15 +71,28 @@ def test_aligned_is_left_only_after_a_foot_stays_under_half_its_share(cfg):
     assert any("ALIGNED -> CONTACT: a foot at 0.09 of f/3" in e for e in d.events())
 
 
-def test_losing_a_foot_leaves_aligned_after_the_dwell(cfg):
+def test_a_foot_off_leaves_aligned_at_once_and_no_foot_is_contact_lost(cfg):
+    """A lifted foot is not alignment, however brief (the dwell is for a low share on a
+    foot still touching); the daemon's ALIGNED must not outlast it.  All feet off stays
+    ALIGNED for the contact-lost abort to judge."""
     d = in_contact(cfg)
     d.contact(3)
     d.run(cfg.sequence.aligned_dwell + 2 * DT)
-    d.contact(2)
-    d.run(cfg.sequence.aligned_dwell - 0.01)
     assert d.state == S.ALIGNED
-    d.run(0.02)
+    d.contact(2)
+    d.step()
     assert d.state == S.CONTACT
+    assert any("ALIGNED -> CONTACT: 2 feet touching" in e for e in d.events())
+    d.contact(3)
+    d.run(cfg.sequence.aligned_dwell - 0.01)
+    assert d.state == S.CONTACT  # back only after the dwell of three loaded feet
+    d.run(0.02)
+    assert d.state == S.ALIGNED
+    d.contact(0)
+    d.step()
+    assert d.state == S.ALIGNED
+    d.run(cfg.sequence.contact_lost_time + 2 * DT)
+    assert d.state == S.ABORTING and d.m.reason == "contact-lost"
 
 
 @pytest.mark.parametrize("mode", ["on", "off"])
@@ -111,14 +124,14 @@ def test_the_push_record_carries_the_hold(cfg):
     d.run(dwell + 2 * DT)
     d.run(1.0 - dwell)  # ~1 s ALIGNED, even
     d.contact(2, loads=[0.0, 9.0, 9.0])
-    d.run(1.0)  # 1 s on two feet: CONTACT after the dwell
+    d.run(1.0)  # 1 s on two feet: CONTACT at once
     assert d.state == S.CONTACT
     d.step(Request("release"))
     d.contact(0)
     d.run(3.0)
     rec = next(o.push_record for o in d.outs if o.push_record)
-    # ALIGNED from dwell to 1 s + dwell (left a dwell after the foot), the window from dwell to 2 s.
-    assert rec.aligned_share == pytest.approx(1.0 / (2.0 - dwell), abs=0.01)
+    # ALIGNED from dwell to 1 s (left with the foot), the window from dwell to 2 s.
+    assert rec.aligned_share == pytest.approx((1.0 - dwell) / (2.0 - dwell), abs=0.01)
     assert rec.foot_min_share_p5 == pytest.approx(0.005)  # the lowest bin: a foot at 0
     assert rec.delta_mean > 0.3
     assert rec.cop_mm_p95 is None  # the driver gives no CoP

@@ -130,7 +130,8 @@ def test_every_armed_window_ends_within_settle_timeout_plus_duration():
     seen = {"examples": 0, "opened": 0, "done": 0, "measured": 0, "timed-out": 0}
     bound = CFG.settle_timeout + CFG.duration + 2 * DT
 
-    @settings(max_examples=120, deadline=None, database=None)
+    # derandomize: the share of examples that open a window is counted below, so the draws are fixed.
+    @settings(max_examples=120, deadline=None, database=None, derandomize=True)
     @given(st.lists(stretch, min_size=1, max_size=6))
     def prop(stretches):
         seen["examples"] += 1

@@ -259,7 +259,7 @@ def test_losing_a_foot_after_a_long_hold_times_from_its_own_contact_entry(cfg):
     d.to_aligned()
     d.run(cfg.sequence.align_timeout + 1.0)  # aligned longer than align_timeout
     d.contact(2)
-    d.run(cfg.sequence.aligned_dwell + 0.004)  # a foot lost for aligned_dwell: CONTACT
+    d.step()  # a foot off: CONTACT
     assert d.state == S.CONTACT
     d.run(cfg.sequence.realign_timeout - 0.05)
     assert d.state == S.CONTACT  # not align-timeout at once
