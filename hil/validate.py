@@ -36,6 +36,7 @@ PAPER = {
     "paper-unsafe-c2": ("2 deg", 0.2, "(not in the paper) Condition 2 short by 17 %"),
     "paper-unsafe-c2-strong": ("2 deg", 0.2, "(not in the paper) Condition 2 broken harder: it tips"),
     "wall-saturation": ("wall 4", 0.7, "(not in the paper) 20 N, envelope off: saturation abort"),
+    "paper-tip-off": ("8.2 deg", 0.87, "(not in the paper) 5.5 N on one foot turns off its feet: tilt-away abort"),
 }
 
 

@@ -73,6 +73,17 @@ def test_a_push_that_tips_the_vehicle_aborts_by_name_and_ends_clear(outcomes):
     assert not o["crashed"] and o["gap_at_free_flight_m"] >= BACKOFF_FRACTION * o["backoff_m"]
 
 
+@pytest.mark.parametrize("plant", _plants())
+def test_a_push_that_turns_off_its_feet_aborts_tilt_away_long_before_the_face(outcomes, plant):
+    """paper-tip-off: on one foot the vehicle turns away from its other feet.  The tilt from
+    the approach axis lets it reach 23 deg (1.9 deg short of the EE face) before ``tilt``;
+    ``tilt-away`` must stop it under the 15 deg ``limits.max_tilt_deg``, and it ends clear."""
+    o = _outcome(outcomes, "paper-tip-off", plant)
+    assert o["aborted"] and o["abort_reason"] == "tilt-away", o["state_changes"]
+    assert o["max_tilt_deg"] < 15.0
+    assert not o["crashed"] and o["gap_at_free_flight_m"] >= BACKOFF_FRACTION * o["backoff_m"]
+
+
 def test_inspection_ceiling_measures_each_point_or_says_why(outcomes):
     """The faceted ceiling, a measurement window per point, the command trigger's fake
     instrument (it fails point 3), scored against ground truth."""
