@@ -232,7 +232,7 @@ def test_a_stuck_vehicle_never_reaches_free_flight_from_an_exit():
 
 # ---------------------------------------------------------------- exits end in free flight
 
-TRIGGERS = ("release", "abort", "tilt", "slip", "saturation")
+TRIGGERS = ("release", "abort", "tilt", "tilt-away", "slip", "saturation")
 
 
 def _tilt_of(R: np.ndarray) -> float:
@@ -281,6 +281,8 @@ def test_every_exit_of_a_following_vehicle_ends_in_free_flight(
         request = Request("abort")
     elif trigger == "tilt":
         d.ind.tilt = d.m.tilt_limit + math.radians(1.0)
+    elif trigger == "tilt-away":  # held through the exit, as the core holds it
+        d.ind.tilt_away = d.m.tilt_away_limit + math.radians(1.0)
     elif trigger == "slip":
         d.ind.slipped = True
     out = d.step(request, saturated=trigger == "saturation")
