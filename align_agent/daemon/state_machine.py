@@ -559,11 +559,13 @@ class Machine:
 
     def _in_aligned(self, out: Output, inp: Inputs) -> None:
         t, ind = inp.t, inp.ind
-        if 0 < ind.n_contact < 3:
-            # A foot off the surface is not aligned, however briefly: no dwell (that is for a
-            # low share, where the foot still touches).  No foot at all is contact-lost's.
+        light = min(ind.feet_n) if ind.n_contact == 3 else math.inf
+        if 0 < ind.n_contact < 3 or light < self.cfg.feet.contact_on_n:
+            # A foot off the surface, or under a touch's load, is not aligned however briefly:
+            # no dwell (that is for a low share on a loaded foot).  No foot is contact-lost's.
             self.t_uneven = self.t_even = None
-            self._go(out, S.CONTACT, t, f"{ind.n_contact} feet touching", SEV_NOTICE)
+            why = f"{ind.n_contact} feet touching" if ind.n_contact < 3 else f"a foot at {light:.2f} N"
+            self._go(out, S.CONTACT, t, why, SEV_NOTICE)
             return
         held = ind.n_contact == 0 or self._loads_even(ind, 0.5 * self.cfg.contact.aligned_min_share)
         if held:

@@ -55,26 +55,27 @@ def test_aligned_is_left_only_after_a_foot_stays_under_half_its_share(cfg):
     d.contact(3)
     d.run(dwell + 2 * DT)
     assert d.state == S.ALIGNED
-    # Between half the share and the share: still ALIGNED (hysteresis).
-    d.contact(3, loads=[0.7 * share * 6.0, 8.0, 8.0])
+    # Between half the share and the share: still ALIGNED (hysteresis).  The loads are
+    # heavy enough that the light foot stays over feet.contact_on_n, which leaves at once.
+    d.contact(3, loads=[0.7 * share * 30.0, 40.0, 40.0])
     d.run(1.0)
     assert d.state == S.ALIGNED
     # Under half of it, briefly: still ALIGNED; for the dwell: CONTACT.
-    d.contact(3, loads=[0.4 * share * 6.0, 8.0, 8.0])
+    d.contact(3, loads=[0.4 * share * 30.0, 40.0, 40.0])
     d.run(dwell - 0.02)
     assert d.state == S.ALIGNED
     d.contact(3)
     d.run(0.1)
-    d.contact(3, loads=[0.4 * share * 6.0, 8.0, 8.0])
+    d.contact(3, loads=[0.4 * share * 30.0, 40.0, 40.0])
     d.run(dwell + 2 * DT)
     assert d.state == S.CONTACT
     assert any("ALIGNED -> CONTACT: a foot at 0.09 of f/3" in e for e in d.events())
 
 
-def test_a_foot_off_leaves_aligned_at_once_and_no_foot_is_contact_lost(cfg):
-    """A lifted foot is not alignment, however brief (the dwell is for a low share on a
-    foot still touching); the daemon's ALIGNED must not outlast it.  All feet off stays
-    ALIGNED for the contact-lost abort to judge."""
+def test_a_foot_off_or_light_leaves_aligned_at_once_and_no_foot_is_contact_lost(cfg):
+    """A lifted foot, or one under ``feet.contact_on_n``, is not alignment, however brief
+    (the dwell is for a low share on a loaded foot); the daemon's ALIGNED must not outlast
+    it.  All feet off stays ALIGNED for the contact-lost abort to judge."""
     d = in_contact(cfg)
     d.contact(3)
     d.run(cfg.sequence.aligned_dwell + 2 * DT)
@@ -87,6 +88,14 @@ def test_a_foot_off_leaves_aligned_at_once_and_no_foot_is_contact_lost(cfg):
     d.run(cfg.sequence.aligned_dwell - 0.01)
     assert d.state == S.CONTACT  # back only after the dwell of three loaded feet
     d.run(0.02)
+    assert d.state == S.ALIGNED
+    on = cfg.feet.contact_on_n
+    d.contact(3, loads=[0.99 * on, 8.0, 8.0])  # touching, under a touch's load
+    d.step()
+    assert d.state == S.CONTACT
+    assert any(f"ALIGNED -> CONTACT: a foot at {0.99 * on:.2f} N" in e for e in d.events())
+    d.contact(3)
+    d.run(cfg.sequence.aligned_dwell + 2 * DT)
     assert d.state == S.ALIGNED
     d.contact(0)
     d.step()
@@ -112,7 +121,7 @@ def test_foot_balance_fades_in_when_aligned_and_goes_at_once_when_a_foot_drops(c
         assert first == half == full == 0.0
         return
     assert 0.0 < first <= 0.2 and half == pytest.approx(first + 0.5, abs=0.03) and full == 1.0
-    d.contact(3, loads=[0.4 * cfg.contact.aligned_min_share * 6.0, 8.0, 8.0])
+    d.contact(3, loads=[0.4 * cfg.contact.aligned_min_share * 30.0, 40.0, 40.0])
     d.step()
     assert d.state == S.ALIGNED and d.outs[-1].cmd.balance == 0.0  # at once, before ALIGNED is left
 
