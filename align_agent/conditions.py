@@ -101,9 +101,10 @@ def face_clearance(d_r_m: float, foot_radius_m: float, face_radius_m: float | No
     foot tips; the feet are spheres of ``foot_radius_m`` on a circle of ``d_r_m`` (all m).
     About that edge (``d_r / 2`` from the centre) the rim is ``L = face_radius - d_r / 2``
     beyond it and ``h = protrusion - foot_radius`` behind the spheres' centres, and it
-    reaches the surface where ``foot_radius + h cos(t) = L sin(t)``.  The worst direction:
-    tipping about one foot the rim is only ``face_radius - d_r`` beyond it.  ``pi / 2``
-    when there is no face (None) or it lies within the edge.
+    reaches the surface where ``foot_radius + h cos(t) = L sin(t)``.  That edge is the
+    worst direction: about a single foot the rim is only ``face_radius - d_r`` beyond the
+    pivot and clears a steeper tilt.  ``pi / 2`` when there is no face (None) or it lies
+    within the edge.
     """
     d = _check_positive("d_r", d_r_m)
     rho = _check_positive("foot_radius", foot_radius_m, allow_zero=True)

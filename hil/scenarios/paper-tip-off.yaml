@@ -1,5 +1,5 @@
 name: paper-tip-off
-description: "A light push (5.5 N) on a ceiling tilted 8.2 deg, interlocks off (Condition 1 fails at eta 0.4, holds at 1): on one foot the vehicle turns off its feet instead of pivoting onto them, and must abort (tilt-away) before the EE face reaches the ceiling, then end clear. A draw of the design campaign (paper-hex-design, run 17) that crashed before tilt-away."
+description: "A light push (5.5 N) on a ceiling tilted 8.2 deg, interlocks off (Condition 1 fails at eta 0.4, holds at 1): on one foot the vehicle turns off its feet instead of pivoting onto them, and must abort (tilt-away) before the EE face reaches the ceiling, then end clear. The design campaign's run 17 (paper-hex-design), rounded."
 config: paper-hex
 config_overrides:
   contact: {mu_s: 0.87, beta_max_deg: 6.0}
