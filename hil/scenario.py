@@ -1,8 +1,10 @@
 """Scenarios: vehicle config + plant mismatch + surface + disturbances + noise +
 initial state + mission, as YAML.  Built-in ones live in ``hil/scenarios/``.
 
-Every key is optional except ``name``; defaults are listed in ``DEFAULTS`` and
-in ``hil/README.md``.  ``tilt_deg`` and other ``[lo, hi]`` pairs are drawn
+Every key is optional except ``name``.  Each section is declared once, as a dataclass
+whose fields carry their default, unit, bounds and meaning
+(:mod:`align_agent.config.sections`); ``DEFAULTS`` and the key tables of
+``hil/README.md`` come from them.  ``tilt_deg`` and other ``[lo, hi]`` pairs are drawn
 uniformly per seed.
 """
 
@@ -20,89 +22,13 @@ import yaml
 
 from align_agent.config import ConfigError, load_mapping, read_yaml, resolve
 from align_agent.config.model import Config
-from align_agent.config.reader import Node, number_list
+from align_agent.config.reader import Node
+from align_agent.config.sections import defaults, key, key_table, read_optional, read_section
 
 from .fc import FIRMWARES
 from .link_budget import LINK_KINDS
 
 ENGINES = ("python", "mujoco")  # plant.engine: the physics that solves the rigid body and the contacts
-
-DEFAULTS: dict[str, Any] = {
-    "description": "",
-    "config": "paper-hex",
-    "config_overrides": {},
-    "seed": 1,
-    "duration": 60.0,
-    "rates": {"physics_hz": 1000.0, "state_hz": 500.0, "feet_hz": 500.0, "contact_substeps": 2},
-    "plant": {
-        "mass_scale": 1.0,
-        "inertia_scale": 1.0,
-        "com_error": [0.0, 0.0, 0.0],
-        "thrust_scale": 1.0,
-        "motor_tau": 0.03,
-        "motor_tau_down": 0.05,
-        "thrust_spread": 0.03,
-        "axis_spread_deg": 1.0,
-        "ceiling_effect": False,
-        "ceiling_k": 0.0625,
-        "prop_radius": 0.165,
-        "engine": "python",
-        "weak_rotor": -1,
-        "weak_rotor_max_scale": 1.0,
-    },
-    "surface": {
-        "present": True,
-        "gap": 0.12,
-        "normal": None,
-        "tilt_deg": 0.0,
-        "tilt_azimuth_deg": None,
-        "mu_s": 0.6,
-        "mu_k": None,
-        "k_n": 1.0e5,
-        "restitution": 0.2,
-        "v_ref": 0.15,
-        "k_t": 1.0e5,
-        "c_t": None,
-        "facets": [],
-    },
-    "disturbance": {
-        "torque_amplitude": 0.0,
-        "bandwidth_hz": 0.5,
-        "oppose_fraction": 0.0,
-        "constant_torque_body": [0.0, 0.0, 0.0],
-        "constant_torque_start_s": 0.0,
-        "force_amplitude": 0.0,
-    },
-    "noise": {
-        "position": 0.0005,
-        "velocity": 0.005,
-        "attitude_deg": 0.05,
-        "rate": 0.002,
-        "delay": 0.0,
-        "attitude_bias_deg": 0.0,
-        "attitude_gm_deg": 0.5,
-        "attitude_gm_tau": 5.0,
-        "position_gm": 0.001,
-        "position_gm_tau": 2.0,
-        "feet_noise_n": 0.03,
-        "feet_offset_counts": [-2000, 2000],
-        "feet_gain_error": 0.02,
-        "feet_hysteresis_n": 0.05,
-        "feet_drift_n_per_s": 0.002,
-        "feet_latency": 0.003,
-        "feet_jitter": 0.002,
-    },
-    "initial": {"position": [0.0, 0.0, -2.0], "yaw_deg": 0.0},
-    "fc": {
-        "firmware": "px4-1.13",
-        "params_file": "px4-v1.13-fixed-tilt-hex.params",
-        "param_overrides": {},
-        "velocity_frame": "body",
-        "link": "auto",
-    },
-    "mission": [],
-}
-
 
 Range = tuple[float, float]  # [lo, hi], drawn uniformly per seed; (x, x) for a fixed value
 Vec3 = tuple[float, float, float]
@@ -110,97 +36,202 @@ Vec3 = tuple[float, float, float]
 
 @dataclass(frozen=True)
 class RatesSpec:
-    physics_hz: float  # rigid body and rotors
-    state_hz: float  # ODOMETRY to the companion
-    feet_hz: float  # foot MCU frames
-    contact_substeps: int  # physics sub-steps near the surface
+    physics_hz: float = key(1000.0, unit="Hz", doc="rigid body and rotors", gt=0.0)
+    state_hz: float = key(500.0, unit="Hz", doc="ODOMETRY to the companion", gt=0.0)
+    feet_hz: float = key(500.0, unit="Hz", doc="foot MCU frames", gt=0.0)
+    contact_substeps: int = key(2, doc="physics sub-steps near the surface", kind="integer", ge=1, le=100)
 
 
 @dataclass(frozen=True)
 class PlantSpec:
-    """Model mismatch and geometry the daemon's config does not know."""
+    """Model mismatch the daemon's config does not know (its geometry is the config's)."""
 
-    mass_scale: float
-    inertia_scale: float
-    com_error: Vec3  # m, B: true CoM minus the configured one
-    thrust_scale: float  # all rotors
-    motor_tau: float  # s, first-order rotor lag spinning up
-    motor_tau_down: float  # s, spinning down (slower: only drag brakes a propeller)
-    thrust_spread: float  # per-rotor thrust error drawn per seed in +-this fraction
-    axis_spread_deg: float  # per-rotor axis error drawn per seed, up to this angle
-    ceiling_effect: bool  # thrust gain of rotors whose inflow faces the surface
-    ceiling_k: float  # gain = 1 / (1 - k (R/z)^2); 1/16 is the mirrored ground-effect form
-    prop_radius: float  # m (hull for crash detection)
-    engine: str  # python | mujoco: which physics solves the rigid body and the contacts
-    weak_rotor: int  # index of a rotor (from 0) that gives less than the config says; -1: none
-    weak_rotor_max_scale: float  # that rotor's maximum thrust, as a share of the config's thrust_max
+    mass_scale: float = key(1.0, doc="true mass over the config's", gt=0.0)
+    inertia_scale: float = key(1.0, doc="true inertia over the config's", gt=0.0)
+    com_error: Vec3 = key([0.0, 0.0, 0.0], unit="m, B", doc="true CoM minus the configured one", kind="vector", n=3)
+    thrust_scale: float = key(1.0, doc="all rotors' thrust over the config's", gt=0.0)
+    motor_tau: float = key(0.03, unit="s", doc="first-order rotor lag spinning up", gt=0.0)
+    motor_tau_down: float = key(0.05, unit="s", doc="spinning down (slower: only drag brakes a propeller)", gt=0.0)
+    thrust_spread: float = key(0.03, doc="per-rotor thrust error, drawn per seed in +- this share", ge=0.0, lt=0.5)
+    axis_spread_deg: float = key(
+        1.0, unit="deg", doc="per-rotor axis error, drawn per seed up to this angle", ge=0.0, le=20.0
+    )
+    ceiling_effect: bool = key(False, doc="thrust gain of rotors whose inflow faces the surface", kind="boolean")
+    ceiling_k: float = key(
+        0.0625, doc="gain 1 / (1 - k (R/z)^2); 1/16 is the mirrored ground-effect form", ge=0.0, le=1.0
+    )
+    prop_radius: float = key(0.165, unit="m", doc="propeller radius (hull for crash detection)", ge=0.0)
+    engine: str = key(
+        "python",
+        doc="the physics that solves the rigid body and the contacts (docs/mujoco.md)",
+        kind="string",
+        choices=ENGINES,
+    )
+    weak_rotor: int = key(
+        -1, doc="a rotor (index from 0) that gives less than the config says; -1: none", kind="integer", ge=-1
+    )
+    weak_rotor_max_scale: float = key(
+        1.0, doc="that rotor's maximum thrust, a share of its thrust_max (the daemon does not know)", gt=0.0, le=1.0
+    )
+
+
+def _facets(su: Node, name: str) -> tuple:
+    raw = su.raw_value(name, []) or []
+    if not isinstance(raw, list):
+        raise ConfigError(su.key_path(name), "expected a list of {center: [x, y], tilt_deg, azimuth_deg}")
+    out = []
+    for i, f in enumerate(raw):
+        n = Node(f, f"{su.key_path(name)}[{i}]")
+        c = n.vector("center", 2)
+        out.append((c[0], c[1], n.number("tilt_deg", 0.0, ge=0.0, le=45.0), n.number("azimuth_deg", 0.0)))
+        n.finish()
+    return tuple(out)
 
 
 @dataclass(frozen=True)
 class SurfaceSpec:
-    present: bool
-    gap: float  # m from the initial EE tip along the EE axis
-    normal: Vec3 | None  # unit, W, towards the vehicle; None: facing the initial EE axis
-    tilt_deg: Range  # about an axis in the nominal plane ...
-    tilt_azimuth_deg: float | None  # ... at this azimuth; None: drawn per seed
-    mu_s: float
-    mu_k: float | None  # None: 0.8 mu_s
-    k_n: float  # N/m per foot
-    restitution: float  # coefficient of restitution at v_ref (Hunt–Crossley damping)
-    v_ref: float  # m/s
-    k_t: float  # N/m per foot, tangential bristle
-    c_t: float | None  # N s/m per foot; None: critical on a third of the vehicle's mass
-    # A faceted surface (inspection-ceiling): (centre x, y in W (m), tilt deg, azimuth deg) per
-    # facet; the facet under the EE tip is the plane the feet meet (chosen while none touches).
-    facets: tuple[tuple[float, float, float, float], ...] = ()
+    present: bool = key(True, doc="false: nothing to push (free flight only)", kind="boolean")
+    gap: float = key(0.12, unit="m", doc="from the initial EE tip along the EE axis", gt=0.0)
+    normal: Vec3 | None = key(
+        None,
+        doc="unit, W, towards the vehicle; null: facing the initial EE axis",
+        kind="vector",
+        n=3,
+        unit=True,
+        optional=True,
+    )
+    tilt_deg: Range = key(0.0, unit="deg", doc="about an axis in the nominal plane: a value or [lo, hi]", kind="range")
+    tilt_azimuth_deg: float | None = key(
+        None, unit="deg", doc="that axis's azimuth; null: drawn per seed", kind="optional"
+    )
+    mu_s: float = key(0.6, doc="static friction", gt=0.0)
+    mu_k: float | None = key(None, doc="kinetic friction; null: 0.8 mu_s", kind="optional", gt=0.0)
+    k_n: float = key(1.0e5, unit="N/m", doc="normal stiffness per foot", gt=0.0)
+    restitution: float = key(0.2, doc="coefficient of restitution at v_ref (Hunt-Crossley damping)", gt=0.0, le=1.0)
+    v_ref: float = key(0.15, unit="m/s", doc="impact speed of that restitution", gt=0.0)
+    k_t: float = key(1.0e5, unit="N/m", doc="tangential bristle per foot", gt=0.0)
+    c_t: float | None = key(
+        None,
+        unit="N s/m",
+        doc="its damping per foot; null: critical on a third of the vehicle's mass",
+        kind="optional",
+        ge=0.0,
+    )
+    # The facet under the EE tip is the plane the feet meet (chosen while none touches).
+    facets: tuple[tuple[float, float, float, float], ...] = key(
+        [], doc="a faceted surface: {center: [x, y] m in W, tilt_deg, azimuth_deg} per facet", kind=_facets, value=()
+    )
 
 
 @dataclass(frozen=True)
 class DisturbanceSpec:
-    torque_amplitude: float  # N m, bounded band-limited torque
-    bandwidth_hz: float
-    oppose_fraction: float  # of windows in which the torque opposes alignment
-    constant_torque_body: Vec3  # N m, B, fixed in the body
-    force_amplitude: float  # N, bounded band-limited force (W), same bandwidth
-    constant_torque_start_s: float = 0.0  # s of sim time it starts at (0: a model error from the start)
+    torque_amplitude: float = key(0.0, unit="N m", doc="bounded band-limited torque", ge=0.0)
+    bandwidth_hz: float = key(0.5, unit="Hz", doc="its bandwidth (and the force's)", gt=0.0)
+    oppose_fraction: float = key(0.0, doc="share of windows in which the torque opposes alignment", ge=0.0, le=1.0)
+    constant_torque_body: Vec3 = key(
+        [0.0, 0.0, 0.0],
+        unit="N m, B",
+        doc="a torque fixed in the body (a CoM offset, a steady moment)",
+        kind="vector",
+        n=3,
+    )
+    force_amplitude: float = key(0.0, unit="N", doc="bounded band-limited force in W", ge=0.0)
+    constant_torque_start_s: float = key(
+        0.0,
+        unit="s",
+        doc="sim time the constant torque starts: 0, a model error the free-flight bias learns and cancels on "
+        "the released axes; after the tare, a disturbance the push must hold against",
+        value=0.0,
+        ge=0.0,
+    )
 
 
 @dataclass(frozen=True)
 class NoiseSpec:
-    position: float  # m, white
-    velocity: float  # m/s
-    attitude_deg: float
-    rate: float  # rad/s
-    delay: float  # s, estimate latency
-    attitude_bias_deg: Range  # constant over a run, random roll/pitch direction per seed
-    attitude_gm_deg: float  # Gauss–Markov roll/pitch error, stationary sigma
-    attitude_gm_tau: float  # s, its correlation time
-    position_gm: float  # m, Gauss–Markov position error sigma per axis
-    position_gm_tau: float  # s
-    feet_noise_n: float  # N per load cell, white
-    feet_offset_counts: Range  # ADC offsets drawn per foot
-    feet_gain_error: float  # per-foot gain error drawn in +-this fraction
-    feet_hysteresis_n: float  # N, width of the play
-    feet_drift_n_per_s: float  # N/sqrt(s), random-walk drift
-    feet_latency: float  # s, sample to arrival at the daemon
-    feet_jitter: float  # s, extra latency drawn per frame in [0, jitter]
+    position: float = key(0.0005, unit="m", doc="white", ge=0.0)
+    velocity: float = key(0.005, unit="m/s", doc="white", ge=0.0)
+    attitude_deg: float = key(0.05, unit="deg", doc="white", ge=0.0)
+    rate: float = key(0.002, unit="rad/s", doc="white", ge=0.0)
+    delay: float = key(0.0, unit="s", doc="estimate latency", ge=0.0)
+    attitude_bias_deg: Range = key(
+        0.0,
+        unit="deg",
+        doc="constant over a run, random roll/pitch direction per seed; a value or [lo, hi]",
+        kind="range",
+    )
+    attitude_gm_deg: float = key(0.5, unit="deg", doc="Gauss-Markov roll/pitch error, stationary sigma", ge=0.0)
+    attitude_gm_tau: float = key(5.0, unit="s", doc="its correlation time", gt=0.0)
+    position_gm: float = key(0.001, unit="m", doc="Gauss-Markov position error sigma per axis", ge=0.0)
+    position_gm_tau: float = key(2.0, unit="s", doc="its correlation time", gt=0.0)
+    feet_noise_n: float = key(0.03, unit="N", doc="per load cell, white", ge=0.0)
+    feet_offset_counts: Range = key([-2000, 2000], unit="counts", doc="ADC offsets drawn per foot", kind="range")
+    feet_gain_error: float = key(0.02, doc="per-foot gain error drawn in +- this share", ge=0.0, lt=0.5)
+    feet_hysteresis_n: float = key(0.05, unit="N", doc="width of the play", ge=0.0)
+    feet_drift_n_per_s: float = key(0.002, unit="N/sqrt(s)", doc="random-walk drift", ge=0.0)
+    feet_latency: float = key(0.003, unit="s", doc="sample to arrival at the daemon", ge=0.0, le=1.0)
+    feet_jitter: float = key(0.002, unit="s", doc="extra latency drawn per frame in [0, jitter]", ge=0.0, le=1.0)
 
 
 @dataclass(frozen=True)
 class InitialSpec:
-    position: Vec3  # m, NED, the config's CoM
-    yaw_deg: Range  # drawn per seed: a value or [lo, hi]
+    position: Vec3 = key([0.0, 0.0, -2.0], unit="m, NED", doc="the config's CoM", kind="vector", n=3)
+    yaw_deg: Range = key(0.0, unit="deg", doc="a value or [lo, hi], drawn per seed", kind="range")
+
+
+def _param_overrides(f: Node, name: str) -> tuple[tuple[str, float], ...]:
+    overrides = f.raw_value(name, {}) or {}
+    if not isinstance(overrides, dict):
+        raise ConfigError(f.key_path(name), "expected a mapping of parameter names to numbers")
+    ov = Node(overrides, f.key_path(name))
+    return tuple((k, ov.number(k)) for k in overrides)
 
 
 @dataclass(frozen=True)
 class FcSpec:
-    params_file: str  # in firmware_params/ (px4-1.15: a file without CA_* is replaced by one generated)
-    param_overrides: tuple[tuple[str, float], ...]
-    velocity_frame: str  # body | local
-    firmware: str = "px4-1.13"  # px4-1.13 (actuator controls) | px4-1.15 (attitude + thrust_body)
-    # The companion link whose byte budget the fake keeps (hil.link_budget): udp | serial,
-    # auto = serial over a pty, udp over UDP.  Baud and cap: the served SER_TEL2_BAUD, MAV_1_RATE.
-    link: str = "auto"
+    params_file: str = key(
+        "px4-v1.13-fixed-tilt-hex.params",
+        doc="in firmware_params/ (px4-1.15: a file without CA_* is replaced by one generated)",
+        kind="string",
+    )
+    param_overrides: tuple[tuple[str, float], ...] = key({}, doc="parameter name: value", kind=_param_overrides)
+    velocity_frame: str = key("body", doc="body or local", kind="string", choices=("body", "local"))
+    firmware: str = key(
+        "px4-1.13",
+        doc="px4-1.13 (actuator controls) or px4-1.15 (attitude + thrust_body)",
+        kind="string",
+        value="px4-1.13",
+        choices=FIRMWARES,
+    )
+    # The byte budget the fake keeps (hil.link_budget); baud and cap: the served SER_TEL2_BAUD, MAV_1_RATE.
+    link: str = key(
+        "auto",
+        doc="the companion link's budget: auto (serial over a pty, udp over UDP), udp or serial",
+        kind="string",
+        value="auto",
+        choices=("auto", *LINK_KINDS),
+    )
+
+
+SECTIONS = {
+    "rates": RatesSpec,
+    "plant": PlantSpec,
+    "surface": SurfaceSpec,
+    "disturbance": DisturbanceSpec,
+    "noise": NoiseSpec,
+    "initial": InitialSpec,
+    "fc": FcSpec,
+}
+"""The typed sections of a scenario file, in the order the documentation lists them."""
+
+DEFAULTS: dict[str, Any] = {
+    "description": "",
+    "config": "paper-hex",
+    "config_overrides": {},
+    "seed": 1,
+    "duration": 60.0,
+    **{name: defaults(cls) for name, cls in SECTIONS.items()},
+    "mission": [],
+}
 
 
 MISSION_STEPS = (
@@ -267,22 +298,6 @@ def draw(rng, r: Range, size=None):
     return np.full(size, lo) if size is not None else lo
 
 
-def _range(n: Node, key: str, default) -> Range:
-    v = n.raw_value(key, default)
-    p = n.key_path(key)
-    if isinstance(v, (list, tuple)):
-        lo, hi = number_list(p, v, 2)
-        if lo > hi:
-            raise ConfigError(p, f"[lo, hi] with lo <= hi, got {list(v)}")
-        return (lo, hi)
-    x = Node({key: v}, n.path).number(key)
-    return (x, x)
-
-
-def _optional_number(n: Node, key: str, **bounds) -> float | None:
-    return None if n.raw_value(key, None) is None else n.number(key, **bounds)
-
-
 def parse_mission(steps) -> tuple[MissionStep, ...]:
     """Mission steps (a list of mappings) as :class:`MissionStep` s; ConfigError names the key."""
     if not isinstance(steps, list):
@@ -292,7 +307,7 @@ def parse_mission(steps) -> tuple[MissionStep, ...]:
         st = Node(raw, f"mission[{i}]")
         step = MissionStep(
             do=st.string("do", choices=MISSION_STEPS),
-            at=_optional_number(st, "at", ge=0.0),
+            at=read_optional(st, "at", ge=0.0),
             state=st.string("state", None, allow_none=True),
             timeout=st.number("timeout", 30.0, gt=0.0),
             duration=st.number("duration", 0.0, ge=0.0),
@@ -302,7 +317,7 @@ def parse_mission(steps) -> tuple[MissionStep, ...]:
             measure=st.boolean("measure", False),
             measure_duration=st.number("measure_duration", 0.0, ge=0.0),
             xyz=st.vector("xyz", 3, None),
-            yaw_deg=_optional_number(st, "yaw_deg"),
+            yaw_deg=read_optional(st, "yaw_deg"),
         )
         st.finish()
         if step.do == "wait_state" and step.state is None:
@@ -316,107 +331,12 @@ def parse_mission(steps) -> tuple[MissionStep, ...]:
 def _parse(m: dict) -> dict:
     """Typed sections of the merged mapping ``m``; raises ConfigError naming the key."""
     top = Node(m, "")
-    r = top.section("rates")
-    rates = RatesSpec(
-        r.number("physics_hz", gt=0.0),
-        r.number("state_hz", gt=0.0),
-        r.number("feet_hz", gt=0.0),
-        r.integer("contact_substeps", ge=1, le=100),
-    )
-    r.finish()
-    pl = top.section("plant")
-    plant = PlantSpec(
-        pl.number("mass_scale", gt=0.0),
-        pl.number("inertia_scale", gt=0.0),
-        pl.vector("com_error", 3),
-        pl.number("thrust_scale", gt=0.0),
-        pl.number("motor_tau", gt=0.0),
-        pl.number("motor_tau_down", gt=0.0),
-        pl.number("thrust_spread", ge=0.0, lt=0.5),
-        pl.number("axis_spread_deg", ge=0.0, le=20.0),
-        pl.boolean("ceiling_effect"),
-        pl.number("ceiling_k", ge=0.0, le=1.0),
-        pl.number("prop_radius", ge=0.0),
-        pl.string("engine", choices=ENGINES),
-        pl.integer("weak_rotor", ge=-1),
-        pl.number("weak_rotor_max_scale", gt=0.0, le=1.0),
-    )
-    pl.finish()
-    su = top.section("surface")
-    surface = SurfaceSpec(
-        su.boolean("present"),
-        su.number("gap", gt=0.0),
-        su.vector("normal", 3, None, unit=True),
-        _range(su, "tilt_deg", 0.0),
-        _optional_number(su, "tilt_azimuth_deg"),
-        su.number("mu_s", gt=0.0),
-        _optional_number(su, "mu_k", gt=0.0),
-        su.number("k_n", gt=0.0),
-        su.number("restitution", gt=0.0, le=1.0),
-        su.number("v_ref", gt=0.0),
-        su.number("k_t", gt=0.0),
-        _optional_number(su, "c_t", ge=0.0),
-        _facets(su),
-    )
-    su.finish()
-    di = top.section("disturbance")
-    disturbance = DisturbanceSpec(
-        di.number("torque_amplitude", ge=0.0),
-        di.number("bandwidth_hz", gt=0.0),
-        di.number("oppose_fraction", ge=0.0, le=1.0),
-        di.vector("constant_torque_body", 3),
-        di.number("force_amplitude", ge=0.0),
-        di.number("constant_torque_start_s", ge=0.0),
-    )
-    di.finish()
-    no = top.section("noise")
-    noise = NoiseSpec(
-        no.number("position", ge=0.0),
-        no.number("velocity", ge=0.0),
-        no.number("attitude_deg", ge=0.0),
-        no.number("rate", ge=0.0),
-        no.number("delay", ge=0.0),
-        _range(no, "attitude_bias_deg", 0.0),
-        no.number("attitude_gm_deg", ge=0.0),
-        no.number("attitude_gm_tau", gt=0.0),
-        no.number("position_gm", ge=0.0),
-        no.number("position_gm_tau", gt=0.0),
-        no.number("feet_noise_n", ge=0.0),
-        _range(no, "feet_offset_counts", (0.0, 0.0)),
-        no.number("feet_gain_error", ge=0.0, lt=0.5),
-        no.number("feet_hysteresis_n", ge=0.0),
-        no.number("feet_drift_n_per_s", ge=0.0),
-        no.number("feet_latency", ge=0.0, le=1.0),
-        no.number("feet_jitter", ge=0.0, le=1.0),
-    )
-    no.finish()
-    ini = top.section("initial")
-    initial = InitialSpec(ini.vector("position", 3), _range(ini, "yaw_deg", 0.0))
-    ini.finish()
-    f = top.section("fc")
-    overrides = f.raw_value("param_overrides", {}) or {}
-    if not isinstance(overrides, dict):
-        raise ConfigError(f.key_path("param_overrides"), "expected a mapping of parameter names to numbers")
-    ov = Node(overrides, f.key_path("param_overrides"))
-    fc = FcSpec(
-        f.string("params_file"),
-        tuple((k, ov.number(k)) for k in overrides),
-        f.string("velocity_frame", choices=("body", "local")),
-        f.string("firmware", choices=FIRMWARES),
-        f.string("link", choices=("auto", *LINK_KINDS)),
-    )
-    f.finish()
+    sections = {name: read_section(top.section(name), cls) for name, cls in SECTIONS.items()}
     return {
         "description": str(m.get("description", "")),
         "seed": top.integer("seed", ge=0),
         "duration": top.number("duration", gt=0.0, le=3600.0),
-        "rates": rates,
-        "plant": plant,
-        "surface": surface,
-        "disturbance": disturbance,
-        "noise": noise,
-        "initial": initial,
-        "fc": fc,
+        **sections,
         "mission": parse_mission(m.get("mission") or []),
     }
 
@@ -446,19 +366,6 @@ def _check_keys(raw: dict, ref: dict, path: str) -> None:
             raise ConfigError(f"{path}{k}", "unknown scenario key")
         if isinstance(v, dict) and isinstance(ref.get(k), dict) and ref[k] and k not in ("param_overrides",):
             _check_keys(v, ref[k], f"{path}{k}.")
-
-
-def _facets(su: Node) -> tuple:
-    raw = su.raw_value("facets", []) or []
-    if not isinstance(raw, list):
-        raise ConfigError(su.key_path("facets"), "expected a list of {center: [x, y], tilt_deg, azimuth_deg}")
-    out = []
-    for i, f in enumerate(raw):
-        n = Node(f, f"{su.key_path('facets')}[{i}]")
-        c = n.vector("center", 2)
-        out.append((c[0], c[1], n.number("tilt_deg", 0.0, ge=0.0, le=45.0), n.number("azimuth_deg", 0.0)))
-        n.finish()
-    return tuple(out)
 
 
 def _with(scn: Scenario, section: str, key: str, value: str | None, choices: tuple[str, ...]) -> Scenario:
@@ -540,3 +447,20 @@ def write_daemon_config(
         raw = deep_merge(raw, {"logging": {"dir": log_dir}})
     path.write_text(yaml.safe_dump(raw, sort_keys=False))
     return path
+
+
+KEYS_BEGIN = "<!-- scenario keys: generated by python -m hil.scenario; do not edit -->"
+KEYS_END = "<!-- end of scenario keys -->"
+
+
+def keys_markdown() -> str:
+    """The README's scenario key tables, one per section, from the sections' fields."""
+    parts = [KEYS_BEGIN]
+    for name, cls in SECTIONS.items():
+        parts += [f"`{name}`:", "", key_table(name, cls), ""]
+    parts.append(KEYS_END)
+    return "\n".join(parts)
+
+
+if __name__ == "__main__":
+    print(keys_markdown())

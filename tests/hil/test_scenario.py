@@ -3,12 +3,15 @@
 import dataclasses
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import yaml
 
 from align_agent.config import ConfigError
-from hil.scenario import MissionStep, builtin_names, load_scenario
+from align_agent.config.reader import Node
+from align_agent.config.sections import defaults, read_section
+from hil.scenario import SECTIONS, MissionStep, builtin_names, keys_markdown, load_scenario
 
 
 @pytest.mark.parametrize("name", builtin_names())
@@ -50,3 +53,32 @@ def test_the_cli_exits_2_naming_the_key(tmp_path):
         [sys.executable, "-m", "hil.cli", "run", "--scenario", str(f)], capture_output=True, text=True, timeout=60
     )
     assert r.returncode == 2 and "surface.gap" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_the_readmes_key_tables_are_the_sections_fields():
+    """The tables in hil/README.md are generated from the section dataclasses
+    (``python -m hil.scenario``): a key added, removed or re-documented there and not
+    regenerated fails here."""
+    readme = (Path(__file__).resolve().parents[2] / "hil" / "README.md").read_text()
+    assert keys_markdown() in readme
+
+
+@pytest.mark.parametrize("name", sorted(SECTIONS))
+def test_each_sections_defaults_read_back_into_it_and_every_key_is_documented(name):
+    cls = SECTIONS[name]
+    spec = read_section(Node(defaults(cls), name), cls)
+    assert isinstance(spec, cls)
+    for f in dataclasses.fields(cls):
+        assert f.metadata.get("doc"), f"{name}.{f.name} has no meaning in its declaration"
+
+
+def test_a_key_out_of_its_declared_bounds_is_named():
+    cls = SECTIONS["plant"]
+    raw = dict(defaults(cls), thrust_spread=0.6)  # declared lt=0.5
+    with pytest.raises(ConfigError) as e:
+        read_section(Node(raw, "plant"), cls)
+    assert e.value.path == "plant.thrust_spread"
+    raw = dict(defaults(cls), wings=2)
+    with pytest.raises(ConfigError) as e:
+        read_section(Node(raw, "plant"), cls)
+    assert e.value.path == "plant.wings"
