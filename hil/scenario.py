@@ -23,7 +23,7 @@ import yaml
 from align_agent.config import ConfigError, load_mapping, read_yaml, resolve
 from align_agent.config.model import Config
 from align_agent.config.reader import Node
-from align_agent.config.sections import defaults, key, key_table, read_optional, read_section
+from align_agent.config.sections import defaults, key, read_optional, read_section, tables_markdown, write_tables
 
 from .fc import FIRMWARES
 from .link_budget import LINK_KINDS
@@ -97,8 +97,7 @@ class SurfaceSpec:
         doc="unit, W, towards the vehicle; null: facing the initial EE axis",
         kind="vector",
         n=3,
-        unit=True,
-        optional=True,
+        unit_vector=True,
     )
     tilt_deg: Range = key(0.0, unit="deg", doc="about an axis in the nominal plane: a value or [lo, hi]", kind="range")
     tilt_azimuth_deg: float | None = key(
@@ -455,12 +454,13 @@ KEYS_END = "<!-- end of scenario keys -->"
 
 def keys_markdown() -> str:
     """The README's scenario key tables, one per section, from the sections' fields."""
-    parts = [KEYS_BEGIN]
-    for name, cls in SECTIONS.items():
-        parts += [f"`{name}`:", "", key_table(name, cls), ""]
-    parts.append(KEYS_END)
-    return "\n".join(parts)
+    return tables_markdown(SECTIONS, KEYS_BEGIN, KEYS_END)
 
 
-if __name__ == "__main__":
-    print(keys_markdown())
+if __name__ == "__main__":  # python -m hil.scenario [--write hil/README.md]
+    import sys
+
+    if len(sys.argv) == 3 and sys.argv[1] == "--write":
+        write_tables(sys.argv[2], keys_markdown(), KEYS_BEGIN, KEYS_END)
+    else:
+        print(keys_markdown())

@@ -13,8 +13,10 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from ..conditions import BETA_DOMAIN_RAD
 from .layouts import expand_layout
 from .reader import REQUIRED, ConfigError, Node
+from .sections import SAME, key, read_section, tables_markdown
 
 Vec3 = tuple[float, float, float]
 
@@ -58,23 +60,37 @@ class EndEffectorConfig:
 
 @dataclass(frozen=True)
 class ContactConfig:
-    mu_s: float  # static friction coefficient feet/surface
-    eta: float  # safety factor of Condition 1, (0, 1]
-    beta_max_deg: float  # largest expected |beta|
-    tau_d_max: float  # N m, largest expected disturbance torque
-    lateral_force_max: float  # N, largest force across a at the CoM left unopposed in contact
-    surface_normal: Vec3 | None  # unit, W, from the surface towards the vehicle; None = learn
-    aligned_min_share: float  # ALIGNED needs every foot at this share of f/3 or more (f: the feet's sum)
+    mu_s: float = key(doc="static friction coefficient feet/surface", gt=0.0, le=5.0)
+    eta: float = key(0.4, doc="safety factor of Condition 1, (0, 1]", gt=0.0, le=1.0)
+    beta_max_deg: float = key(unit="deg", doc="largest expected |beta|", ge=0.0, lt=math.degrees(BETA_DOMAIN_RAD))
+    tau_d_max: float = key(unit="N m", doc="largest expected disturbance torque", ge=0.0)
+    lateral_force_max: float = key(
+        0.0,
+        unit="N",
+        doc="the largest force across the EE axis at the CoM left unopposed in contact; its moment at the CoM's "
+        "lever adds to tau_d_max in Condition 2 (docs/mujoco.md)",
+        ge=0.0,
+    )
+    surface_normal: Vec3 | None = key(
+        None,
+        doc="unit, W, from the surface towards the vehicle; null: learned at the first full contact",
+        kind="vector",
+        n=3,
+        unit_vector=True,
+    )
+    aligned_min_share: float = key(
+        0.2, doc="ALIGNED needs every foot at this share of f/3 or more (f: the feet's sum)", gt=0.0, le=1.0
+    )
 
 
 @dataclass(frozen=True)
 class ForceConfig:
-    target: float  # N, default push force
-    ramp: float  # N/s, default force ramp
-    kp: float  # force PI proportional gain (N/N)
-    ki: float  # force PI integral gain (1/s)
-    integral_limit: float  # N, clamp on ki * integral
-    max_ramp: float  # N/s, the largest ramp a PUSH may ask for
+    target: float = key(20.0, unit="N", doc="default push force", gt=0.0)
+    ramp: float = key(40.0, unit="N/s", doc="default force ramp", gt=0.0)
+    kp: float = key(0.3, unit="N/N", doc="force PI proportional gain", ge=0.0, le=10.0)
+    ki: float = key(2.0, unit="1/s", doc="force PI integral gain", ge=0.0)
+    integral_limit: float = key(10.0, unit="N", doc="clamp on ki x integral", ge=0.0)
+    max_ramp: float = key(200.0, unit="N/s", doc="the largest ramp a PUSH may ask for", gt=0.0)
 
 
 @dataclass(frozen=True)
@@ -110,132 +126,274 @@ class ControlConfig:
 
 @dataclass(frozen=True)
 class ApproachConfig:
-    speed: float  # m/s, commanded approach speed along the EE axis
-    max_impact_speed: float  # m/s
-    speed_gain: float  # 1/s, speed-loop bandwidth along the EE axis
-    max_distance: float  # m travelled along the axis before "nothing to touch"
-    impact_window: float  # s before first contact over which the impact speed is taken (its largest)
-    touchdown_dwell: float  # s after first contact: force held, axial speed damped (0: off)
+    speed: float = key(0.04, unit="m/s", doc="commanded approach speed along the EE axis", gt=0.0)
+    max_impact_speed: float = key(0.3, unit="m/s", doc="the approach speed may not exceed it", gt=0.0, le=2.0)
+    speed_gain: float = key(15.0, unit="1/s", doc="speed-loop bandwidth along the EE axis", gt=0.0)
+    max_distance: float = key(
+        0.5, unit="m", doc="travelled along the axis before nothing to touch (no-contact)", gt=0.0
+    )
+    impact_window: float = key(
+        0.05,
+        unit="s",
+        doc="the impact speed is the largest approach speed this long before the contact was detected",
+        gt=0.0,
+        le=1.0,
+    )
+    touchdown_dwell: float = key(
+        0.0,
+        unit="s",
+        doc="force held and axial speed damped this long after first contact (0: off; measured not to lower the "
+        "peak, docs/touchdown.md)",
+        ge=0.0,
+        le=1.0,
+    )
 
 
 @dataclass(frozen=True)
 class FeetConfig:
-    gain_n_per_count: Vec3
-    contact_on_n: float  # N: a foot touches above this
-    contact_off_n: float  # N: and leaves below this
-    contact_samples: int  # consecutive samples needed to change a foot's state
-    stale_after: float  # s
-    tare_samples: int
-    tare_max_spread_n: float  # N: plausibility of a tare (spread of samples)
-    max_force_n: float  # N per foot: the sensor's range; a push aborts (foot-overload) beyond it
-    contact_stiffness_n_m: float  # N/m per foot, foot and surface in series: sets the touchdown peak
+    gain_n_per_count: Vec3 = key([0.01, 0.01, 0.01], unit="N/count", doc="per foot, none zero", kind="vector", n=3)
+    contact_on_n: float = key(0.6, unit="N", doc="a foot touches above this", gt=0.0)
+    contact_off_n: float = key(0.3, unit="N", doc="and leaves below this (under contact_on_n)", gt=0.0)
+    contact_samples: int = key(
+        3, doc="consecutive samples needed to change a foot's state", kind="integer", ge=1, le=100
+    )
+    stale_after: float = key(0.05, unit="s", doc="no valid foot frame this long: stale (feet-stale)", gt=0.0)
+    tare_samples: int = key(100, doc="samples of a tare", kind="integer", ge=1)
+    tare_max_spread_n: float = key(0.5, unit="N", doc="plausibility of a tare: the spread of its samples", gt=0.0)
+    max_force_n: float = key(
+        100.0, unit="N", doc="per foot: the sensor's range; a push aborts (foot-overload) beyond it", gt=0.0
+    )
+    contact_stiffness_n_m: float = key(
+        1.0e5, unit="N/m", doc="per foot, foot and surface in series: sets the touchdown peak", gt=0.0
+    )
 
 
 @dataclass(frozen=True)
 class LimitsConfig:
-    max_force: float  # N
-    max_tilt_deg: float  # from the surface normal
-    slip_distance: float  # m of tangential travel of a touching foot ...
-    slip_window: float  # s: ... from an anchor that follows the foot with this time constant
-    saturation_time: float  # s of continuous allocation saturation
-    max_release_rate_deg_s: float  # deg/s about the released (passive) axes: beyond it, abort
-    control_margin: float  # share of each rotor's thrust range a steady push must leave free (both sides)
-    max_twist_deg: float  # deg of rotation about the EE axis from the free-flight attitude: beyond it, abort
-    tilt_margin_deg: float  # deg kept below the tilt at which the feet slide (Condition 1 at eta 1)
-    max_tilt_away_deg: float  # deg the EE axis may turn outside a pivot's wedge while the normal is unknown
+    max_force: float = key(40.0, unit="N", doc="estimated force beyond it: over-force", gt=0.0)
+    max_tilt_deg: float = key(15.0, unit="deg", doc="from the surface normal: the tilt abort's cap", gt=0.0, lt=90.0)
+    slip_distance: float = key(0.005, unit="m", doc="tangential travel of a touching foot: slip ...", gt=0.0)
+    slip_window: float = key(
+        0.5,
+        unit="s",
+        doc="... from an anchor that follows the foot with this time constant (a slow estimate drift is not slip)",
+        gt=0.0,
+    )
+    saturation_time: float = key(0.25, unit="s", doc="continuous allocation saturation: saturation", gt=0.0)
+    max_release_rate_deg_s: float = key(
+        60.0,
+        unit="deg/s",
+        doc="rate about the released axes beyond it: tilt-rate (2.7 x the largest pivot rate seen in the paper "
+        "scenarios, 22 deg/s)",
+        gt=0.0,
+    )
+    control_margin: float = key(
+        0.2,
+        doc="share of each rotor's thrust range, on both sides, a steady push must leave free (wall-hex 0.12)",
+        ge=0.0,
+        lt=0.5,
+    )
+    max_twist_deg: float = key(
+        15.0, unit="deg", doc="rotation about the EE axis from the free-flight attitude: twist", gt=0.0, le=180.0
+    )
+    tilt_margin_deg: float = key(
+        2.0,
+        unit="deg",
+        doc="the tilt abort's distance below where the feet slide (Condition 1 at eta 1)",
+        ge=0.0,
+        lt=30.0,
+    )
+    max_tilt_away_deg: float = key(
+        4.0,
+        unit="deg",
+        doc="while the normal is unknown, the EE axis turned this far outside a pivot's wedge: tilt-away",
+        gt=0.0,
+        lt=90.0,
+    )
 
 
 @dataclass(frozen=True)
 class SequenceConfig:
     """Timing of the interaction sequence (s of flight-controller time, m)."""
 
-    tare_time: float  # free-flight window for the foot tare and the observer bias
-    handover_time: float  # z_E motion control faded out over this
-    release_axes_time: float  # passive axes released over this at first contact
-    restore_time: float  # full motion control restored over this (release, abort)
-    align_timeout: float  # CONTACT longer than this without full contact: abort
-    backoff: float  # m, retreat along -a after a release or an abort
-    abort_force_rate: float  # N/s, force ramp-down when aborting
-    contact_lost_time: float  # no foot touching this long after ALIGNED: abort; and "clear" at an exit
-    handover_timeout: float  # s in HANDOVER without a PUSH: back to FREE_FLIGHT
-    release_timeout: float  # s: RELEASING (then ABORTING) must have cleared the surface within this
-    realign_timeout: float  # s in CONTACT after losing full contact (ALIGNED -> CONTACT): abort
-    max_hold: float  # s, the longest hold a PUSH may ask for
-    aligned_dwell: float  # s the feet's load share must hold (or stay lost) before ALIGNED is entered (or left)
-
-
-@dataclass(frozen=True)
-class LinksConfig:
-    fc: str
-    gcs: str | None
-    feet_port: str
-    feet_baud: int
-    fc_stale_after: float  # s without a state sample: FAULT
-    # What the daemon streams to the flight controller (DESIGN §10):
-    # actuator_controls = SET_ACTUATOR_CONTROL_TARGET per rotor (PX4 <= 1.13);
-    # attitude_thrust = SET_ATTITUDE_TARGET, attitude + 3-D thrust_body (PX4 >= 1.14).
-    # Unset: follows firmware.params_file (default_fc_output).
-    fc_output: str = "actuator_controls"
-    # The state stream asked for at control.state_rate_hz: ODOMETRY (245 B) or the
-    # ATTITUDE_QUATERNION + LOCAL_POSITION_NED pair (100 B, for a serial link's budget).
-    fc_state: str = "odometry"
+    tare_time: float = key(
+        0.4, unit="s", doc="free-flight window for the foot tare and the observer bias", gt=0.0, le=10.0
+    )
+    handover_time: float = key(0.5, unit="s", doc="z_E motion control faded out over this", gt=0.0, le=10.0)
+    release_axes_time: float = key(
+        0.1, unit="s", doc="passive axes released over this at first contact", gt=0.0, le=5.0
+    )
+    restore_time: float = key(
+        0.3, unit="s", doc="full motion control restored over this (release, abort)", gt=0.0, le=5.0
+    )
+    align_timeout: float = key(
+        8.0, unit="s", doc="CONTACT longer than this without full contact: align-timeout", gt=0.0
+    )
+    backoff: float = key(0.15, unit="m", doc="retreat along -a after a release or an abort", ge=0.0, le=2.0)
+    abort_force_rate: float = key(100.0, unit="N/s", doc="force ramp-down when aborting", gt=0.0)
+    contact_lost_time: float = key(
+        0.1, unit="s", doc="no foot this long after ALIGNED: contact-lost; and clear at an exit", gt=0.0
+    )
+    handover_timeout: float = key(
+        30.0, unit="s", doc="in HANDOVER without a PUSH this long: back to FREE_FLIGHT", gt=0.0, le=3600.0
+    )
+    release_timeout: float = key(
+        5.0, unit="s", doc="RELEASING (then ABORTING) must have cleared the surface within this", gt=0.0, le=60.0
+    )
+    realign_timeout: float = key(
+        2.0, unit="s", doc="in CONTACT after losing full contact (ALIGNED -> CONTACT): realign-timeout", gt=0.0
+    )
+    max_hold: float = key(600.0, unit="s", doc="the longest hold a PUSH may ask for", gt=0.0)
+    aligned_dwell: float = key(
+        0.15,
+        unit="s",
+        doc="the feet's shares must hold this long to enter ALIGNED (a loaded foot's low share, to leave it)",
+        gt=0.0,
+        le=5.0,
+    )
 
 
 FC_OUTPUTS = ("actuator_controls", "attitude_thrust")
-FOOT_BALANCE = ("off", "on")
 FC_STATES = ("odometry", "quaternion_position")
 
 
 @dataclass(frozen=True)
+class LinksConfig:
+    fc: str = key("udpout:127.0.0.1:14540", doc="the flight controller's pymavlink URL", kind="string")
+    gcs: str | None = key(None, doc="the ground station's pymavlink URL; null: none", kind="string", allow_none=True)
+    feet_port: str = key("/dev/ttyUSB0", doc="the foot MCU's serial port", kind="string")
+    feet_baud: int = key(460800, unit="baud", doc="its speed", kind="integer", ge=1200)
+    fc_stale_after: float = key(0.1, unit="s", doc="without a state sample this long: FAULT", gt=0.0, le=5.0)
+    fc_output: str = key(
+        None,
+        doc="what the daemon streams (docs/px4.md): actuator_controls (PX4 <= 1.13) or attitude_thrust "
+        "(PX4 >= 1.14); null: attitude_thrust when firmware.params_file is a PX4 >= 1.14 set",
+        kind="string",
+        value="actuator_controls",
+        choices=FC_OUTPUTS,
+        allow_none=True,
+    )
+    fc_state: str = key(
+        "odometry",
+        doc="the state stream asked for at control.state_rate_hz: odometry (ODOMETRY, 245 B) or "
+        "quaternion_position (ATTITUDE_QUATERNION + LOCAL_POSITION_NED, 100 B, for a serial link's budget)",
+        kind="string",
+        value="odometry",
+        choices=FC_STATES,
+    )
+
+
+FOOT_BALANCE = ("off", "on")
+
+
+def _id_list(n: Node, name: str) -> tuple[int, ...]:
+    return n.int_list(name, (255, 245), ge=1, le=255)
+
+
+@dataclass(frozen=True)
 class MavlinkConfig:
-    system_id: int
-    signing_key_file: str | None
-    gcs_system_ids: tuple[int, ...]
+    system_id: int = key(1, doc="the daemon's MAVLink system id", kind="integer", ge=1, le=255)
+    signing_key_file: str | None = key(
+        None, doc="MAVLink 2 signing key (docs/signing.md); null: no signing", kind="string", allow_none=True
+    )
+    gcs_system_ids: tuple[int, ...] = key(
+        [255, 245], doc="ground stations allowed to command: QGroundControl and MAVProxy, MAVSDK", kind=_id_list
+    )
 
 
 @dataclass(frozen=True)
 class LoggingConfig:
-    dir: str
-    max_total_mb: float  # tlogs kept in dir, newest first; older ones are deleted at start and rotation
-    pause_warn_ms: float  # a loop wake-up busier than this is reported (STATUSTEXT, rate-limited)
+    dir: str = key("/var/log/align-agent", doc="where logs go", kind="string")
+    max_total_mb: float = key(
+        2048.0, unit="MB", doc="tlogs kept in dir, newest first; older ones deleted at start and rotation", gt=0.0
+    )
+    pause_warn_ms: float = key(
+        5.0, unit="ms", doc="a loop wake-up busier than this is reported (STATUSTEXT, rate-limited)", gt=0.0
+    )
 
 
 @dataclass(frozen=True)
 class FirmwareConfig:
-    params_file: str | None  # expected flight-controller parameters (.params); None = not checked
-    tolerance: float  # relative tolerance for REAL32 values
-    timeout: float  # s to wait for the flight controller's answers
+    params_file: str | None = key(
+        None, doc="expected flight-controller parameters (.params); null: not checked", kind="string", allow_none=True
+    )
+    tolerance: float = key(1e-4, doc="relative tolerance for REAL32 values", ge=0.0, le=0.5)
+    timeout: float = key(5.0, unit="s", doc="to wait for the flight controller's answers", gt=0.0)
 
 
 MEASURE_TRIGGERS = ("none", "command", "mavlink", "gpio")
 MAVLINK_TRIGGERS = ("digicam", "relay")
 
 
+def _argv(n: Node, name: str) -> tuple[str, ...]:
+    cmd = n.raw_value(name, [])
+    if cmd is None:
+        cmd = []
+    if not isinstance(cmd, list) or not all(isinstance(c, str) and c for c in cmd):
+        raise ConfigError(n.key_path(name), "expected a list of strings (argv, no shell)")
+    return tuple(cmd)
+
+
+def _optional_line(n: Node, name: str) -> int | None:
+    return None if n.raw_value(name, None) is None else n.integer(name, ge=0)
+
+
 @dataclass(frozen=True)
 class MeasureConfig:
     """The measurement window of a PUSH with the measure flag (docs/inspection.md)."""
 
-    settle_time: float = 0.3  # s the contact must stay settled before the window opens
-    force_tol: float = 0.05  # fraction of the target: the feet's sum within +-force_tol
-    max_delta: float = 0.5  # the paper's delta over the last second, at most
-    max_slip_speed: float = 0.01  # m/s, touching feet's contact-point speed along the surface (50 ms low-pass)
-    max_rate: float = 0.05  # rad/s, body angular rate norm
-    duration: float = 1.0  # s the window stays open (the push held) at most
-    settle_timeout: float = 3.0  # s after ALIGNED to settle, else the measurement fails
-    trigger: str = "none"  # none | command | mavlink
-    command: tuple[str, ...] = ()  # trigger command: argv, no shell; the record as JSON on stdin
-    command_timeout: float = 5.0  # s; also bounded by the window
-    mavlink: str = "digicam"  # digicam (MAV_CMD_DO_DIGICAM_CONTROL) | relay (MAV_CMD_DO_SET_RELAY)
-    relay: int = 0  # relay instance for mavlink: relay
-    gpio_chip: str = "/dev/gpiochip0"  # gpio: the GPIO character device
-    gpio_line: int = 17  # gpio: the output line offset pulsed at the window's open
-    gpio_pulse_ms: float = 10.0  # gpio: pulse width
-    gpio_busy_line: int | None = None  # gpio: an input the instrument holds active while it measures
+    settle_time: float = key(
+        0.3,
+        unit="s",
+        doc="the contact must stay settled this long before the window opens",
+        value=SAME,
+        gt=0.0,
+        le=10.0,
+    )
+    force_tol: float = key(0.05, doc="share of the target: the feet's sum within +- this", value=SAME, gt=0.0, le=1.0)
+    max_delta: float = key(0.5, doc="the paper's delta over the last second, at most", value=SAME, gt=0.0)
+    max_slip_speed: float = key(
+        0.01,
+        unit="m/s",
+        doc="touching feet's contact-point speed along the surface (50 ms low-pass)",
+        value=SAME,
+        gt=0.0,
+    )
+    max_rate: float = key(0.05, unit="rad/s", doc="body angular rate norm", value=SAME, gt=0.0)
+    duration: float = key(
+        1.0, unit="s", doc="the window stays open (the push held) at most this", value=SAME, gt=0.0, le=600.0
+    )
+    settle_timeout: float = key(
+        3.0, unit="s", doc="after ALIGNED to settle, else the measurement fails", value=SAME, gt=0.0, le=600.0
+    )
+    trigger: str = key(
+        "none", doc="none, command, mavlink or gpio", kind="string", value=SAME, choices=MEASURE_TRIGGERS
+    )
+    command: tuple[str, ...] = key(
+        [], doc="the trigger command: argv, no shell; the record as JSON on stdin", kind=_argv, value=()
+    )
+    command_timeout: float = key(5.0, unit="s", doc="also bounded by the window", value=SAME, gt=0.0, le=600.0)
+    mavlink: str = key(
+        "digicam",
+        doc="digicam (MAV_CMD_DO_DIGICAM_CONTROL) or relay (MAV_CMD_DO_SET_RELAY)",
+        kind="string",
+        value=SAME,
+        choices=MAVLINK_TRIGGERS,
+    )
+    relay: int = key(0, doc="relay instance for mavlink: relay", kind="integer", value=SAME, ge=0, le=255)
+    gpio_chip: str = key("/dev/gpiochip0", doc="gpio: the GPIO character device", kind="string", value=SAME)
+    gpio_line: int = key(
+        17, doc="gpio: the output line offset pulsed at the window's open", kind="integer", value=SAME, ge=0
+    )
+    gpio_pulse_ms: float = key(10.0, unit="ms", doc="gpio: pulse width", value=SAME, gt=0.0, le=1000.0)
+    gpio_busy_line: int | None = key(
+        None, doc="gpio: an input the instrument holds active while it measures", kind=_optional_line, value=None
+    )
 
 
 @dataclass(frozen=True)
 class InterlocksConfig:
-    allow_unsafe: bool
+    allow_unsafe: bool = key(False, doc="permit pushes that fail a design condition", kind="boolean")
 
 
 @dataclass(frozen=True)
@@ -258,6 +416,31 @@ class Config:
     source: str = field(default="", compare=False)
 
 
+DECLARED = {
+    "contact": ContactConfig,
+    "force": ForceConfig,
+    "approach": ApproachConfig,
+    "feet": FeetConfig,
+    "limits": LimitsConfig,
+    "sequence": SequenceConfig,
+    "links": LinksConfig,
+    "mavlink": MavlinkConfig,
+    "logging": LoggingConfig,
+    "firmware": FirmwareConfig,
+    "measure": MeasureConfig,
+    "interlocks": InterlocksConfig,
+}
+"""The sections declared once, as :func:`~.sections.key` fields (the README's generated tables)."""
+
+KEYS_BEGIN = "<!-- config keys: generated by python -m align_agent.config; do not edit -->"
+KEYS_END = "<!-- end of config keys -->"
+
+
+def keys_markdown() -> str:
+    """The README's tables of the declared sections' keys."""
+    return tables_markdown(DECLARED, KEYS_BEGIN, KEYS_END)
+
+
 def parse(raw: object, source: str = "") -> Config:
     """Build a :class:`Config` from a parsed YAML document; raises :class:`ConfigError`."""
     top = Node(raw, "")
@@ -273,18 +456,9 @@ def parse(raw: object, source: str = "") -> Config:
         sequence=_sequence(top.section("sequence")),
         links=_links(top.section("links")),
         mavlink=_mavlink(top.section("mavlink")),
-        logging=_finish(
-            top.section("logging"),
-            lambda n: LoggingConfig(
-                dir=n.string("dir", "/var/log/align-agent"),
-                max_total_mb=n.number("max_total_mb", 2048.0, gt=0.0),
-                pause_warn_ms=n.number("pause_warn_ms", 5.0, gt=0.0),
-            ),
-        ),
+        logging=read_section(top.section("logging"), LoggingConfig),
         firmware=_firmware(top.section("firmware")),
-        interlocks=InterlocksConfig(
-            allow_unsafe=_finish(top.section("interlocks"), lambda n: n.boolean("allow_unsafe", False))
-        ),
+        interlocks=read_section(top.section("interlocks"), InterlocksConfig),
         measure=_measure(top.section("measure")),
         source=source,
     )
@@ -320,12 +494,6 @@ def default_fc_output(params_file: str | None) -> str:
         except OSError:
             pass
     return "actuator_controls"
-
-
-def _finish(node: Node, read):
-    value = read(node)
-    node.finish()
-    return value
 
 
 def _inertia(node: Node) -> tuple[Vec3, Vec3, Vec3]:
@@ -429,33 +597,13 @@ def _end_effector(n: Node) -> EndEffectorConfig:
 
 
 def _contact(n: Node) -> ContactConfig:
-    from ..conditions import BETA_DOMAIN_RAD
-
-    c = ContactConfig(
-        mu_s=n.number("mu_s", gt=0.0, le=5.0),
-        eta=n.number("eta", 0.4, gt=0.0, le=1.0),
-        beta_max_deg=n.number("beta_max_deg", ge=0.0, lt=math.degrees(BETA_DOMAIN_RAD)),
-        tau_d_max=n.number("tau_d_max", ge=0.0),
-        lateral_force_max=n.number("lateral_force_max", 0.0, ge=0.0),
-        surface_normal=n.vector("surface_normal", 3, None, unit=True),
-        aligned_min_share=n.number("aligned_min_share", 0.2, gt=0.0, le=1.0),
-    )
-    n.finish()
-    return c
+    return read_section(n, ContactConfig)
 
 
 def _force(n: Node) -> ForceConfig:
-    f = ForceConfig(
-        target=n.number("target", 20.0, gt=0.0),
-        ramp=n.number("ramp", 40.0, gt=0.0),
-        kp=n.number("kp", 0.3, ge=0.0, le=10.0),
-        ki=n.number("ki", 2.0, ge=0.0),
-        integral_limit=n.number("integral_limit", 10.0, ge=0.0),
-        max_ramp=n.number("max_ramp", 200.0, gt=0.0),
-    )
+    f = read_section(n, ForceConfig)
     if f.ramp > f.max_ramp:
         raise ConfigError(n.key_path("ramp"), f"must not exceed force.max_ramp ({f.max_ramp})")
-    n.finish()
     return f
 
 
@@ -502,127 +650,40 @@ def _control(n: Node) -> ControlConfig:
 
 
 def _approach(n: Node) -> ApproachConfig:
-    a = ApproachConfig(
-        speed=n.number("speed", 0.04, gt=0.0),
-        max_impact_speed=n.number("max_impact_speed", 0.3, gt=0.0, le=2.0),
-        speed_gain=n.number("speed_gain", 15.0, gt=0.0),
-        max_distance=n.number("max_distance", 0.5, gt=0.0),
-        impact_window=n.number("impact_window", 0.05, gt=0.0, le=1.0),
-        touchdown_dwell=n.number("touchdown_dwell", 0.0, ge=0.0, le=1.0),
-    )
+    a = read_section(n, ApproachConfig)
     if a.speed > a.max_impact_speed:
         raise ConfigError(n.key_path("speed"), f"must not exceed approach.max_impact_speed ({a.max_impact_speed})")
-    n.finish()
     return a
 
 
 def _feet(n: Node) -> FeetConfig:
-    f = FeetConfig(
-        gain_n_per_count=n.vector("gain_n_per_count", 3, (0.01, 0.01, 0.01)),
-        contact_on_n=n.number("contact_on_n", 0.6, gt=0.0),
-        contact_off_n=n.number("contact_off_n", 0.3, gt=0.0),
-        contact_samples=n.integer("contact_samples", 3, ge=1, le=100),
-        stale_after=n.number("stale_after", 0.05, gt=0.0),
-        tare_samples=n.integer("tare_samples", 100, ge=1),
-        tare_max_spread_n=n.number("tare_max_spread_n", 0.5, gt=0.0),
-        max_force_n=n.number("max_force_n", 100.0, gt=0.0),
-        contact_stiffness_n_m=n.number("contact_stiffness_n_m", 1.0e5, gt=0.0),
-    )
+    f = read_section(n, FeetConfig)
     for i, g in enumerate(f.gain_n_per_count):
         if g == 0.0:
             raise ConfigError(f"{n.key_path('gain_n_per_count')}[{i}]", "must not be zero")
     if f.contact_off_n >= f.contact_on_n:
         raise ConfigError(n.key_path("contact_off_n"), f"must be below feet.contact_on_n ({f.contact_on_n})")
-    n.finish()
     return f
 
 
 def _limits(n: Node) -> LimitsConfig:
-    lim = LimitsConfig(
-        max_force=n.number("max_force", 40.0, gt=0.0),
-        max_tilt_deg=n.number("max_tilt_deg", 15.0, gt=0.0, lt=90.0),
-        slip_distance=n.number("slip_distance", 0.005, gt=0.0),
-        slip_window=n.number("slip_window", 0.5, gt=0.0),
-        saturation_time=n.number("saturation_time", 0.25, gt=0.0),
-        max_release_rate_deg_s=n.number("max_release_rate_deg_s", 60.0, gt=0.0),
-        control_margin=n.number("control_margin", 0.2, ge=0.0, lt=0.5),
-        max_twist_deg=n.number("max_twist_deg", 15.0, gt=0.0, le=180.0),
-        tilt_margin_deg=n.number("tilt_margin_deg", 2.0, ge=0.0, lt=30.0),
-        max_tilt_away_deg=n.number("max_tilt_away_deg", 4.0, gt=0.0, lt=90.0),
-    )
-    n.finish()
-    return lim
+    return read_section(n, LimitsConfig)
 
 
 def _sequence(n: Node) -> SequenceConfig:
-    q = SequenceConfig(
-        tare_time=n.number("tare_time", 0.4, gt=0.0, le=10.0),
-        handover_time=n.number("handover_time", 0.5, gt=0.0, le=10.0),
-        release_axes_time=n.number("release_axes_time", 0.1, gt=0.0, le=5.0),
-        restore_time=n.number("restore_time", 0.3, gt=0.0, le=5.0),
-        align_timeout=n.number("align_timeout", 8.0, gt=0.0),
-        backoff=n.number("backoff", 0.15, ge=0.0, le=2.0),
-        abort_force_rate=n.number("abort_force_rate", 100.0, gt=0.0),
-        contact_lost_time=n.number("contact_lost_time", 0.1, gt=0.0),
-        handover_timeout=n.number("handover_timeout", 30.0, gt=0.0, le=3600.0),
-        release_timeout=n.number("release_timeout", 5.0, gt=0.0, le=60.0),
-        realign_timeout=n.number("realign_timeout", 2.0, gt=0.0),
-        max_hold=n.number("max_hold", 600.0, gt=0.0),
-        aligned_dwell=n.number("aligned_dwell", 0.15, gt=0.0, le=5.0),
-    )
-    n.finish()
-    return q
+    return read_section(n, SequenceConfig)
 
 
 def _links(n: Node) -> LinksConfig:
-    link = LinksConfig(
-        fc=n.string("fc", "udpout:127.0.0.1:14540"),
-        gcs=n.string("gcs", None, allow_none=True),
-        feet_port=n.string("feet_port", "/dev/ttyUSB0"),
-        feet_baud=n.integer("feet_baud", 460800, ge=1200),
-        fc_stale_after=n.number("fc_stale_after", 0.1, gt=0.0, le=5.0),
-        fc_output=n.string("fc_output", None, choices=FC_OUTPUTS, allow_none=True),
-        fc_state=n.string("fc_state", "odometry", choices=FC_STATES),
-    )
-    n.finish()
-    return link
+    return read_section(n, LinksConfig)
 
 
 def _firmware(n: Node) -> FirmwareConfig:
-    f = FirmwareConfig(
-        params_file=n.string("params_file", None, allow_none=True),
-        tolerance=n.number("tolerance", 1e-4, ge=0.0, le=0.5),
-        timeout=n.number("timeout", 5.0, gt=0.0),
-    )
-    n.finish()
-    return f
+    return read_section(n, FirmwareConfig)
 
 
 def _measure(n: Node) -> MeasureConfig:
-    cmd = n.raw_value("command", [])
-    if cmd is None:
-        cmd = []
-    if not isinstance(cmd, list) or not all(isinstance(c, str) and c for c in cmd):
-        raise ConfigError(n.key_path("command"), "expected a list of strings (argv, no shell)")
-    m = MeasureConfig(
-        settle_time=n.number("settle_time", 0.3, gt=0.0, le=10.0),
-        force_tol=n.number("force_tol", 0.05, gt=0.0, le=1.0),
-        max_delta=n.number("max_delta", 0.5, gt=0.0),
-        max_slip_speed=n.number("max_slip_speed", 0.01, gt=0.0),
-        max_rate=n.number("max_rate", 0.05, gt=0.0),
-        duration=n.number("duration", 1.0, gt=0.0, le=600.0),
-        settle_timeout=n.number("settle_timeout", 3.0, gt=0.0, le=600.0),
-        trigger=n.string("trigger", "none", choices=MEASURE_TRIGGERS),
-        command=tuple(cmd),
-        command_timeout=n.number("command_timeout", 5.0, gt=0.0, le=600.0),
-        mavlink=n.string("mavlink", "digicam", choices=MAVLINK_TRIGGERS),
-        relay=n.integer("relay", 0, ge=0, le=255),
-        gpio_chip=n.string("gpio_chip", "/dev/gpiochip0"),
-        gpio_line=n.integer("gpio_line", 17, ge=0),
-        gpio_pulse_ms=n.number("gpio_pulse_ms", 10.0, gt=0.0, le=1000.0),
-        gpio_busy_line=None if n.raw_value("gpio_busy_line", None) is None else n.integer("gpio_busy_line", ge=0),
-    )
-    n.finish()
+    m = read_section(n, MeasureConfig)
     if m.trigger == "command" and not m.command:
         raise ConfigError(n.key_path("command"), "measure.trigger is command: give the argv to run")
     if m.settle_time >= m.settle_timeout:
@@ -631,10 +692,4 @@ def _measure(n: Node) -> MeasureConfig:
 
 
 def _mavlink(n: Node) -> MavlinkConfig:
-    m = MavlinkConfig(
-        system_id=n.integer("system_id", 1, ge=1, le=255),
-        signing_key_file=n.string("signing_key_file", None, allow_none=True),
-        gcs_system_ids=n.int_list("gcs_system_ids", (255, 245), ge=1, le=255),
-    )
-    n.finish()
-    return m
+    return read_section(n, MavlinkConfig)

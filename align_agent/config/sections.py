@@ -7,7 +7,7 @@ their default, unit, bounds and meaning (:func:`key`).
 - :func:`key_table` is the section's table for the documentation, from the same fields.
 
 A field's ``kind`` says how it is read: ``number``, ``integer``, ``boolean``, ``string``
-(``choices``), ``vector`` (``n``, ``unit``, ``optional``), ``range`` (a value or
+(``choices``, ``allow_none``), ``vector`` (``n``, ``unit_vector``), ``range`` (a value or
 ``[lo, hi]``), ``optional`` (a number or null), or a function ``(node, key) -> value``
 for a shape of its own.  Bounds (``gt``, ``ge``, ``lt``, ``le``) go to the reader.
 """
@@ -18,24 +18,33 @@ import dataclasses
 import json
 from typing import Any
 
-from .reader import ConfigError, Node, number_list
+from .reader import REQUIRED, ConfigError, Node, number_list
 
 _NO_VALUE = dataclasses.MISSING
+SAME = object()
+"""``key(..., value=SAME)``: the dataclass's default is the file's default, as read."""
 
 
-def key(default: Any, *, unit: str = "", doc: str = "", kind: Any = "number", value: Any = _NO_VALUE, **opts):
-    """A section field: ``default`` as a file would write it, ``unit``, ``doc`` (one
-    line), ``kind`` and its reader options.  ``value``: the dataclass's own default for
-    code that builds the section directly (tests, ``dataclasses.replace``)."""
+def key(
+    default: Any = REQUIRED, *, unit: str = "", doc: str = "", kind: Any = "number", value: Any = _NO_VALUE, **opts
+):
+    """A section field: ``default`` as a file would write it (``REQUIRED``: the file must
+    give it), ``unit``, ``doc`` (one line), ``kind`` and its reader options.  ``value``:
+    the dataclass's own default, for code that builds the section directly (``SAME``: the
+    file's default)."""
     md = {"default": default, "unit": unit, "doc": doc, "kind": kind, "opts": opts}
     if value is _NO_VALUE:
         return dataclasses.field(metadata=md)
+    if value is SAME:
+        value = _as_read(default)
     return dataclasses.field(default=value, metadata=md)
 
 
-def read_range(n: Node, name: str) -> tuple[float, float]:
+def read_range(n: Node, name: str, default: Any = REQUIRED) -> tuple[float, float]:
     """A value ``x`` as ``(x, x)``, or ``[lo, hi]`` with ``lo <= hi``."""
     v = n.raw_value(name, None)
+    if v is None and default is not REQUIRED:
+        v = default
     p = n.key_path(name)
     if isinstance(v, (list, tuple)):
         lo, hi = number_list(p, v, 2)
@@ -47,24 +56,23 @@ def read_range(n: Node, name: str) -> tuple[float, float]:
 
 
 def read_optional(n: Node, name: str, **bounds) -> float | None:
-    """A number, or None when the key is null."""
+    """A number, or None when the key is null or absent."""
     return None if n.raw_value(name, None) is None else n.number(name, **bounds)
 
 
-def _vector(n: Node, name: str, n_values: int, unit: bool = False, optional: bool = False):
-    if optional:
-        return n.vector(name, n_values, None, unit=unit)
-    return n.vector(name, n_values, unit=unit)
+def _as_read(default: Any) -> Any:
+    """A file's default as the reader takes it (lists as tuples)."""
+    return tuple(default) if isinstance(default, list) else default
 
 
 _KINDS = {
-    "number": lambda n, k, o: n.number(k, **o),
-    "integer": lambda n, k, o: n.integer(k, **o),
-    "boolean": lambda n, k, o: n.boolean(k),
-    "string": lambda n, k, o: n.string(k, **o),
-    "vector": lambda n, k, o: _vector(n, k, o["n"], o.get("unit", False), o.get("optional", False)),
-    "range": lambda n, k, o: read_range(n, k),
-    "optional": lambda n, k, o: read_optional(n, k, **o),
+    "number": lambda n, k, d, o: n.number(k, d, **o),
+    "integer": lambda n, k, d, o: n.integer(k, d, **o),
+    "boolean": lambda n, k, d, o: n.boolean(k, d),
+    "string": lambda n, k, d, o: n.string(k, d, **o),
+    "vector": lambda n, k, d, o: n.vector(k, o["n"], _as_read(d), unit=o.get("unit_vector", False)),
+    "range": lambda n, k, d, o: read_range(n, k, d),
+    "optional": lambda n, k, d, o: read_optional(n, k, **o),
 }
 
 
@@ -73,18 +81,20 @@ def _keys(cls) -> list[dataclasses.Field]:
 
 
 def read_section(n: Node, cls):
-    """``cls`` from the node's mapping (defaults already merged in); ConfigError names the key."""
+    """``cls`` from the node's mapping, each absent key at its declared default; ConfigError
+    names the key (a missing ``REQUIRED`` one, a bound, an unknown key)."""
     values = {}
     for f in _keys(cls):
-        kind, opts = f.metadata["kind"], f.metadata["opts"]
-        values[f.name] = kind(n, f.name, **opts) if callable(kind) else _KINDS[kind](n, f.name, opts)
+        md = f.metadata
+        kind, opts = md["kind"], md["opts"]
+        values[f.name] = kind(n, f.name, **opts) if callable(kind) else _KINDS[kind](n, f.name, md["default"], opts)
     n.finish()
     return cls(**values)
 
 
 def defaults(cls) -> dict[str, Any]:
-    """The section's defaults, as a file would write them."""
-    return {f.name: f.metadata["default"] for f in _keys(cls)}
+    """The section's defaults, as a file would write them (required keys left out)."""
+    return {f.name: f.metadata["default"] for f in _keys(cls) if f.metadata["default"] is not REQUIRED}
 
 
 def _shown(v: Any) -> str:
@@ -102,5 +112,26 @@ def key_table(section: str, cls) -> str:
     rows = ["| key | default | unit | meaning |", "|---|---|---|---|"]
     for f in _keys(cls):
         md = f.metadata
-        rows.append(f"| `{section}.{f.name}` | `{_shown(md['default'])}` | {md['unit']} | {md['doc']} |")
+        shown = "required" if md["default"] is REQUIRED else f"`{_shown(md['default'])}`"
+        doc = md["doc"].replace("|", "\\|")  # a bar would end the cell
+        rows.append(f"| `{section}.{f.name}` | {shown} | {md['unit']} | {doc} |")
     return "\n".join(rows)
+
+
+def tables_markdown(sections: dict[str, type], begin: str, end: str) -> str:
+    """Each section's :func:`key_table` under its name, between the marker lines ``begin``
+    and ``end`` (where a document holds the generated part)."""
+    parts = [begin]
+    for name, cls in sections.items():
+        parts += [f"`{name}`:", "", key_table(name, cls), ""]
+    parts.append(end)
+    return "\n".join(parts)
+
+
+def write_tables(path: str, generated: str, begin: str, end: str) -> None:
+    """Replace the part of the document at ``path`` between ``begin`` and ``end``."""
+    from pathlib import Path
+
+    text = Path(path).read_text()
+    i, j = text.index(begin), text.index(end) + len(end)
+    Path(path).write_text(text[:i] + generated + text[j:])

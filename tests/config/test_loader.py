@@ -186,3 +186,32 @@ def test_foot_balance_on_needs_torques_to_act_through():
     with pytest.raises(ConfigError) as e:
         load_mapping(raw)
     assert e.value.path == "control.foot_balance" and "attitude_thrust" in e.value.reason
+
+
+def test_the_readmes_config_key_tables_are_the_sections_fields():
+    """The README's generated tables come from the declared sections
+    (``python -m align_agent.config``): a key added, removed or re-documented in its
+    declaration and not regenerated fails here."""
+    from pathlib import Path
+
+    from align_agent.config.model import keys_markdown
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    assert keys_markdown() in readme
+
+
+def test_every_declared_key_has_a_meaning_and_its_defaults_load():
+    import dataclasses
+
+    from align_agent.config.model import DECLARED
+    from align_agent.config.reader import Node
+    from align_agent.config.sections import read_section
+
+    for name, cls in DECLARED.items():
+        for f in dataclasses.fields(cls):
+            assert f.metadata.get("doc"), f"{name}.{f.name} has no meaning in its declaration"
+        if name == "contact":  # required keys: mu_s, beta_max_deg, tau_d_max
+            raw = {"mu_s": 0.6, "beta_max_deg": 6.0, "tau_d_max": 0.5}
+        else:
+            raw = {}
+        assert isinstance(read_section(Node(raw, name), cls), cls)

@@ -29,6 +29,7 @@ def test_builtin_scenarios_parse_into_frozen_sections(name):
     [
         ({"surface": {"mu_s": -1.0}}, "surface.mu_s"),
         ({"surface": {"tilt_deg": [5.0, 1.0]}}, "surface.tilt_deg"),
+        ({"surface": {"normal": [0.0, 0.0, 2.0]}}, "surface.normal"),
         ({"noise": {"delay": "soon"}}, "noise.delay"),
         ({"disturbance": {"oppose_fraction": 2.0}}, "disturbance.oppose_fraction"),
         ({"fc": {"velocity_frame": "sideways"}}, "fc.velocity_frame"),
