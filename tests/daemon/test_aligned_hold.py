@@ -77,23 +77,17 @@ def test_a_foot_off_or_light_leaves_aligned_at_once_and_no_foot_is_contact_lost(
     (the dwell is for a low share on a loaded foot); the daemon's ALIGNED must not outlast
     it.  All feet off stays ALIGNED for the contact-lost abort to judge."""
     d = in_contact(cfg)
-    d.contact(3)
-    d.run(cfg.sequence.aligned_dwell + 2 * DT)
-    assert d.state == S.ALIGNED
-    d.contact(2)
-    d.step()
-    assert d.state == S.CONTACT
-    assert any("ALIGNED -> CONTACT: 2 feet touching" in e for e in d.events())
-    d.contact(3)
-    d.run(cfg.sequence.aligned_dwell - 0.01)
-    assert d.state == S.CONTACT  # back only after the dwell of three loaded feet
-    d.run(0.02)
-    assert d.state == S.ALIGNED
     on = cfg.feet.contact_on_n
-    d.contact(3, loads=[0.99 * on, 8.0, 8.0])  # touching, under a touch's load
-    d.step()
-    assert d.state == S.CONTACT
-    assert any(f"ALIGNED -> CONTACT: a foot at {0.99 * on:.2f} N" in e for e in d.events())
+    for n, loads, why in ((2, None, "2 feet touching"), (3, [0.99 * on, 8.0, 8.0], f"a foot at {0.99 * on:.2f} N")):
+        d.contact(3)
+        d.run(cfg.sequence.aligned_dwell - 0.01)
+        assert d.state == S.CONTACT  # in only after the dwell of three loaded feet
+        d.run(0.02)
+        assert d.state == S.ALIGNED
+        d.contact(n, loads=loads)  # a foot off; a foot touching under a touch's load
+        d.step()
+        assert d.state == S.CONTACT
+        assert any(f"ALIGNED -> CONTACT: {why}" in e for e in d.events())
     d.contact(3)
     d.run(cfg.sequence.aligned_dwell + 2 * DT)
     assert d.state == S.ALIGNED
