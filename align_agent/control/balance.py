@@ -54,18 +54,26 @@ class FootBalance:
     learned disturbance) and returns zeros; :meth:`reset` forgets it (a new push).
     """
 
-    def __init__(self, a_B: np.ndarray, d_r: float, share_max: float, kp: float, ti: float):
+    def __init__(self, a_B: np.ndarray, d_r: float, share_max: float, kp: float, ti: float, kd: float = 0.0):
         self.a_B = np.asarray(a_B, dtype=float)
         self.half_d_r = 0.5 * float(d_r)
         self.share_max = float(share_max)
         self.kp = float(kp)
         self.ti = float(ti)
+        self.kd = float(kd)  # N m s/rad, rate damping on the released axes while the balance acts
         self.integral = np.zeros(3)  # N m
         self.torque = np.zeros(3)  # N m, the last output (before the caller's fade)
 
     def reset(self) -> None:
         self.integral[:] = 0.0
         self.torque[:] = 0.0
+
+    def damping(self, w_B: np.ndarray) -> np.ndarray:
+        """``-kd`` times the body rate across ``a`` (N m, B): with three feet down the
+        released axes can only rock on the feet's compliance, a mode the contact damps
+        little, so the balance brings rate damping (no stiffness) with it."""
+        w_perp = w_B - float(w_B @ self.a_B) * self.a_B
+        return -self.kd * w_perp
 
     def update(self, total_n: float, c_B, dt: float, active: bool) -> np.ndarray:
         """The balancing torque (N m, B) for feet carrying ``total_n`` with CoP offset ``c_B`` (m)."""

@@ -119,12 +119,16 @@ class ControlCore:
         self.delta = DeltaWindow(size=int(cfg.control.state_rate_hz))  # the last second
         cc = cfg.control
         self.balance = FootBalance(
-            self.a_B, cfg.end_effector.d_r, cc.foot_balance_max, cc.foot_balance_kp, cc.foot_balance_ti
+            self.a_B,
+            cfg.end_effector.d_r,
+            cc.foot_balance_max,
+            cc.foot_balance_kp,
+            cc.foot_balance_ti,
+            cc.foot_balance_kd,
         )
         self.cop_B = (0.0, 0.0, 0.0)  # m, B: the centre of pressure's offset from the tip-circle centre
         self._feet_rows = tuple(tuple(float(v) for v in row) for row in self.r_feet_B)  # read every cycle
         self._cc = tuple(float(v) for v in self.r_cc_B)
-        self._kd_rock = float(cc.foot_balance_kd)  # N m s/rad
         self.law = HybridController(
             m.mass, m.J, ee.R_B_E, cfg.control.motion, cfg.force, cfg.limits.max_force, wrench_reach(m)
         )
@@ -229,11 +233,7 @@ class ControlCore:
             w_a[3:] -= cmd.s_ang * b_perp
         tau = self.balance.update(self.ind.f_feet, self.cop_B, dt, cmd.balance > 0.0)
         if cmd.balance > 0.0:
-            # With three feet down the released axes can only rock on the feet's compliance,
-            # a mode the contact damps little: rate damping on them (no stiffness) with the balance.
-            w = state.w_B
-            w_perp = w - float(w @ self.a_B) * self.a_B
-            w_a[3:] += cmd.balance * (tau - self._kd_rock * w_perp)
+            w_a[3:] += cmd.balance * (tau + self.balance.damping(state.w_B))
         up_B = -state.R_W_B[2, :]
         self.allocator.attitude_first = cmd.attitude_first
         res = self.allocator.allocate(w_a, up_B)
