@@ -22,6 +22,8 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+from align_agent.daemon.reasons import AbortReason
+
 SPECS = ("design-range-a", "design-range-b", "design-range-beyond")
 INSIDE = ("design-range-a", "design-range-b")  # no tilt abort allowed here
 
@@ -38,6 +40,10 @@ def clear_exit(row: dict, backoff_m: float, fraction: float) -> bool:
     )
 
 
+# Both tilt aborts count: the limit once the normal is known, and tilt-away before it.
+TILT_ABORTS = (AbortReason.TILT, AbortReason.TILT_AWAY)
+
+
 def summarise(rows: list[dict], backoff_m: float, fraction: float) -> dict:
     """Counts over one campaign's rows: runs, failed runs, aligned (ground truth), aborts by
     reason, tilt aborts, crashes, FAULT endings, clear exits, the largest tilt (deg) and the
@@ -52,7 +58,7 @@ def summarise(rows: list[dict], backoff_m: float, fraction: float) -> dict:
         "aligned_truth": sum(bool(r.get("aligned_truth")) for r in ok),
         "aborted": sum(reasons.values()),
         "abort_reasons": dict(sorted(reasons.items(), key=lambda kv: (-kv[1], str(kv[0])))),
-        "tilt_aborts": reasons.get("tilt", 0),
+        "tilt_aborts": sum(reasons.get(r, 0) for r in TILT_ABORTS),
         "crashed": sum(bool(r.get("crashed")) for r in ok),
         "fault_endings": sum(r.get("final_state") == "FAULT" for r in ok),
         "clear_exits": sum(clear_exit(r, backoff_m, fraction) for r in ok),
@@ -79,7 +85,9 @@ def markdown(results: dict, runs: int, commit: str) -> str:
         "the daemon's interlocks on (hil/campaigns/design-range-*.yaml). The runtime tilt abort",
         "is Condition 1 at η = 1 with the configured μ_S, less `limits.tilt_margin_deg`",
         "(13.3° at μ_S 0.6, `limits.max_tilt_deg` 15° at 1.2); the design interlock keeps η.",
-        "Inside a design range no push may abort for tilt; beyond it every push must end clear.",
+        "Before three feet have touched, `tilt-away` aborts a turn off the pivot's wedge;",
+        "the tilt aborts counted are both. Inside a design range no push may abort for tilt;",
+        "beyond it every push must end clear.",
         "",
         "| plant | campaign | runs | aligned (truth) | aborted (reasons) | tilt aborts | crashed | FAULT | "
         "clear exits | max tilt | min exit gap | as required |",

@@ -44,6 +44,9 @@ def test_the_counts_and_the_verdict_inside_and_beyond_a_range():
     assert verdict("design-range-a", summarise([rows[0], rows[2]], 0.15, 0.8))
     crashed = summarise([_row(crashed=True)], 0.15, 0.8)
     assert crashed["crashed"] == 1 and not verdict("design-range-beyond", crashed)
+    # Before the normal is known the tilt abort is tilt-away: inside a range it fails too.
+    away = summarise([rows[0], _row(aligned_truth=False, aborted=True, abort_reason="tilt-away")], 0.15, 0.8)
+    assert away["tilt_aborts"] == 1 and not verdict("design-range-b", away)
 
 
 def test_the_table_names_each_plant_and_campaign():
