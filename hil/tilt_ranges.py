@@ -134,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
             print(plant, name, json.dumps(results[plant][name]), flush=True)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     (out / "tilt_ranges.json").write_text(json.dumps(results, indent=1))
     (out / "tilt_ranges.md").write_text(markdown(results, args.runs, commit or "?"))
     return 0 if all(verdict(s, v) for per in results.values() for s, v in per.items()) else 1
