@@ -8,11 +8,13 @@ A spec (YAML, validated with key paths like the configs) names a base scenario
 and a distribution per parameter (:data:`PARAMETERS`).  Run ``i`` draws its
 parameters from ``numpy.random.default_rng([seed, i])``, so a campaign is
 reproducible whatever order the runs finish in, and ``--resume`` skips the
-indices already in ``results.jsonl``.  Each run is one lockstep ``align-hil
-run`` (harness and daemon as processes) in a subprocess with a timeout, as a
-Dask task: on a ``LocalCluster`` started and closed here, or on an existing
-scheduler.  A run that fails, hangs or loses its worker is a row with its
-reason, never a stopped campaign.
+indices already in ``results.jsonl``.  With ``--stack full`` each run is one
+lockstep ``align-hil run`` (harness and daemon as processes) in a subprocess with
+a timeout, one Dask task per run; with ``--stack core`` the worker process flies
+``--batch`` runs per task itself, the daemon's objects stepped in its own process
+(:mod:`hil.stack`).  On a ``LocalCluster`` started and closed here, or on an
+existing scheduler.  A run that fails, hangs or loses its worker is a row with
+its reason, never a stopped campaign.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from align_agent.config.reader import Node
 from align_agent.html_page import write_page
 
 from .scenario import builtin_dir, builtin_names, deep_merge, load_scenario
+from .stack import STACKS
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "fixed")
 
@@ -364,6 +367,46 @@ def run_task(task: dict) -> dict:
         shutil.rmtree(work, ignore_errors=True)
 
 
+def run_core_batch(tasks: list[dict]) -> list[dict]:
+    """``tasks`` flown one after another in this worker's process on the core stack
+    (:func:`hil.run.run` with ``stack="core"``); one row part per task, as :func:`run_task`.
+    A run that raises is a ``failed`` row; one past its ``timeout`` (s of wall time) is
+    stopped there and is a ``timeout`` row."""
+    from .run import run
+
+    rows = []
+    for task in tasks:
+        t0 = time.monotonic()
+        work = Path(tempfile.mkdtemp(prefix=f"align-campaign-{task['index']}-"))
+        row: dict = {"status": "ok", "reason": None, "worker": os.uname().nodename}
+        try:
+            scn = work / "scenario.yaml"
+            scn.write_text(task["scenario"])
+            o = run(
+                str(scn),
+                task["seed"],
+                work / "out",
+                plant=task.get("plant"),
+                stack="core",
+                wall_limit_s=task["timeout"],
+            )
+            if time.monotonic() - t0 >= task["timeout"]:
+                row.update(status="timeout", reason=f"no outcome within {task['timeout']:g} s")
+            else:
+                row.update({k: o.get(k) for k in OUTCOME_KEYS})
+        except Exception as e:  # a broken run is a row, not a stopped campaign
+            row.update(status="failed", reason=f"{type(e).__name__}: {e}"[:200])
+        finally:
+            row["run_wall_s"] = round(time.monotonic() - t0, 3)
+            shutil.rmtree(work, ignore_errors=True)
+        rows.append(row)
+    return rows
+
+
+def _full_batch(tasks: list[dict]) -> list[dict]:
+    return [run_task(t) for t in tasks]
+
+
 # ---------------------------------------------------------------- the runner
 class Progress:
     """Runs done, failures and ETA: a bar rewritten in place on a terminal, plain lines otherwise."""
@@ -435,10 +478,14 @@ def run_campaign(
     resume: bool = False,
     progress_stream=None,
     plant: str | None = None,
+    stack: str | None = None,
+    batch: int | None = None,
 ) -> dict:
     """Run (or finish) a campaign into ``out``; returns the summary figures.
 
-    ``plant``: the physics engine every run flies on (None: each scenario's ``plant.engine``).
+    ``plant``: the physics engine every run flies on (None: each scenario's ``plant.engine``);
+    ``stack``: ``full`` or ``core`` (None: the base scenario's ``companion.stack``);
+    ``batch``: runs per Dask task on the core stack (default 1; the full stack takes 1).
     """
     from dask.distributed import as_completed
 
@@ -452,9 +499,16 @@ def run_campaign(
         raise ConfigError("--out", f"{out} holds a campaign already: --resume to finish it, or another --out")
     if resume and meta_path.exists():
         old = json.loads(meta_path.read_text())
-        if old["digest"] != spec.digest() or old.get("plant") != plant:
-            raise ConfigError("--resume", f"{out} holds another campaign (spec, seed or plant differ)")
-    meta = {"digest": spec.digest(), "plant": plant, "spec": asdict(spec)}
+        if old["digest"] != spec.digest() or old.get("plant") != plant or old.get("stack", "full") != stack:
+            raise ConfigError("--resume", f"{out} holds another campaign (spec, seed, plant or stack differ)")
+    if stack is None:
+        stack = (_base_raw(spec).get("companion") or {}).get("stack", "full")
+    if stack not in STACKS:
+        raise ConfigError("--stack", f"expected one of {', '.join(STACKS)}, got {stack!r}")
+    batch = 1 if stack == "full" else int(batch or 1)
+    if batch < 1:
+        raise ConfigError("--batch", "expected at least 1 run per task")
+    meta = {"digest": spec.digest(), "plant": plant, "stack": stack, "spec": asdict(spec)}
     meta_path.write_text(json.dumps(meta, indent=1, default=str))
     rows = read_rows(rows_path) if resume else {}
     todo = [i for i in range(n) if i not in rows]
@@ -467,6 +521,7 @@ def run_campaign(
     t0 = time.monotonic()
     try:
         futures = {}
+        work = []
         for i in todo:
             params = draw_params(spec, i)
             with tempfile.TemporaryDirectory() as d:
@@ -474,20 +529,25 @@ def run_campaign(
             task = {"index": i, "seed": spec.seed * 100_000 + i, "scenario": text, "timeout": spec.timeout}
             task["spin_s"] = spin_s
             task["plant"] = plant
-            fut = client.submit(run_task, task, key=f"align-run-{spec.digest()}-{i}", retries=1, pure=False)
-            futures[fut] = (i, params, task)
+            work.append((i, params, task))
+        fly = run_core_batch if stack == "core" else _full_batch
+        for k in range(0, len(work), batch):
+            group = work[k : k + batch]
+            key = f"align-run-{spec.digest()}-{stack}-{group[0][0]}-{len(group)}"
+            futures[client.submit(fly, [t for _, _, t in group], key=key, retries=1, pure=False)] = group
         with rows_path.open("a") as f:
             for fut in as_completed(futures):
-                i, params, task = futures[fut]
+                group = futures[fut]
                 try:
-                    res = fut.result()
+                    results = fut.result()
                 except Exception as e:  # KilledWorker after retries, a lost scheduler...
-                    res = {"status": "worker-lost", "reason": f"{type(e).__name__}: {e}"[:200]}
-                row = _row(spec, i, task, params, res)
-                f.write(json.dumps(row, default=_json_default) + "\n")
-                f.flush()
-                rows[i] = row
-                prog.update(row)
+                    results = [{"status": "worker-lost", "reason": f"{type(e).__name__}: {e}"[:200]}] * len(group)
+                for (i, params, task), res in zip(group, results):
+                    row = _row(spec, i, task, params, res)
+                    f.write(json.dumps(row, default=_json_default) + "\n")
+                    f.flush()
+                    rows[i] = row
+                    prog.update(row)
     finally:
         client.close()
         if cluster is not None:
@@ -496,7 +556,7 @@ def run_campaign(
     ordered = [rows[i] for i in sorted(rows) if i < n]
     write_parquet(ordered, out / "results.parquet")
     summary = summarise(ordered)
-    summary.update(campaign=spec.name, runs=len(ordered), wall_s=round(wall, 1), new_runs=len(todo))
+    summary.update(campaign=spec.name, runs=len(ordered), wall_s=round(wall, 1), new_runs=len(todo), stack=stack)
     summary["runs_per_hour"] = round(3600 * len(todo) / wall, 1) if todo and wall > 0 else None
     write_summary(spec, ordered, summary, out)
     return summary

@@ -14,6 +14,7 @@ from align_agent.config import ConfigError
 from .fc import FIRMWARES
 from .physics.engines import ENGINES
 from .scenario import builtin_names, load_scenario, with_firmware, with_plant
+from .stack import STACKS
 
 
 def _serve(args) -> int:
@@ -72,6 +73,9 @@ def _run(args) -> int:
     except FaultSpecError as e:
         print(f"align-hil run: --fault: {e}", file=sys.stderr)
         return 2
+    if faults and args.stack == "core":
+        print("align-hil run: --fault needs --stack full (faults act on the daemon process)", file=sys.stderr)
+        return 2
     scn_name = args.scenario
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="align-hil-run-"))
     outcome = run(
@@ -84,6 +88,7 @@ def _run(args) -> int:
         fc=args.fc,
         transport=args.transport,
         plant=args.plant,
+        stack=args.stack,
     )
     if args.json:
         skip = ("state_changes", "mission_log", "fc_events", "daemon_texts_after_fault", "daemon_acks_after_fault")
@@ -108,6 +113,8 @@ def _campaign(args) -> int:
             scheduler=args.scheduler,
             resume=args.resume,
             plant=args.plant,
+            stack=args.stack,
+            batch=args.batch,
         )
     except SchedulerUnreachableError as e:
         print(f"align-hil campaign: {e}", file=sys.stderr)
@@ -131,6 +138,17 @@ def plant_argument(s) -> None:
         default=None,
         help="physics engine: python (the harness's own) or mujoco (align-agent[mujoco]); "
         "default: the scenario's plant.engine",
+    )
+
+
+def stack_argument(s) -> None:
+    """--stack, shared by run and campaign."""
+    s.add_argument(
+        "--stack",
+        choices=STACKS,
+        default=None,
+        help="full: the daemon as a process over MAVLink; core: its objects stepped in the harness's "
+        "process (faster, no faults); default: the scenario's companion.stack",
     )
 
 
@@ -177,6 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME[@T[:ARG]]",
         help="inject a fault T s after the daemon streams (repeatable; implies --realtime; 'list' lists them)",
     )
+    stack_argument(s)
     s.set_defaults(func=_run)
     s = sub.add_parser("campaign", help="Monte-Carlo SITL runs on Dask, the paper's conditions against outcomes")
     s.add_argument("--spec", required=True, help="campaign spec file or built-in name (paper-hex-design)")
@@ -187,6 +206,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default=None, help="results directory (default: ./campaign-NAME)")
     s.add_argument("--resume", action="store_true", help="finish a campaign in --out, skipping finished runs")
     plant_argument(s)
+    stack_argument(s)
+    s.add_argument(
+        "--batch", type=int, default=None, help="runs per Dask task with --stack core (default: 1; full: always 1)"
+    )
     s.set_defaults(func=_campaign)
     s = sub.add_parser("list", help="built-in scenarios")
     s.set_defaults(func=_list)

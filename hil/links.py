@@ -1,5 +1,6 @@
 """MAVLink transports of the fake flight controller: a UDP server (like PX4's
-``udpin`` ports) and a pseudo-terminal (like a TELEM UART).
+``udpin`` ports), a pseudo-terminal (like a TELEM UART), and in-process memory
+(the ``core`` stack: the daemon's objects in the harness's process).
 
 Each link owns its own pymavlink ``MAVLink`` object (sequence numbers,
 parser); nothing is shared between links or threads (DESIGN §9).
@@ -10,6 +11,7 @@ from __future__ import annotations
 import os
 import socket
 import time
+from collections import deque
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -193,3 +195,75 @@ class PtyLink(_Link):
 
     def close(self) -> None:
         close_fds(self.master, self._slave)
+
+
+class MemoryLink(_Link):
+    """In-process: MAVLink bytes exchanged with :meth:`connection`, the daemon's end of the
+    link, in the same process (``--stack core``). Frames are still encoded and parsed; only
+    the socket and the process boundary are gone."""
+
+    def __init__(self, name: str, sysid: int, compid: int):
+        super().__init__(name, sysid, compid)
+        self.url = f"memory:{name}"
+        self.to_companion = bytearray()
+        self.from_companion = bytearray()
+
+    def fileno(self) -> None:
+        return None  # nothing to select on: the harness reads it every service
+
+    def recv(self) -> list:
+        if not self.from_companion:
+            return []
+        data = bytes(self.from_companion)
+        self.from_companion.clear()
+        if not self.enabled or (self.mangle is not None and (data := self.mangle(data)) is None):
+            return []
+        return self._parse(data)
+
+    def write(self, data: bytes) -> None:
+        if not self.enabled or (self.mangle is not None and (data := self.mangle(data)) is None):
+            return
+        self.to_companion += data
+        self.tx_bytes += len(data)
+
+    def connection(self, sysid: int, compid: int) -> MemoryConnection:
+        return MemoryConnection(self, sysid, compid)
+
+    def close(self) -> None:
+        self.to_companion.clear()
+        self.from_companion.clear()
+
+
+class _Sink:
+    def __init__(self, buf: bytearray):
+        self.buf = buf
+
+    def write(self, data: bytes) -> None:
+        self.buf += data
+
+
+class MemoryConnection:
+    """The companion's end of a :class:`MemoryLink`, shaped as the daemon's pymavlink
+    connection: ``mav`` (encode and send), ``recv_msg()`` (one message or None), no ``fd``."""
+
+    fd = None
+
+    def __init__(self, link: MemoryLink, sysid: int, compid: int):
+        self.link = link
+        self.mav = mavlink2.MAVLink(_Sink(link.from_companion), srcSystem=sysid, srcComponent=compid)
+        self.mav.robust_parsing = True
+        self._queue: deque = deque()
+
+    def recv_msg(self):
+        if not self._queue:
+            if not self.link.to_companion:
+                return None
+            data = bytes(self.link.to_companion)
+            self.link.to_companion.clear()
+            self._queue.extend(self.mav.parse_buffer(data) or ())
+            if not self._queue:
+                return None
+        return self._queue.popleft()
+
+    def close(self) -> None:
+        self._queue.clear()

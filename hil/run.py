@@ -39,8 +39,9 @@ from align_agent.wire import COMPONENT, FC_COMPONENT, PX4_OFFBOARD, Cmd
 from .faults import Fault, Injector
 from .gcs import ScriptedGcs
 from .links import mavlink2 as mav
-from .scenario import load_scenario, with_firmware, with_plant
+from .scenario import load_scenario, with_firmware, with_plant, with_stack
 from .sim import DAEMON_STATES, Harness
+from .stack import InProcessDaemon
 from .truth import (
     IDX,
     claim_figures,
@@ -314,16 +315,25 @@ def run(
     fc: str | None = None,
     transport: str = "udp",
     plant: str | None = None,
+    stack: str | None = None,
+    wall_limit_s: float = 600.0,
 ) -> dict:
     """One run; returns the outcome (also written to ``out_dir/outcome.json``).
 
     ``faults`` (see :mod:`hil.faults`) force real-time pacing.  ``fc``: the fake firmware
     (``px4-1.13`` | ``px4-1.15``; None: the scenario's); ``transport``: the companion link
     (``udp`` | ``pty``); ``plant``: the physics engine (``python`` | ``mujoco``; None: the
-    scenario's ``plant.engine``).
+    scenario's ``plant.engine``); ``stack``: the companion (``full`` | ``core``, :mod:`hil.stack`;
+    None: the scenario's ``companion.stack``); ``wall_limit_s``: the run stops after this long.
+    Raises ValueError for faults on the core stack (they need the daemon's process).
     """
     faults = list(faults or [])
-    scn = with_plant(with_firmware(load_scenario(scenario, seed), fc), plant)
+    scn = with_stack(with_plant(with_firmware(load_scenario(scenario, seed), fc), plant), stack)
+    core = scn.companion.stack == "core"
+    if core and faults:
+        raise ValueError("faults need --stack full: they act on the daemon's process, its links and real time")
+    if core:
+        transport = "memory"
     if any(f.name == "no-surface" for f in faults):
         scn = dataclasses.replace(scn, surface=dataclasses.replace(scn.surface, present=False))
     realtime = realtime or bool(faults)
@@ -340,11 +350,14 @@ def run(
         raw.setdefault("mavlink", {})["signing_key_file"] = str(key_path)
         cfg_path.write_text(yaml.safe_dump(raw, sort_keys=False))
     (out_dir / "daemon.stderr").write_text("")
-    dproc = DaemonProcess(
-        [sys.executable, "-m", "align_agent.cli", "run", "--config", str(cfg_path), "--log-dir", str(log_dir)],
-        out_dir / "daemon.stderr",
-    )
-    dproc.start()
+    if core:
+        dproc = InProcessDaemon(h, cfg_path, log_dir, out_dir / "daemon.stderr")
+    else:
+        dproc = DaemonProcess(
+            [sys.executable, "-m", "align_agent.cli", "run", "--config", str(cfg_path), "--log-dir", str(log_dir)],
+            out_dir / "daemon.stderr",
+        )
+        dproc.start()
     mission = Mission(scn.mission, h, key)
     injector = Injector(faults, dproc, scn.seed, key, mission.gcs) if faults else None
     wall0 = time.monotonic()
@@ -362,7 +375,7 @@ def run(
 
     def stop():
         # A daemon that exited for good: 3 s more to see what the flight controller does.
-        return mission.done or dproc.gone_for() > (3.0 if faults else 0.0) or time.monotonic() - wall0 > 600
+        return mission.done or dproc.gone_for() > (3.0 if faults else 0.0) or time.monotonic() - wall0 > wall_limit_s
 
     try:
         h.run(duration=scn.duration, stop=stop, on_tick=on_tick)
@@ -396,6 +409,7 @@ def run(
         "plant": scn.plant.engine,
         "fc": scn.fc.firmware,
         "transport": transport,
+        "stack": scn.companion.stack,
         "setpoints_received": fig["setpoints_received"],
         "setpoints_ignored": fig["setpoints_ignored"],
         "link": {**fig["link"], "tx_dropped_frames": fig["tx_dropped_frames"]["companion"]},

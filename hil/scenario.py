@@ -27,6 +27,7 @@ from align_agent.config.sections import defaults, key, read_optional, read_secti
 
 from .fc import FIRMWARES
 from .link_budget import LINK_KINDS
+from .stack import STACKS
 
 ENGINES = ("python", "mujoco")  # plant.engine: the physics that solves the rigid body and the contacts
 
@@ -211,6 +212,17 @@ class FcSpec:
     )
 
 
+@dataclass(frozen=True)
+class CompanionSpec:
+    stack: str = key(
+        "full",
+        doc="full: the daemon as a process over MAVLink; core: its objects in the harness's process (hil.stack)",
+        kind="string",
+        value="full",
+        choices=STACKS,
+    )
+
+
 SECTIONS = {
     "rates": RatesSpec,
     "plant": PlantSpec,
@@ -219,6 +231,7 @@ SECTIONS = {
     "noise": NoiseSpec,
     "initial": InitialSpec,
     "fc": FcSpec,
+    "companion": CompanionSpec,
 }
 """The typed sections of a scenario file, in the order the documentation lists them."""
 
@@ -281,6 +294,7 @@ class Scenario:
     noise: NoiseSpec
     initial: InitialSpec
     fc: FcSpec
+    companion: CompanionSpec
     mission: tuple[MissionStep, ...]
     config_raw: dict  # the daemon config mapping (overrides applied)
     config: Config
@@ -385,6 +399,11 @@ def with_firmware(scn: Scenario, firmware: str | None) -> Scenario:
 def with_plant(scn: Scenario, engine: str | None) -> Scenario:
     """``scn`` flown on another physics engine (``--plant``); None keeps its own ``plant.engine``."""
     return _with(scn, "plant", "engine", engine, ENGINES)
+
+
+def with_stack(scn: Scenario, stack: str | None) -> Scenario:
+    """``scn`` flown against another companion stack (``--stack``); None keeps ``companion.stack``."""
+    return _with(scn, "companion", "stack", stack, STACKS)
 
 
 def load_scenario(name_or_path: str | Path, seed: int | None = None) -> Scenario:

@@ -36,7 +36,7 @@ from .fc import FC_OUTPUT, PX4_MAIN, FakeFlightController
 from .feet_mcu import FootMcu
 from .hold import HoldController
 from .link_budget import LinkBudget
-from .links import PtyLink, UdpServerLink
+from .links import MemoryLink, PtyLink, UdpServerLink
 from .links import mavlink2 as mav
 from .params import default_params_dir, read_params
 from .physics.body import quat_to_rot
@@ -97,6 +97,8 @@ class Harness:
         sysid = cfg.mavlink.system_id
         if transport == "pty":
             companion = PtyLink("companion", sysid, 1)
+        elif transport == "memory":
+            companion = MemoryLink("companion", sysid, 1)
         else:
             companion = UdpServerLink("companion", sysid, 1)
         gcs = UdpServerLink("gcs", sysid, 1)
@@ -131,8 +133,10 @@ class Harness:
         # Python rounds it up, so pacing a 1 ms period with it overslept by up to 1 ms and
         # the harness then caught up by skipping states (32 % at 1 kHz, 5 % at 500 Hz).
         self.sel = selectors.SelectSelector()
+        self.unselected = [name for name, link in self.links.items() if link.fileno() is None]  # memory links
         for name, link in self.links.items():
-            self.sel.register(link.fileno(), selectors.EVENT_READ, name)
+            if name not in self.unselected:
+                self.sel.register(link.fileno(), selectors.EVENT_READ, name)
         self.sel.register(self.feet.master, selectors.EVENT_READ, "feet")
         self.t = 0.0
         self.next_feet_t = 0.0
@@ -167,6 +171,9 @@ class Harness:
         # (normalised units): a setpoint jump shows here.
         self.applied_prev: np.ndarray | None = None
         self.cmd_steps: deque[tuple[float, float]] = deque(maxlen=200_000)  # the last 400 s at 500 Hz
+        # The core stack (hil.stack): one wake-up of the in-process daemon after each tick.
+        self.companion_step = None
+        self.feet_sent = False
 
     # ---------------------------------------------------------------- set-up
     @staticmethod
@@ -225,6 +232,10 @@ class Harness:
             if name == "feet":
                 self.feet.drain_input()
                 continue
+            for msg in self.links[name].recv():
+                self._observe(name, msg)
+                self.fc.handle(name, msg, self.t)
+        for name in self.unselected:
             for msg in self.links[name].recv():
                 self._observe(name, msg)
                 self.fc.handle(name, msg, self.t)
@@ -331,7 +342,8 @@ class Harness:
         for t_sample, raw, status in self.pressure.due(self.t):
             self.feet.send(int(round(t_sample * 1e6)), raw, status)
             sent_feet = True
-        if sent_feet and not spaced and self.lockstep:
+        self.feet_sent = sent_feet and self.feet.unread() > 0  # the core stack's "feet port readable"
+        if sent_feet and not spaced and self.companion_step is None and self.lockstep:
             self._feet_barrier()
         self.est = self.estimator.sample(self.t, *plant.reference_pose())
         fc.check_failsafe(self.t)
@@ -454,6 +466,9 @@ class Harness:
     def run(self, duration: float | None = None, stop=lambda: False, on_tick=None) -> None:
         """Run until ``duration`` s of sim time, or ``stop()`` returns true."""
         self.wall_start = time.monotonic()
+        if self.companion_step is not None:
+            self._run_in_process(duration, stop, on_tick)
+            return
         wall_t0, sim_t0 = self.wall_start, self.t
         while not stop() and (duration is None or self.t < duration - 1e-9):
             lockstep = self.lockstep
@@ -476,6 +491,26 @@ class Harness:
                     if ahead <= 0:
                         break
                     self.service(ahead)
+
+    def _run_in_process(self, duration: float | None, stop, on_tick) -> None:
+        """The core stack: each tick, one wake-up of the daemon on what the tick sent, then
+        its answer; lockstep from the first tick, with no clock but the simulation's."""
+        streaming = False
+        while not stop() and (duration is None or self.t < duration - 1e-9):
+            if self.autostart:
+                self._autostart()
+            self.tick()
+            if on_tick is not None:
+                on_tick(self)
+            self.companion_step()
+            self.service(0.0)
+            if not self.state_sent:
+                continue
+            answered = self.fc.sp_time_usec >= int(round(self.t * 1e6)) - 999
+            if streaming:  # as the full stack counts: while the companion streams
+                self.lockstep_ticks += 1
+                self.lockstep_misses += not answered
+            streaming = answered
 
     def measure_latency(self) -> None:
         """Record, for every state sent to the companion, the wall time until the

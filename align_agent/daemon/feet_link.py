@@ -9,6 +9,7 @@ and resynchronises.  :class:`FeetPort` is the pyserial edge.
 
 from __future__ import annotations
 
+import os
 import struct
 from dataclasses import dataclass
 
@@ -16,6 +17,7 @@ import fastcrc
 
 SYNC = b"\xa5\x5a"
 FRAME_LEN = 24
+READ_MAX = 4096  # bytes per read: 170 frames, far more than arrive between two wake-ups
 VERSION = 1
 _BODY = struct.Struct("<BHIiiiB")
 _crc = fastcrc.crc16.ibm_3740  # CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF
@@ -147,15 +149,24 @@ class FeetPort:
     def __init__(self, port: str, baud: int):
         import serial
 
-        self.ser = serial.Serial(port, baud, timeout=0)
+        self.ser = serial.Serial(port, baud, timeout=0)  # pyserial opens it O_NONBLOCK
         self.port = port
+        self._fd = self.ser.fileno()
 
     def fileno(self) -> int:
         return self.ser.fileno()
 
     def read(self) -> bytes:
-        n = self.ser.in_waiting
-        return self.ser.read(n or 1)
+        """What the port holds, called when it is readable; raises OSError once the adapter is
+        gone (readable and nothing to read, as pyserial tells it). Read from the descriptor:
+        pyserial's own read selects again, a second wake-up for what the caller's select saw."""
+        try:
+            data = os.read(self._fd, READ_MAX)
+        except (BlockingIOError, InterruptedError):
+            return b""
+        if not data:
+            raise OSError(f"{self.port}: device reports readiness to read but returned no data (disconnected?)")
+        return data
 
     def close(self) -> None:
         self.ser.close()

@@ -44,10 +44,19 @@ from .timing import LoopTiming
 from .tlog import TlogWriter
 
 log = logging.getLogger("align_agent")
+FEET = "feet"  # the foot sensors' port among a wake-up's sources
 
 
 class Daemon:
-    def __init__(self, cfg: Config, log_dir: str | None = None):
+    """The daemon process's loop (:meth:`run`), or one wake-up at a time (:meth:`wake`, driven
+    by the harness's in-process stack, docs/architecture.md).
+
+    ``connect(url, sysid)`` opens a MAVLink link (:func:`open_link`); any object with
+    pymavlink's ``mav`` and ``recv_msg()`` serves, and one without a file descriptor
+    (``fd`` None) is read on every wake-up rather than selected.
+    """
+
+    def __init__(self, cfg: Config, log_dir: str | None = None, connect=open_link):
         self.cfg = cfg
         self.core = ControlCore(cfg)
         self.sm = Machine(cfg, self.core.a_B)
@@ -67,8 +76,8 @@ class Daemon:
         )
         if self.tlog.pruned:
             log.info("old tlogs deleted (logging.max_total_mb): %s", ", ".join(self.tlog.pruned))
-        self.fc = open_link(cfg.links.fc, self.sysid)
-        self.gcs = open_link(cfg.links.gcs, self.sysid) if cfg.links.gcs else None
+        self.fc = connect(cfg.links.fc, self.sysid)
+        self.gcs = connect(cfg.links.gcs, self.sysid) if cfg.links.gcs else None
         self.links = [c for c in (self.fc, self.gcs) if c is not None]
         for c in self.links:  # every message out goes to the tlog too
             c.mav.set_send_callback(self._log_out)
@@ -76,12 +85,16 @@ class Daemon:
         self.commands = CommandGate(cfg, self.sysid, self.log_dir)
         self.decoder = StateDecoder()
         self.sel = selectors.DefaultSelector()
-        self.sel.register(link_fd(self.fc), selectors.EVENT_READ, self.fc)
-        if self.gcs is not None:
-            self.sel.register(link_fd(self.gcs), selectors.EVENT_READ, self.gcs)
+        self.unselected = []  # links without a file descriptor: read on every wake-up
+        for c in self.links:
+            fd = link_fd(c)
+            if fd is None:
+                self.unselected.append(c)
+            else:
+                self.sel.register(fd, selectors.EVENT_READ, c)
         self.feet_in = FeetInput(
             cfg,
-            lambda fd: self.sel.register(fd, selectors.EVENT_READ, "feet"),
+            lambda fd: self.sel.register(fd, selectors.EVENT_READ, FEET),
             self.sel.unregister,
             log,
         )
@@ -153,6 +166,11 @@ class Daemon:
             log.warning("%s", self._unclean_text())
         while self.running:
             self.poll(0.01)
+        self.close()
+        return 0
+
+    def close(self) -> None:
+        """Save, flush and close everything the daemon opened (the end of :meth:`run`)."""
         self.notifier.stopping()
         self.commands.save()
         if self.pushes is not None:
@@ -165,7 +183,11 @@ class Daemon:
         log.info("align-agent stopped after %d cycles (%d state samples skipped)", self.cycles, self.missed)
         if self._log_listener is not None:
             self._log_listener.stop()
-        return 0
+        if self.feet_in.port is not None:
+            self.feet_in.port.close()
+        for c in self.links:
+            c.close()
+        self.sel.close()
 
     def _write_status(self) -> None:
         """``daemon.json``, written on the IO thread (every 5 s and at exit)."""
@@ -174,26 +196,28 @@ class Daemon:
 
     def poll(self, timeout: float) -> None:
         """One wake-up of the loop: whatever arrived within ``timeout`` s, then timers."""
-        events = self.sel.select(timeout)
+        self.wake([key.data for key, _ in self.sel.select(timeout)] + self.unselected)
+
+    def wake(self, sources) -> None:
+        """One wake-up on ``sources`` (``"feet"`` and the links with data), then timers."""
         self._t_wake = time.perf_counter()
         what = self._what
         what.clear()
-        self._handle(events)
+        self._handle(sources)
         self._timers(time.monotonic())
         warn = self.timing.wake_done(self._t_wake, time.perf_counter(), ", ".join(what) or "timers")
         if warn is not None:
             log.warning("%s", warn)
             self._statustext(SEV_WARNING, warn)
 
-    def _handle(self, events) -> None:
+    def _handle(self, sources) -> None:
         latest = None
         # Feet first: a state sample in the same wake-up must see this foot data.
-        for key, _ in events:
-            if key.data == "feet":
-                self._read_feet()
-        for key, _ in events:
-            if key.data != "feet":
-                latest = self._read_mavlink(key.data, latest)
+        if FEET in sources and self.feet_in.port is not None:
+            self._read_feet()
+        for src in sources:
+            if src is not FEET:
+                latest = self._read_mavlink(src, latest)
         if latest is not None:
             self._cycle(*latest)
         elif self.last_state is not None and time.monotonic() - self.state_last > self.cfg.links.fc_stale_after:

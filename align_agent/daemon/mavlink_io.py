@@ -34,11 +34,12 @@ def open_link(url: str, sysid: int):
     return conn
 
 
-def link_fd(conn) -> int:
+def link_fd(conn) -> int | None:
+    """The descriptor to select on (None: a link without one, read on every wake-up)."""
     port = getattr(conn, "port", None)
     if port is not None and hasattr(port, "fileno"):
         return port.fileno()
-    return conn.fd
+    return getattr(conn, "fd", None)
 
 
 # Plausibility of a state sample: beyond these it is corrupt, not flight (and finite
