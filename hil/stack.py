@@ -41,6 +41,7 @@ class InProcessDaemon:
         self.logger.propagate = False
         cfg = load_config(str(config_path))
         self.daemon = Daemon(cfg, str(log_dir), connect=lambda url, sysid: link.connection(sysid, COMPONENT))
+        self.daemon.start()
         self._links = list(self.daemon.links)
         self._with_feet = [FEET, *self._links]
         self.harness = harness

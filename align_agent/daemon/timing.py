@@ -118,6 +118,21 @@ class LoopTiming:
         self.pauses = 0  # wake-ups busier than warn_ms
         self.slowest: list[dict] = []  # the 10 busiest wake-ups and what they did
         self.window_max_ms = 0.0  # largest busy time since the last telemetry read
+        self.t_wake = 0.0  # perf_counter at the current wake-up
+        self.what: list[str] = []  # what the current wake-up did (named in a pause warning)
+
+    def begin(self) -> None:
+        """A wake-up starts now."""
+        self.t_wake = time.perf_counter()
+        self.what.clear()
+
+    def answered(self) -> None:
+        """The cycle's setpoint went out: the time since the wake-up began, in ``answer``."""
+        self.answer.add((time.perf_counter() - self.t_wake) * 1000.0)
+
+    def end(self) -> str | None:
+        """The wake-up ends now: :meth:`wake_done` on what it did."""
+        return self.wake_done(self.t_wake, time.perf_counter(), ", ".join(self.what) or "timers")
 
     def wake_done(self, t_wake: float, t_end: float, what: str) -> str | None:
         """One wake-up from ``t_wake`` to ``t_end`` (s, perf_counter); returns a warning text

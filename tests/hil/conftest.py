@@ -65,6 +65,10 @@ def start_daemon(config: str, log_dir) -> subprocess.Popen:
 
 HAVE_MUJOCO = importlib.util.find_spec("mujoco") is not None
 GRID_SEED = 1
+# The companion stack each plant's grid cells fly (hil.stack): the daemon as a process on the
+# harness's own plant, every scenario; its objects in-process on MuJoCo, where the question is
+# the physics (tests/hil/test_stack.py and docs/campaign.md hold the two stacks to each other).
+GRID_STACK = {"python": "full", "mujoco": "core"}
 
 
 def _no_spin() -> None:
@@ -82,12 +86,13 @@ def _fly(cell_root):
     from hil.run import run
 
     (name, plant), root = cell_root
-    return run(name, GRID_SEED, root / f"{plant}-{name}", plant=plant)
+    return run(name, GRID_SEED, root / f"{plant}-{name}", plant=plant, stack=GRID_STACK[plant])
 
 
 class Grid:
-    """Every built-in scenario, seed :data:`GRID_SEED`, on each installed plant: flown two at
-    a time, up front, the first time a test asks for one, then shared by the session."""
+    """Every built-in scenario, seed :data:`GRID_SEED`, on each installed plant (on the stack
+    :data:`GRID_STACK` names): flown two at a time, up front, the first time a test asks for
+    one, then shared by the session."""
 
     def __init__(self, root):
         from hil.scenario import ENGINES, builtin_names

@@ -109,10 +109,13 @@ def _wait_rows(path, n, proc, timeout=300):
 
 
 def test_local_cluster_campaign_killed_and_resumed(tmp_path):
-    """A campaign killed after its first run, resumed: every run once, none redone."""
+    """A campaign on the core stack (its runs flown in the workers' processes) killed after
+    its first run, resumed: every run once, none redone; resuming it on the other stack is
+    refused. (The full stack's runs, each a process, are the scheduler test's.)"""
     out = tmp_path / "c"
     rows_path = out / "results.jsonl"
-    p = subprocess.Popen(_campaign(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    core = ("--stack", "core")
+    p = subprocess.Popen(_campaign(out, *core), stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     try:
         _wait_rows(rows_path, 1, p)
     finally:
@@ -120,7 +123,9 @@ def test_local_cluster_campaign_killed_and_resumed(tmp_path):
         p.wait(timeout=30)
     first = read_rows(rows_path)
     assert 1 <= len(first) < 4
-    r = subprocess.run(_campaign(out, "--resume"), capture_output=True, text=True, timeout=600)
+    r = subprocess.run(_campaign(out, "--resume"), capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "stack differ" in r.stderr, r.stderr
+    r = subprocess.run(_campaign(out, "--resume", *core), capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
     lines = [json.loads(x) for x in rows_path.read_text().splitlines() if x.strip()]
@@ -130,6 +135,8 @@ def test_local_cluster_campaign_killed_and_resumed(tmp_path):
         assert after[i] == row  # finished runs were not redone
     assert summary["new_runs"] == 4 - len(first) and summary["runs"] == 4
     assert all(x["status"] == "ok" for x in lines), [x.get("reason") for x in lines]
+    assert all(x["sim_time_s"] > 5.0 and x["final_state"] for x in lines)  # flown, not a stub
+    assert json.loads((out / "campaign.json").read_text())["stack"] == "core" and summary["stack"] == "core"
     import pyarrow.parquet as pq
 
     table = pq.read_table(out / "results.parquet")

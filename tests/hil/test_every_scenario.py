@@ -1,7 +1,7 @@
 """Every scenario the harness ships, flown once in lockstep on each plant (the harness's
-own and MuJoCo) and judged by ground truth: no run crashes, and every time the daemon
-reports FREE_FLIGHT after a release or an abort no foot touches and the tip circle is at
-least 80 % of ``sequence.backoff`` from the surface.
+own with the daemon as a process, MuJoCo on the core stack) and judged by ground truth: no
+run crashes, and every time the daemon reports FREE_FLIGHT after a release or an abort no
+foot touches and the tip circle is at least 80 % of ``sequence.backoff`` from the surface.
 
 The runs are the session's grid (``tests/hil/conftest.py``), flown two at a time, up front."""
 

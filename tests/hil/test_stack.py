@@ -1,0 +1,91 @@
+"""The core stack (``hil.stack``): the daemon's own objects stepped in the harness's process.
+
+Its in-memory link carries real MAVLink both ways; a core run of the grid's paper-group2
+ends as the grid's full-stack run of the same seed does, by ground truth; a fault asks for
+the full stack by name."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from align_agent.daemon.state_machine import BACKOFF_FRACTION
+from hil.links import MemoryLink
+from hil.links import mavlink2 as mav
+from tests.hil.conftest import GRID_SEED
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_the_memory_link_carries_mavlink_both_ways_and_a_cut_drops_both(enabled):
+    link = MemoryLink("companion", 1, 1)
+    conn = link.connection(1, 191)
+    link.enabled = enabled
+    link.send(link.mav.heartbeat_encode(mav.MAV_TYPE_HEXAROTOR, mav.MAV_AUTOPILOT_PX4, 0, 0, 0))
+    conn.mav.command_long_send(1, 1, mav.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 331, 2000, 0, 0, 0, 0, 0)
+    got = conn.recv_msg()
+    back = link.recv()
+    if not enabled:
+        assert got is None and back == []
+        return
+    assert got.get_type() == "HEARTBEAT" and got.get_srcComponent() == 1 and conn.recv_msg() is None
+    (cmd,) = back
+    assert cmd.get_type() == "COMMAND_LONG" and cmd.get_srcComponent() == 191 and cmd.param2 == 2000
+
+
+def test_garbage_on_the_memory_link_is_counted_and_skipped():
+    link = MemoryLink("companion", 1, 1)
+    conn = link.connection(1, 191)
+    link.from_companion += b"garbage that is no frame"
+    conn.mav.heartbeat_send(18, 8, 0, 0, 0)
+    msgs = link.recv()
+    assert [m.get_type() for m in msgs] == ["HEARTBEAT"] and link.bad_frames >= 1
+
+
+@pytest.fixture(scope="module")
+def core_group2(tmp_path_factory):
+    from hil.run import run
+
+    out = tmp_path_factory.mktemp("core") / "paper-group2"
+    return run("paper-group2", GRID_SEED, out, stack="core"), out
+
+
+@pytest.mark.sitl
+def test_a_core_run_ends_as_the_full_stack_run_of_the_same_seed(core_group2, grid):
+    """Same draw, both stacks, judged by ground truth: both align and release clear; the
+    pivot, the true slip and the exit gap agree to within what latency explains
+    (docs/campaign.md: the paired campaign)."""
+    core, out = core_group2
+    full = grid.outcome("paper-group2")
+    assert core["stack"] == "core" and full["stack"] == "full"
+    for o in (core, full):
+        assert o["aligned_truth"] and o["aligned"] and not o["aborted"] and not o["crashed"], o["state_changes"]
+        assert o["final_state"] == "FREE_FLIGHT" and o["feet_touching_at_free_flight"] == 0
+        assert o["gap_at_free_flight_m"] >= BACKOFF_FRACTION * o["backoff_m"]
+    assert [s.split(":")[0] for s in core["state_changes"]] == [s.split(":")[0] for s in full["state_changes"]]
+    assert abs(core["pivot_s"] - full["pivot_s"]) < 0.5, (core["pivot_s"], full["pivot_s"])
+    assert abs(core["gap_at_free_flight_m"] - full["gap_at_free_flight_m"]) < 0.02
+    assert core["missed_cycles"] == 0 and core["control_cycles"] > 5000
+
+
+@pytest.mark.sitl
+def test_a_core_run_writes_the_daemons_own_files(core_group2):
+    """The daemon's logs as the process writes them: the push record, the status file, a
+    tlog that reads back whole, and its log lines in daemon.stderr."""
+    from hil.run import read_tlog
+
+    core, out = core_group2
+    pushes = [json.loads(x) for x in (out / "daemon" / "pushes.jsonl").read_text().splitlines()]
+    assert len(pushes) == 1 and pushes[0]["end_reason"] == "release" and pushes[0]["time_to_aligned_s"] > 0
+    status = json.loads((out / "daemon" / "daemon.json").read_text())
+    assert status["cycles"] == core["control_cycles"] and status["feet"]["frames"] > 5000
+    (tlog,) = (out / "daemon").glob("*.tlog")
+    assert read_tlog(tlog)["ok"]
+    text = (out / "daemon.stderr").read_text()
+    assert "align-agent up" in text and "stopped after" in text
+
+
+def test_a_fault_on_the_core_stack_is_refused_by_name(tmp_path):
+    argv = [sys.executable, "-m", "hil.cli", "run", "--scenario", "paper-group2", "--stack", "core"]
+    r = subprocess.run([*argv, "--fault", "feet-unplug@1", "--out", str(tmp_path)], capture_output=True, text=True)
+    assert r.returncode == 2 and "--stack full" in r.stderr, r.stderr
