@@ -109,8 +109,8 @@ def run_rate(
         d.terminate()
         d.wait(timeout=20)
         h.close()
-    lat = np.array(h.latency) * 1000.0
-    causes = h.unanswered_causes(t_end)
+    lat = np.array(h.probe.latency) * 1000.0
+    causes = h.probe.unanswered_causes(t_end, h.state_hz)
     sent = causes["sent"]
     missed = causes["harness-burst"] + causes["daemon"]
     try:
@@ -137,7 +137,7 @@ def run_rate(
         "missed_pct": round(100.0 * missed / max(sent, 1), 4),
         "daemon_missed_pct": round(100.0 * causes["daemon"] / max(sent, 1), 4),
         "unanswered": {k: causes[k] for k in ("harness-burst", "daemon")},
-        "harness_skipped_late": h.states_skipped_late,  # not sent at all (the harness behind schedule)
+        "harness_skipped_late": h.pacing.states_skipped_late,  # not sent at all (the harness behind schedule)
         "probe": floor,  # the sleep-only loop beside the run (--probe)
         "daemon_cpu_pct": round(100.0 * (cpu1 - cpu0) / wall, 1),
         "daemon_rss_mb": round(rss, 1),

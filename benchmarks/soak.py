@@ -112,11 +112,11 @@ def main(argv=None) -> int:
     def sample(hh) -> None:
         now = time.monotonic()
         cpu, rss = _proc(d.pid)
-        lat = np.array(hh.latency) * 1e3
-        hh.latency.clear()
+        lat = np.array(hh.probe.latency) * 1e3
+        hh.probe.latency.clear()
         # States sent: a real-time harness that fell behind skips a state rather than
         # bursting (Harness.tick), and a state never sent cannot be missed by the daemon.
-        skipped = hh.states_skipped_late - mark["skipped"]
+        skipped = hh.pacing.states_skipped_late - mark["skipped"]
         states = hh.ticks - mark["ticks"] - skipped
         answered = hh.fc.sp_count - mark["sp"]
         aligned = sum(1 for line in mission.log if line.endswith("reached ALIGNED"))
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
             }
         )
         mark.update(
-            wall=now, ticks=hh.ticks, sp=hh.fc.sp_count, cpu=cpu, aligned=aligned, skipped=hh.states_skipped_late
+            wall=now, ticks=hh.ticks, sp=hh.fc.sp_count, cpu=cpu, aligned=aligned, skipped=hh.pacing.states_skipped_late
         )
 
     next_sample = [time.monotonic() + args.every]
@@ -146,7 +146,7 @@ def main(argv=None) -> int:
 
     def supervise(hh) -> None:
         """As an operator would: after a failsafe (FC holding, daemon IDLE) re-enter OFFBOARD."""
-        if hh.daemon_state == DAEMON_STATES["IDLE"] and hh.fc.armed and not hh.fc.offboard:
+        if hh.daemon.state == DAEMON_STATES["IDLE"] and hh.fc.armed and not hh.fc.offboard:
             idle_since[0] = idle_since[0] if idle_since[0] is not None else hh.t
             if hh.t - idle_since[0] > 2.0:
                 mission.gcs.command(hh, 1, 176, (1.0, 6.0))
@@ -179,7 +179,7 @@ def main(argv=None) -> int:
         "minutes": round((time.monotonic() - t_start) / 60.0, 2),
         "pushes_aligned": sum(s["pushes_aligned"] for s in samples),
         "mission_failures": len(mission.failures),
-        "faults": [text for _, text in h.daemon_texts if "-> FAULT" in text or "-> ABORTING" in text][:20],
+        "faults": [text for _, text in h.daemon.texts if "-> FAULT" in text or "-> ABORTING" in text][:20],
         "fc_failsafes": sum("failsafe" in e for e in h.fc.events),
         "offboard_reentered_at_min": recoveries[:20],
         "rss_first_mb": rss[0] if rss else None,

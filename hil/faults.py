@@ -246,7 +246,7 @@ class Injector:
             frac = float(f.arg)
             comp.mangle = lambda data: None if self.rng.random() < frac else data
         elif n == "state-nan":
-            h.companion_state = _nan_state
+            h.sensing.companion_state = _nan_state
         elif n == "sigterm":
             self.daemon.signal(signal.SIGTERM)
         elif n == "sigkill-restart":
@@ -291,13 +291,13 @@ class Injector:
         elif n in ("mavlink-corrupt", "mavlink-loss"):
             comp.mangle = None
         elif n == "state-nan":
-            h.companion_state = None
+            h.sensing.companion_state = None
 
     def _recover(self, h, rel: float) -> None:
         """After a restart, the operator re-enters OFFBOARD once the daemon reports IDLE (2 s later)."""
         if self.restart_t is None or self.recovery_sent or not self.daemon.restarted:
             return
-        idle_since = next((t for t, text in h.daemon_texts if t > self.restart_t and _entered(text, "IDLE")), None)
+        idle_since = next((t for t, text in h.daemon.texts if t > self.restart_t and _entered(text, "IDLE")), None)
         if idle_since is not None and h.t >= idle_since + 2.0:
             self.recovery_sent = True
             self.recovery_t = h.t

@@ -28,6 +28,7 @@ class HoldController:
         self.yaw_ref = 0.0
         self.i_W = np.zeros(3)  # m/s^2: integral of the position error (as PX4's velocity loop has)
         self._t = None
+        self.last = np.zeros(len(v.rotors))  # the last command (normalised per rotor)
 
     def engage(self, p_W, R_W_B) -> None:
         self.p_ref = np.array(p_W, dtype=float)
@@ -49,4 +50,5 @@ class HoldController:
         t = np.abs(T) / self.t_max
         if self.k > 1e-9:
             t = (np.sqrt((1 - self.k) ** 2 + 4 * self.k * t) - (1 - self.k)) / (2 * self.k)
-        return np.copysign(np.clip(t, 0.0, 1.0), T)
+        self.last = np.copysign(np.clip(t, 0.0, 1.0), T)
+        return self.last

@@ -61,11 +61,11 @@ class Mission:
                 return
             if kind in ("wait_state", "wait_measure"):
                 if kind == "wait_state":
-                    reached = h.daemon_state == DAEMON_STATES[step.state]
+                    reached = h.daemon.state == DAEMON_STATES[step.state]
                     what = step.state
                     seen = f"reached {step.state}"
                 else:  # the daemon's STATUSTEXT for the measurement this push asked for
-                    texts = [x for _, x in h.daemon_texts[self.texts_at_step :] if parse_measurement_text(x)]
+                    texts = [x for _, x in h.daemon.texts[self.texts_at_step :] if parse_measurement_text(x)]
                     reached, what = bool(texts), "a measurement"
                     seen = texts[0] if texts else ""
                 if reached:
@@ -89,7 +89,7 @@ class Mission:
         self.log.append(text)
         self.i += 1
         self.t_step = None
-        self.texts_at_step = len(self.h.daemon_texts)
+        self.texts_at_step = len(self.h.daemon.texts)
 
     def _command(self, kind: str, step) -> None:
         comp, cmd = CMD[kind]

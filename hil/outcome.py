@@ -158,7 +158,7 @@ def _run_keys(h: Harness, fig: dict, transport: str, daemon: dict) -> dict:
         "realtime_factor": fig["realtime_factor"],
         "control_cycles": daemon.get("cycles"),
         "missed_cycles": (daemon.get("missed") or 0) + fig["lockstep_misses"],
-        "final_state": STATE_NAMES.get(h.daemon_state, str(h.daemon_state)),
+        "final_state": STATE_NAMES.get(h.daemon.state, str(h.daemon.state)),
     }
 
 
@@ -175,8 +175,8 @@ def _push_keys(h: Harness, pushes: list, push: dict) -> dict:
         "impact_speed_daemon_m_s": push.get("impact_speed_m_s"),
         "impact_peak_daemon_n": push.get("impact_peak_n"),
         "target_force_n": push.get("target_force_n"),
-        "state_changes": [x for _, x in h.daemon_texts if state_change(x) is not None],
-        "denials": [x for _, x in h.daemon_texts if " denied: " in x],
+        "state_changes": [x for _, x in h.daemon.texts if state_change(x) is not None],
+        "denials": [x for _, x in h.daemon.texts if " denied: " in x],
     }
 
 
@@ -246,22 +246,22 @@ def fault_outcome(h: Harness, inj: Injector, proc: DaemonProcess, pushes, log_di
         reason = "daemon-killed"
     else:
         reason = "tolerated"
-    texts = [text for t, text in h.daemon_texts if t_fault is not None and t >= t_fault]
+    texts = [text for t, text in h.daemon.texts if t_fault is not None and t >= t_fault]
     restart = None
     if inj.restart_t is not None:
-        changes = (state_change(text) for t, text in h.daemon_texts if t > inj.restart_t)
+        changes = (state_change(text) for t, text in h.daemon.texts if t > inj.restart_t)
         after_states = [c.new for c in changes if c is not None]
         restart = {
             "killed_at_s": round(inj.restart_t - t0, 3),
             "state_after_restart": after_states[0] if after_states else None,
             "states_after_restart": after_states,
-            "unclean_stop_reported": any(t > inj.restart_t and "did not stop cleanly" in x for t, x in h.daemon_texts),
+            "unclean_stop_reported": any(t > inj.restart_t and "did not stop cleanly" in x for t, x in h.daemon.texts),
             # The FC switching to its own hold, then back to the restarted daemon's setpoints:
-            "failsafe_switch_step": h.max_cmd_step(inj.restart_t, inj.restart_t + 1.0),
+            "failsafe_switch_step": h.steps.max_step(inj.restart_t, inj.restart_t + 1.0),
             "offboard_reentered_at_s": None if inj.recovery_t is None else round(inj.recovery_t - t0, 3),
             "setpoint_jump_after_restart": None
             if inj.recovery_t is None
-            else h.max_cmd_step(inj.recovery_t, inj.recovery_t + 2.0),
+            else h.steps.max_step(inj.recovery_t, inj.recovery_t + 2.0),
         }
     stderr = (out_dir / "daemon.stderr").read_text(errors="replace").splitlines()
     status = json.loads((log_dir / "daemon.json").read_text()) if (log_dir / "daemon.json").exists() else {}
@@ -279,8 +279,8 @@ def fault_outcome(h: Harness, inj: Injector, proc: DaemonProcess, pushes, log_di
         "daemon_status": status,
         "missed_cycle_fraction": round(status.get("missed", 0) / cycles, 5) if cycles else None,
         "restart": restart,
-        "setpoint_jump_before_fault": h.max_cmd_step(t0 + 2.0, t_fault) if t_fault is not None else None,
-        "daemon_acks_after_fault": [[round(t - t0, 3), c, r] for t, c, r in h.daemon_acks if t_fault and t >= t_fault][
+        "setpoint_jump_before_fault": h.steps.max_step(t0 + 2.0, t_fault) if t_fault is not None else None,
+        "daemon_acks_after_fault": [[round(t - t0, 3), c, r] for t, c, r in h.daemon.acks if t_fault and t >= t_fault][
             :50
         ],
         "tlogs": [read_tlog(p) for p in sorted(log_dir.glob("*.tlog"))],

@@ -145,7 +145,7 @@ def _fly(h: Harness, dproc, mission: Mission, injector, progress, wall_limit_s: 
         mission.tick(hh)
         if progress and time.monotonic() - last_print[0] > 0.5:
             last_print[0] = time.monotonic()
-            name = STATE_NAMES.get(hh.daemon_state, "?")
+            name = STATE_NAMES.get(hh.daemon.state, "?")
             progress(f"\r{scn.name} seed {scn.seed}: t = {hh.t:6.2f} s, daemon {name:12s}")
 
     def stop():

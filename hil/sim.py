@@ -15,22 +15,18 @@ floor.
 from __future__ import annotations
 
 import math
-import os
 import select
 import selectors
 import sys
 import tempfile
 import time
-from array import array
-from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from align_agent.client import StatustextJoiner, state_change
 from align_agent.px4 import px4_params, write_params
-from align_agent.wire import COMPONENT, PX4_OFFBOARD, S
+from align_agent.wire import PX4_OFFBOARD
 
 from .fc import FC_OUTPUT, PX4_MAIN, FakeFlightController
 from .feet_mcu import FootMcu
@@ -43,11 +39,8 @@ from .physics.body import quat_to_rot
 from .physics.engines import make_plant
 from .scenario import Scenario, write_daemon_config
 from .sensors import PressureSensors, StateEstimate
+from .sim_parts import DAEMON_STATES, CommandSteps, DaemonView, LatencyProbe, Pacing, Sensing, StatePeriod
 from .truth import TruthLog, outcome_figures
-
-# The daemon's state numbers, as its HEARTBEAT custom_mode carries them.
-DAEMON_STATES = {s.name: int(s) for s in S}
-
 
 _NAN9 = [math.nan] * 9
 # The MAVLink instance a companion link is on: TELEM2 serial (MAV_1) or Ethernet (MAV_2).
@@ -77,21 +70,18 @@ class Harness:
         autostart: bool = False,
     ):
         self.scn = scn
-        self.cfg = cfg = scn.config
-        ss = np.random.SeedSequence(scn.seed)
-        seeds = ss.spawn(6)
+        cfg = scn.config
+        seeds = np.random.SeedSequence(scn.seed).spawn(6)
         r_plant, r_est, r_feet = (np.random.default_rng(s) for s in seeds[:3])
-        self._ready_seeds = seeds[3:]
         self.plant = make_plant(cfg, scn, r_plant)
-        self.estimator = StateEstimate(scn.noise, r_est)
-        self.pressure = PressureSensors(cfg.feet.gain_n_per_count, scn.noise, r_feet)
-        rates = scn.rates
-        self.state_hz = rates.state_hz
-        self.n_phys = max(1, int(round(rates.physics_hz / self.state_hz)))
-        self.dt_state = 1.0 / self.state_hz
-        self.feet_period = 1.0 / rates.feet_hz
-        self.realtime = realtime
-        self.lockstep_timeout = lockstep_timeout
+        self.sensing = Sensing(
+            StateEstimate(scn.noise, r_est),
+            PressureSensors(cfg.feet.gain_n_per_count, scn.noise, r_feet),
+            1.0 / scn.rates.feet_hz,
+            seeds[3:],
+        )
+        self.period = StatePeriod(scn.rates)
+        self.pacing = Pacing(realtime, lockstep_timeout)
         self.out_dir = Path(out_dir) if out_dir else None
         # Transports.
         sysid = cfg.mavlink.system_id
@@ -119,61 +109,52 @@ class Harness:
             params,
             self.links,
             len(cfg.vehicle.rotors),
-            self.state_hz,
+            self.period.state_hz,
             sysid,
             vframe,
             firmware=scn.fc.firmware,
             budgets={"companion": self.link_budget},
         )
         self.state_sent = False  # a state sample went to the companion this tick
-        self.feet_barrier_misses = 0  # lockstep ticks whose foot frames the daemon had not read in time
         self.hold = HoldController(cfg)
         self.truth = TruthLog()
         # select(2), not epoll: epoll_wait counts its timeout in whole milliseconds and
         # Python rounds it up, so pacing a 1 ms period with it overslept by up to 1 ms and
         # the harness then caught up by skipping states (32 % at 1 kHz, 5 % at 500 Hz).
         self.sel = selectors.SelectSelector()
-        self.unselected = [name for name, link in self.links.items() if link.fileno() is None]  # memory links
         for name, link in self.links.items():
-            if name not in self.unselected:
+            if link.fileno() is not None:  # a memory link is read every service instead
                 self.sel.register(link.fileno(), selectors.EVENT_READ, name)
         self.sel.register(self.feet.master, selectors.EVENT_READ, "feet")
         self.t = 0.0
-        self.next_feet_t = 0.0
         self.est = None
-        self.last_sp_wall = -math.inf
-        self._sp_count_seen = 0
         self.ticks = 0
-        self.lockstep_ticks = 0
-        self.lockstep_misses = 0
-        self.wait_wall = 0.0  # s spent waiting for the companion in lockstep
-        # Lockstep: busy-poll this long before blocking (wake-up latency dominates a single
-        # run's speed). Campaigns running several runs per machine set ALIGN_HIL_SPIN_S=0:
-        # a spinning harness holds a core its neighbour's daemon needs.
-        self.spin_s = float(os.environ.get("ALIGN_HIL_SPIN_S", "0.002"))
         self.t_ready: float | None = None  # sim time of the companion's first setpoint
-        self.latency: list[float] | None = None  # s, state sent -> setpoint echoing it (measure_latency)
-        self._sent: dict[int, float] = {}
-        self.send_log = array("d")  # wall time of every state sent while measuring latency
-        self.unanswered = 0
-        self.states_skipped_late = 0  # real time: companion states not sent, the harness being late
-        self._last_state_wall = -math.inf
-        self.daemon_state = -1  # the companion's state number, from its HEARTBEAT
-        self.daemon_texts: list[tuple[float, str]] = []
-        self._texts = StatustextJoiner()  # chunked STATUSTEXTs, whole
-        self.daemon_acks: list[tuple[float, int, int]] = []
+        self.probe = LatencyProbe()  # measure_latency
+        self.daemon = DaemonView()
         self.autostart = autostart
-        self.wall_start = None
-        self.hold_cmd = np.zeros(len(cfg.vehicle.rotors))
-        # Fault injection: est -> what the companion is told (None: the estimate itself).
-        self.companion_state = None
-        # Largest per-tick change of any rotor command the plant applied, per tick
-        # (normalised units): a setpoint jump shows here.
-        self.applied_prev: np.ndarray | None = None
-        self.cmd_steps: deque[tuple[float, float]] = deque(maxlen=200_000)  # the last 400 s at 500 Hz
+        self.steps = CommandSteps()
         # The core stack (hil.stack): one wake-up of the in-process daemon after each tick.
         self.companion_step = None
         self.feet_sent = False
+
+    @property
+    def cfg(self):
+        return self.scn.config
+
+    @property
+    def state_hz(self) -> float:
+        return self.period.state_hz
+
+    @property
+    def dt_state(self) -> float:
+        """s, one state period."""
+        return self.period.dt_state
+
+    @property
+    def unselected(self) -> list[str]:
+        """Links without a descriptor to select on (the core stack's memory link)."""
+        return [name for name, link in self.links.items() if link.fileno() is None]
 
     # ---------------------------------------------------------------- set-up
     @staticmethod
@@ -208,7 +189,7 @@ class Harness:
             # fit 921600 baud (122 kB/s against PX4's 46 kB/s), the compact pair does.
             links["fc_state"] = "quaternion_position"
         extra = None
-        if not self.realtime:
+        if not self.pacing.realtime:
             # Lockstep: the daemon's staleness limits run on its wall clock, which in lockstep
             # measures how the two processes were scheduled, not the links (a loaded CI core
             # stalled a foot frame past 50 ms and aborted pushes with feet-stale).  Real-time
@@ -235,36 +216,20 @@ class Harness:
             for msg in self.links[name].recv():
                 self._observe(name, msg)
                 self.fc.handle(name, msg, self.t)
-        for name in self.unselected:
+        for name in self.unselected:  # memory links
             for msg in self.links[name].recv():
                 self._observe(name, msg)
                 self.fc.handle(name, msg, self.t)
         self._note_setpoints()
 
     def _observe(self, link: str, msg) -> None:
-        """What the companion says about itself: its state (HEARTBEAT custom_mode) and texts."""
-        if link != "companion" or msg.get_srcComponent() != COMPONENT:
-            return
-        typ = msg.get_type()
-        if typ == "HEARTBEAT":
-            self.daemon_state = msg.custom_mode
-        elif typ == "STATUSTEXT":
-            text = self._texts.add(msg)
-            if text is None:
-                return
-            self.daemon_texts.append((self.t, text))
-            change = state_change(text)  # at once: the HEARTBEAT comes at 1 Hz
-            if change is not None and change.new in DAEMON_STATES:
-                self.daemon_state = DAEMON_STATES[change.new]
-        elif typ == "COMMAND_ACK":
-            self.daemon_acks.append((self.t, msg.command, msg.result))
+        """What the companion says about itself (:class:`DaemonView`)."""
+        if link == "companion":
+            self.daemon.observe(msg, self.t)
 
     def _note_setpoints(self) -> None:
-        if self.fc.sp_count != self._sp_count_seen:
-            self._sp_count_seen = self.fc.sp_count
-            self.last_sp_wall = time.monotonic()
-            if self.t_ready is None:
-                self._on_companion_ready()
+        if self.pacing.setpoints_seen(self.fc.sp_count) and self.t_ready is None:
+            self._on_companion_ready()
 
     def _on_companion_ready(self) -> None:
         """The companion streams: from here on the run is deterministic per seed.
@@ -274,12 +239,7 @@ class Harness:
         nothing physical depended on them).
         """
         self.t_ready = self.t
-        r_plant, r_est, r_feet = (np.random.default_rng(s) for s in self._ready_seeds)
-        self.plant.disturbance.rng = r_plant
-        self.plant.force_disturbance.rng = r_plant
-        self.plant.disturbance.window_end = self.t
-        self.estimator.rng_reset(r_est)
-        self.pressure.rng_reset(r_feet)
+        self.sensing.restart(self.plant, self.t)
         # The 1 Hz HEARTBEAT (armed, mode) from here on too: the companion learns of the
         # arming at the same sim time, run after run.
         self.fc.next_heartbeat = self.t
@@ -300,7 +260,7 @@ class Harness:
 
     @property
     def lockstep(self) -> bool:
-        return not self.realtime and time.monotonic() - self.last_sp_wall < 1.0
+        return self.pacing.lockstep
 
     def tick(self, spaced: bool = False) -> None:
         """One state period: physics, feet frames, state streams, truth.
@@ -320,47 +280,38 @@ class Harness:
         armed = fc.armed
         if armed and not fc.offboard and self.est is not None:
             _, p, v, q, w = self.est
-            self.hold_cmd = self.hold.command(p, v, quat_to_rot(q), w)
-        dt = self.dt_state / self.n_phys
+            self.hold.command(p, v, quat_to_rot(q), w)
+        tk = self.period
         if not armed:
-            plant.on_stand(self.dt_state)
+            plant.on_stand(tk.dt_state)
         else:
-            applied = fc.control(self.est, self.dt_state) if fc.offboard else self.hold_cmd
-            plant.step(dt, applied, True, self.n_phys)
-            if self.applied_prev is not None:
-                self.cmd_steps.append((plant.t, float(np.max(np.abs(applied - self.applied_prev)))))
-            self.applied_prev = np.array(applied, dtype=float)
+            applied = fc.control(self.est, tk.dt_state) if fc.offboard else self.hold.last
+            plant.step(tk.dt_state / tk.n_phys, applied, True, tk.n_phys)
+            self.steps.applied(plant.t, applied)
         if not armed:
-            self.applied_prev = None
+            self.steps.idle()
         if fc.px4 is not None and not (armed and fc.offboard):
             fc.px4.reset()  # PX4 resets the rate integrator while disarmed; the hold flies its own
         self.t = plant.t
-        while self.next_feet_t <= self.t + 1e-12:
-            self.pressure.sample(self.next_feet_t, plant.foot_axis_forces())
-            self.next_feet_t += self.feet_period
         sent_feet = False
-        for t_sample, raw, status in self.pressure.due(self.t):
+        for t_sample, raw, status in self.sensing.feet_frames(self.t, plant):
             self.feet.send(int(round(t_sample * 1e6)), raw, status)
             sent_feet = True
         self.feet_sent = sent_feet and self.feet.unread() > 0  # the core stack's "feet port readable"
         if sent_feet and not spaced and self.companion_step is None and self.lockstep:
             self._feet_barrier()
-        self.est = self.estimator.sample(self.t, *plant.reference_pose())
+        self.est = self.sensing.estimator.sample(self.t, *plant.reference_pose())
         fc.check_failsafe(self.t)
         # The companion's state first: the rest overlaps with its computation.
-        now = time.monotonic()
-        send_state = not spaced or now - self._last_state_wall >= 0.5 * self.dt_state
+        send_state = self.pacing.may_send_state(spaced, tk.dt_state)
         if send_state:
-            self._last_state_wall = now
-            told = self.est if self.companion_state is None else self.companion_state(self.est)
+            told = self.sensing.told(self.est)
             self.state_sent = fc.emit(self.t, told, ("companion",)) > 0
             self.links["companion"].flush()
+            if getattr(self.links["companion"], "peer", True) is not None:
+                self.probe.sent(int(round(self.t * 1e6)), self.pacing.last_state_wall)
         else:
             self.state_sent = False
-            self.states_skipped_late += 1
-        if send_state and self.latency is not None and getattr(self.links["companion"], "peer", True) is not None:
-            self._sent[int(round(self.t * 1e6))] = now
-            self.send_log.append(now)
         fc.emit(self.t, self.est, ("gcs",))
         fc.heartbeat(self.t)
         self._record(armed)
@@ -415,7 +366,7 @@ class Harness:
                 float(armed),
                 float(self.fc.offboard),
                 float(pl.crashed),
-                float(self.daemon_state),
+                float(self.daemon.state),
             ]
         )
 
@@ -427,13 +378,13 @@ class Harness:
         while self.feet.unread() > 0 and time.monotonic() < end:
             time.sleep(0)
         if self.feet.unread() > 0:
-            self.feet_barrier_misses += 1
+            self.pacing.feet_barrier_misses += 1
 
     def wait_for_setpoint(self) -> bool:
         """Lockstep: wait (servicing links) for the setpoint that echoes the last state."""
         want = int(round(self.t * 1e6))
         start = time.monotonic()
-        deadline = start + self.lockstep_timeout
+        deadline = start + self.pacing.timeout
         link = self.links["companion"]
         fast = isinstance(link, UdpServerLink)
         try:
@@ -448,7 +399,7 @@ class Harness:
                     # Wake-up latency dominates lockstep speed on this machine: spin on
                     # non-blocking receives for a short while before blocking in select.
                     msgs = link.recv_one()
-                    if not msgs and time.monotonic() - start > self.spin_s:
+                    if not msgs and time.monotonic() - start > self.pacing.spin_s:
                         ready, _, _ = select.select((link.sock,), (), (), min(left, 0.02))
                         msgs = link.recv_one() if ready else None
                         if msgs is None:
@@ -461,15 +412,15 @@ class Harness:
                 else:
                     self.service(min(left, 0.05))
         finally:
-            self.wait_wall += time.monotonic() - start
+            self.pacing.wait_wall += time.monotonic() - start
 
     def run(self, duration: float | None = None, stop=lambda: False, on_tick=None) -> None:
         """Run until ``duration`` s of sim time, or ``stop()`` returns true."""
-        self.wall_start = time.monotonic()
+        self.pacing.wall_start = time.monotonic()
         if self.companion_step is not None:
             self._run_in_process(duration, stop, on_tick)
             return
-        wall_t0, sim_t0 = self.wall_start, self.t
+        wall_t0, sim_t0 = self.pacing.wall_start, self.t
         while not stop() and (duration is None or self.t < duration - 1e-9):
             lockstep = self.lockstep
             if not lockstep or self.ticks % 10 == 0:
@@ -480,9 +431,9 @@ class Harness:
             if on_tick is not None:
                 on_tick(self)
             if lockstep and self.state_sent:  # a tick the link budget left without a state: nothing to answer
-                self.lockstep_ticks += 1
+                self.pacing.ticks += 1
                 if not self.wait_for_setpoint():
-                    self.lockstep_misses += 1
+                    self.pacing.misses += 1
                 wall_t0, sim_t0 = time.monotonic(), self.t  # re-anchor real-time pacing
             else:
                 # Real-time pacing: service the links until the wall clock catches up.
@@ -508,55 +459,15 @@ class Harness:
                 continue
             answered = self.fc.sp_time_usec >= int(round(self.t * 1e6)) - 999
             if streaming:  # as the full stack counts: while the companion streams
-                self.lockstep_ticks += 1
-                self.lockstep_misses += not answered
+                self.pacing.ticks += 1
+                self.pacing.misses += not answered
             streaming = answered
 
     def measure_latency(self) -> None:
-        """Record, for every state sent to the companion, the wall time until the
-        setpoint that echoes its ``time_usec`` arrives (end-to-end latency), and the
-        wall time of every send (:meth:`unanswered_causes` tells bursts from misses)."""
-        self.latency = []
-        self.send_log = array("d")
-        self._answered_at: dict[float, float] = {}
-
-        def on_setpoint(t_us: int) -> None:
-            sent = self._sent.pop(t_us, None)
-            if sent is not None:
-                now = time.monotonic()
-                self.latency.append(now - sent)
-                self._answered_at[sent] = now
-            if len(self._sent) > 2000:  # states never answered
-                cutoff = sorted(self._sent)[:-1000]
-                self.unanswered += len(cutoff)
-                for k in cutoff:
-                    del self._sent[k]
-
-        self.fc.on_setpoint = on_setpoint
-
-    def unanswered_causes(self, t_end: float) -> dict:
-        """States sent while measuring and never answered, by cause.
-
-        ``harness-burst``: the next state went out less than half a period after it, so
-        the two reached the daemon in one wake-up and it controlled on the newer one (the
-        harness fell behind its real-time schedule and caught up); ``daemon``: the next
-        state came on schedule and this one still got no setpoint. States sent in the
-        last 0.1 s (still in flight) are not counted.
-        """
-        half = 0.5 / self.state_hz
-        sends = self.send_log
-        out = {"sent": 0, "answered": 0, "harness-burst": 0, "daemon": 0}
-        for k, t in enumerate(sends):
-            if t_end - t <= 0.1:
-                break
-            out["sent"] += 1
-            if t in self._answered_at:
-                out["answered"] += 1
-            elif k + 1 < len(sends) and sends[k + 1] - t < half:
-                out["harness-burst"] += 1
-            else:
-                out["daemon"] += 1
-        return out
+        """Record, for every state sent to the companion, the wall time until the setpoint that
+        echoes its ``time_usec`` arrives (``probe``, :class:`LatencyProbe`)."""
+        self.probe.start()
+        self.fc.on_setpoint = self.probe.answered
 
     # ---------------------------------------------------------------- faults
     def toggle_companion_link(self) -> None:
@@ -568,28 +479,23 @@ class Harness:
         self.feet.unplugged = not self.feet.unplugged
         self.fc._event(self.t, "feet " + ("unplugged" if self.feet.unplugged else "plugged in"))
 
-    def max_cmd_step(self, t0: float = -math.inf, t1: float = math.inf) -> float | None:
-        """The largest per-tick change of an applied rotor command in [t0, t1] (sim s)."""
-        steps = [d for t, d in self.cmd_steps if t0 <= t <= t1]
-        return round(max(steps), 4) if steps else None
-
     # --------------------------------------------------------------- results
     def figures(self) -> dict:
         n_W = self.plant.surface.n_W if self.plant.surface is not None else None
         out = outcome_figures(self.truth, n_W, self.cfg.limits.slip_distance)
-        wall = time.monotonic() - self.wall_start if self.wall_start else 0.0
+        wall = time.monotonic() - self.pacing.wall_start if self.pacing.wall_start else 0.0
         out.update(
             crashed=bool(self.plant.crashed),
             crash_reason=self.plant.crash_reason,
             sim_time_s=round(self.t, 6),
             wall_time_s=round(wall, 3),
             realtime_factor=round(self.t / wall, 2) if wall > 0 else None,
-            lockstep_ticks=self.lockstep_ticks,
-            lockstep_misses=self.lockstep_misses,
-            feet_barrier_misses=self.feet_barrier_misses,
-            lockstep_wait_s=round(self.wait_wall, 3),
+            lockstep_ticks=self.pacing.ticks,
+            lockstep_misses=self.pacing.misses,
+            feet_barrier_misses=self.pacing.feet_barrier_misses,
+            lockstep_wait_s=round(self.pacing.wait_wall, 3),
             surface_tilt_deg=math.degrees(self.plant.surface_tilt_rad),
-            attitude_bias_deg=self.estimator.bias_deg,
+            attitude_bias_deg=self.sensing.estimator.bias_deg,
             fc_events=list(self.fc.events),
             setpoints_received=self.fc.sp_count,
             setpoints_ignored=self.fc.ignored_setpoints,
@@ -620,7 +526,7 @@ class Harness:
                 "scenario": self.scn.name,
                 "seed": self.scn.seed,
                 "surface_n_W": n_W,
-                "state_hz": self.state_hz,
+                "state_hz": self.period.state_hz,
             },
         )
         return path
@@ -642,4 +548,4 @@ def mode_name(fc: FakeFlightController) -> str:
     return str(fc.main_mode)
 
 
-__all__ = ["Endpoints", "Harness", "mode_name"]
+__all__ = ["DAEMON_STATES", "Endpoints", "Harness", "mode_name"]

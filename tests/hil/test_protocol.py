@@ -263,7 +263,7 @@ def test_a_late_real_time_harness_skips_states_instead_of_bursting(monkeypatch):
     finally:
         h.close()
         peer.close()
-    sends = list(h.send_log)
-    assert len(sends) > 100 and h.states_skipped_late >= 10
+    sends = list(h.probe.send_log)
+    assert len(sends) > 100 and h.pacing.states_skipped_late >= 10
     gaps = [b - a for a, b in zip(sends, sends[1:])]
     assert min(gaps) > 0.3 * h.dt_state, sorted(gaps)[:5]
