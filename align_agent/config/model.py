@@ -81,6 +81,16 @@ class ContactConfig:
     aligned_min_share: float = key(
         0.2, doc="ALIGNED needs every foot at this share of f/3 or more (f: the feet's sum)", gt=0.0, le=1.0
     )
+    aligned_min_n: float = key(
+        1.0, unit="N", doc="ALIGNED is entered only with every foot at this load or more", ge=0.0
+    )
+    aligned_exit_n: float = key(
+        0.8,
+        unit="N",
+        doc="ALIGNED is left at once when a foot falls under this (and under feet.contact_on_n): above a "
+        "touch by what a foot sheds in the feet's latency; at most aligned_min_n (the gap is the hysteresis)",
+        ge=0.0,
+    )
 
 
 @dataclass(frozen=True)
@@ -465,6 +475,11 @@ def parse(raw: object, source: str = "") -> Config:
     top.finish()
     if cfg.links.fc_output is None:
         cfg = replace(cfg, links=replace(cfg.links, fc_output=default_fc_output(cfg.firmware.params_file)))
+    c = cfg.contact
+    if c.aligned_exit_n > c.aligned_min_n:
+        raise ConfigError(
+            "contact.aligned_exit_n", f"{c.aligned_exit_n} N is above contact.aligned_min_n {c.aligned_min_n} N"
+        )
     return _resolve_foot_balance(cfg)
 
 

@@ -524,7 +524,8 @@ class Machine:
         else:
             t0 = self.t_first_contact if self.t_first_contact is not None else self.t_enter
             timeout, reason = q.align_timeout, AbortReason.ALIGN_TIMEOUT
-        even = self._loads_even(ind, self.cfg.contact.aligned_min_share)
+        c = self.cfg.contact
+        even = self._loads_even(ind, c.aligned_min_share, max(c.aligned_min_n, self.cfg.feet.contact_on_n))
         if even and self.t_even is None:
             self.t_even = t
         elif not even:
@@ -549,20 +550,21 @@ class Machine:
         else:
             self.t_no_contact = None
 
-    def _loads_even(self, ind, share: float) -> bool:
+    def _loads_even(self, ind, share: float, min_n: float | None = None) -> bool:
         """Three feet touching, each carrying at least ``share`` of f/3 (NaN: no) and at least
-        ``feet.contact_on_n``: at a light push a share alone is less than a touch."""
+        ``min_n`` N (default ``feet.contact_on_n``): at a light push a share alone is less
+        than a touch."""
         if ind.n_contact != 3 or not ind.foot_min_share >= share:
             return False
         f1, f2, f3 = ind.feet_n
-        return min(f1, f2, f3) >= self.cfg.feet.contact_on_n
+        return min(f1, f2, f3) >= (self.cfg.feet.contact_on_n if min_n is None else min_n)
 
     def _in_aligned(self, out: Output, inp: Inputs) -> None:
         t, ind = inp.t, inp.ind
         light = min(ind.feet_n) if ind.n_contact == 3 else math.inf
-        if 0 < ind.n_contact < 3 or light < self.cfg.feet.contact_on_n:
-            # A foot off the surface, or under a touch's load, is not aligned however briefly:
-            # no dwell (that is for a low share on a loaded foot).  No foot is contact-lost's.
+        if 0 < ind.n_contact < 3 or light < max(self.cfg.contact.aligned_exit_n, self.cfg.feet.contact_on_n):
+            # A foot off the surface, or light, is not aligned however briefly: no dwell (that is
+            # for a low share on a loaded foot).  No foot is contact-lost's.
             self.t_uneven = self.t_even = None
             why = f"{ind.n_contact} feet touching" if ind.n_contact < 3 else f"a foot at {light:.2f} N"
             self._go(out, S.CONTACT, t, why, SEV_NOTICE)

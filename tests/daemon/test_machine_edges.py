@@ -182,22 +182,32 @@ def test_a_touch_in_a_slowed_approach_ramps_on_from_the_force_applied(cfg):
 
 
 @pytest.mark.parametrize("foot", [0, 1, 2])
-def test_every_foot_must_carry_a_touch_for_aligned(cfg, foot):
+def test_every_foot_must_carry_aligned_min_n_to_enter_and_a_touch_to_stay(cfg, foot):
     """A light push whose shares are even enough but one foot (each in turn) reads under
-    ``feet.contact_on_n``: not ALIGNED.  At exactly ``contact_on_n`` and exactly the share
-    limit: ALIGNED."""
-    on = cfg.feet.contact_on_n
+    ``contact.aligned_min_n``: not ALIGNED; at exactly that load: ALIGNED.  Once ALIGNED the
+    foot may fall to ``contact.aligned_exit_n`` and it stays (the hysteresis); under it, CONTACT
+    at once."""
+    lo, on = cfg.contact.aligned_min_n, cfg.contact.aligned_exit_n
+    assert cfg.feet.contact_on_n < on < lo
     d = Drive(cfg)
     d.to_contact(1)
-    loads = [0.9, 0.9, 0.9]
-    loads[foot] = on - 0.01
+    loads = [1.5 * lo, 1.5 * lo, 1.5 * lo]
+    loads[foot] = lo - 0.01
     d.contact(3, loads=loads)
     d.run(cfg.sequence.aligned_dwell + 0.05)
     assert d.state == S.CONTACT
+    loads[foot] = lo
+    d.contact(3, loads=loads)
+    d.run(cfg.sequence.aligned_dwell + 0.05)
+    assert d.state == S.ALIGNED
     loads[foot] = on
     d.contact(3, loads=loads)
     d.run(cfg.sequence.aligned_dwell + 0.05)
     assert d.state == S.ALIGNED
+    loads[foot] = on - 0.01
+    d.contact(3, loads=loads)
+    d.step()
+    assert d.state == S.CONTACT
 
 
 def test_the_share_limit_for_aligned_is_inclusive(cfg):
@@ -290,9 +300,9 @@ def test_a_bounce_and_an_uneven_hold_are_notices_in_their_own_words(cfg):
     assert d.m.t_enter == d.transcript()[-1][0]
     d = Drive(cfg)
     d.to_aligned()
-    d.contact(3, loads=[0.6, 9.0, 9.0])  # three touching, one at 0.097 of f/3
+    d.contact(3, loads=[0.9, 14.0, 14.0])  # three touching, one at 0.09 of f/3 (over aligned_exit_n)
     d.run(cfg.sequence.aligned_dwell + 2 * DT)
-    assert d.transcript()[-1][1:] == (SEV_NOTICE, "ALIGNED -> CONTACT: a foot at 0.10 of f/3")
+    assert d.transcript()[-1][1:] == (SEV_NOTICE, "ALIGNED -> CONTACT: a foot at 0.09 of f/3")
 
 
 def _stuck_abort(cfg):

@@ -51,6 +51,8 @@ contact:
   tau_d_max: 0.3                  # N m: a wall push leaves less lateral authority; Condition 2 needs 11.6 N
   surface_normal: null            # learned at the first full contact
   aligned_min_share: 0.2          # ALIGNED: every foot carries at least this share of f/3 (f: the feet's sum)
+  aligned_min_n: 1.0              # N: and every foot at least this to enter ALIGNED
+  aligned_exit_n: 0.8             # N: left at once with a foot under this
 
 force:
   target: 15.0                    # N: leaves 6 N of the 21 N lateral thrust to force control

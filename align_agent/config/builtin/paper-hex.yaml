@@ -49,6 +49,8 @@ contact:
   tau_d_max: 0.5                  # N m (paper)
   surface_normal: null            # learned at the first full contact
   aligned_min_share: 0.2          # ALIGNED: every foot carries at least this share of f/3 (f: the feet's sum)
+  aligned_min_n: 1.0              # N: and every foot at least this to enter ALIGNED
+  aligned_exit_n: 0.8             # N: left at once with a foot under this
 
 force:
   target: 20.0                    # N (paper: at least 20 N for Condition 2)

@@ -55,6 +55,8 @@ contact:
                                   # measured in contact, docs/mujoco.md); Condition 2 needs 12.7 N
   surface_normal: null            # learned at the first full contact
   aligned_min_share: 0.2          # ALIGNED: every foot carries at least this share of f/3 (f: the feet's sum)
+  aligned_min_n: 1.0              # N: and every foot at least this to enter ALIGNED
+  aligned_exit_n: 0.8             # N: left at once with a foot under this
 
 force:
   target: 13.0                    # N: above Condition 2 (12.7 N), 1.3 N inside the push envelope (14.3 N at
