@@ -329,19 +329,37 @@ def classify(row: dict) -> str:
     return "not-aligned"
 
 
-def run_task(task: dict) -> dict:
-    """One campaign run on a worker: ``align-hil run`` in a subprocess with a timeout.
+def _timed_out(task: dict) -> dict:
+    return {"status": "timeout", "reason": f"no outcome within {task['timeout']:g} s"}
 
-    ``task``: ``index``, ``seed``, ``scenario`` (the file's text), ``timeout`` (s).
-    Returns the row's outcome part; never raises for a run that went wrong.
-    """
+
+def _in_work_dir(fly, task: dict) -> dict:
+    """``fly(scenario_path, out_dir)`` -> the row's outcome part, in a directory of its own
+    that is removed after; never raises for a run that went wrong (a broken run is a row,
+    not a stopped campaign)."""
     t0 = time.monotonic()
     work = Path(tempfile.mkdtemp(prefix=f"align-campaign-{task['index']}-"))
     row: dict = {"status": "ok", "reason": None, "worker": os.uname().nodename}
     try:
         scn = work / "scenario.yaml"
         scn.write_text(task["scenario"])
-        out = work / "out"
+        row.update(fly(scn, work / "out"))
+    except Exception as e:
+        row.update(status="failed", reason=f"{type(e).__name__}: {e}"[:200])
+    finally:
+        row["run_wall_s"] = round(time.monotonic() - t0, 3)
+        shutil.rmtree(work, ignore_errors=True)
+    return row
+
+
+def run_task(task: dict) -> dict:
+    """One campaign run on a worker: ``align-hil run`` in a subprocess with a timeout.
+
+    ``task``: ``index``, ``seed``, ``scenario`` (the file's text), ``timeout`` (s).
+    Returns the row's outcome part; never raises for a run that went wrong.
+    """
+
+    def fly(scn: Path, out: Path) -> dict:
         argv = [sys.executable, "-m", "hil.cli", "run", "--scenario", str(scn), "--seed", str(task["seed"])]
         argv += ["--out", str(out), "--json"]
         if task.get("plant"):
@@ -350,21 +368,14 @@ def run_task(task: dict) -> dict:
         try:
             p = subprocess.run(argv, capture_output=True, text=True, timeout=task["timeout"], env=env)
         except subprocess.TimeoutExpired:
-            row.update(status="timeout", reason=f"no outcome within {task['timeout']:g} s")
-            return row
+            return _timed_out(task)
         if p.returncode != 0:
             tail = (p.stderr.strip().splitlines() or ["(no output)"])[-1]
-            row.update(status="failed", reason=f"exit {p.returncode}: {tail[:200]}")
-            return row
+            return {"status": "failed", "reason": f"exit {p.returncode}: {tail[:200]}"}
         o = json.loads((out / "outcome.json").read_text())
-        row.update({k: o.get(k) for k in OUTCOME_KEYS})
-        return row
-    except Exception as e:  # a broken run is a row, not a stopped campaign
-        row.update(status="failed", reason=f"{type(e).__name__}: {e}"[:200])
-        return row
-    finally:
-        row["run_wall_s"] = round(time.monotonic() - t0, 3)
-        shutil.rmtree(work, ignore_errors=True)
+        return {k: o.get(k) for k in OUTCOME_KEYS}
+
+    return _in_work_dir(fly, task)
 
 
 def run_core_batch(tasks: list[dict]) -> list[dict]:
@@ -374,33 +385,17 @@ def run_core_batch(tasks: list[dict]) -> list[dict]:
     stopped there and is a ``timeout`` row."""
     from .run import run
 
-    rows = []
-    for task in tasks:
-        t0 = time.monotonic()
-        work = Path(tempfile.mkdtemp(prefix=f"align-campaign-{task['index']}-"))
-        row: dict = {"status": "ok", "reason": None, "worker": os.uname().nodename}
-        try:
-            scn = work / "scenario.yaml"
-            scn.write_text(task["scenario"])
-            o = run(
-                str(scn),
-                task["seed"],
-                work / "out",
-                plant=task.get("plant"),
-                stack="core",
-                wall_limit_s=task["timeout"],
-            )
+    def fly(task: dict):
+        def one(scn: Path, out: Path) -> dict:
+            t0 = time.monotonic()
+            o = run(str(scn), task["seed"], out, plant=task.get("plant"), stack="core", wall_limit_s=task["timeout"])
             if time.monotonic() - t0 >= task["timeout"]:
-                row.update(status="timeout", reason=f"no outcome within {task['timeout']:g} s")
-            else:
-                row.update({k: o.get(k) for k in OUTCOME_KEYS})
-        except Exception as e:  # a broken run is a row, not a stopped campaign
-            row.update(status="failed", reason=f"{type(e).__name__}: {e}"[:200])
-        finally:
-            row["run_wall_s"] = round(time.monotonic() - t0, 3)
-            shutil.rmtree(work, ignore_errors=True)
-        rows.append(row)
-    return rows
+                return _timed_out(task)
+            return {k: o.get(k) for k in OUTCOME_KEYS}
+
+        return one
+
+    return [_in_work_dir(fly(task), task) for task in tasks]
 
 
 def _full_batch(tasks: list[dict]) -> list[dict]:
