@@ -91,6 +91,8 @@ RULES = [
     ("interlocks.allow_unsafe", "yes", "interlocks.allow_unsafe", "true or false"),
     ("logging.dir", 5, "logging.dir", "string"),
     ("contact.aligned_min_share", 1.5, "contact.aligned_min_share", "<= 1"),
+    ("contact.aligned_exit_n", 1.2, "contact.aligned_exit_n", "above contact.aligned_min_n 1.0 N"),
+    ("contact.aligned_min_n", -0.1, "contact.aligned_min_n", ">= 0"),
     ("sequence.aligned_dwell", 0.0, "sequence.aligned_dwell", "> 0"),
     ("control.foot_balance", "maybe", "control.foot_balance", "one of"),
     ("control.foot_balance_max", 1.5, "control.foot_balance_max", "<= 1"),
