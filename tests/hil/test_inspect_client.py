@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from align_agent.client import GroundStation
+from align_agent.config.model import MeasureConfig
 from align_agent.wire import S
 
 from .conftest import start_daemon
@@ -87,7 +88,9 @@ def test_example_flies_the_mission_and_reports_each_point(serve, tmp_path):
     assert [p["name"] for p in pts] == ["facet-0", "facet-1"]
     assert [p["measured"] for p in pts] == [True, False]
     assert pts[1]["reason"].startswith("instrument: exit 3")
-    assert pts[0]["force_mean_n"] == pytest.approx(20.0, abs=1.0) and pts[0]["settle_s"] > 0.3
+    # Settled means held for measure.settle_time after ALIGNED (the text carries 2 decimals).
+    assert pts[0]["force_mean_n"] == pytest.approx(20.0, abs=1.0)
+    assert pts[0]["settle_s"] >= MeasureConfig().settle_time - 0.005
     assert "1/2 points measured" in r.stdout
     assert "| facet-1 | no | instrument: exit 3" in (tmp_path / "report" / "points.md").read_text()
 
