@@ -95,6 +95,7 @@ OUTCOME_KEYS = (
     "crashed",
     "crash_reason",
     "delta",
+    "delta_aligned",
     "max_tilt_deg",
     "final_state",
     "feet_touching_at_free_flight",
@@ -649,6 +650,8 @@ def summarise(rows: list[dict]) -> dict:
     out["claim_confirmed_rate"] = out["claim_confirmed_runs"] / len(said) if said else None
     deltas = sorted(r["delta"] for r in rows if r["class"] == "aligned" and r.get("delta") is not None)
     out["aligned_delta_median"] = float(np.median(deltas)) if deltas else None
+    held_d = [r["delta_aligned"] for r in rows if r["class"] == "aligned" and r.get("delta_aligned") is not None]
+    out["aligned_hold_delta_median"] = float(np.median(held_d)) if held_d else None
     out["hold_margin"] = hold_margin(rows)
     return out
 
@@ -689,8 +692,9 @@ def write_summary(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path
         f"(three feet >= 0.5 N over >= 98 % of its ALIGNED time) in {summary['claim_confirmed_runs']}"
         + (f" ({summary['claim_confirmed_rate']:.2f})." if summary["claim_confirmed_rate"] is not None else ".")
         + (
-            f" Median delta of the aligned runs: {summary['aligned_delta_median']:.3f}."
-            if summary["aligned_delta_median"] is not None
+            f" Median delta of the aligned runs: {summary['aligned_delta_median']:.3f} over CONTACT and ALIGNED,"
+            f" {summary['aligned_hold_delta_median']:.3f} over ALIGNED alone (the hold)."
+            if summary["aligned_delta_median"] is not None and summary["aligned_hold_delta_median"] is not None
             else ""
         ),
         "",

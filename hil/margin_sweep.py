@@ -25,7 +25,7 @@ import yaml
 
 from align_agent import conditions as cond
 
-from .cli import plant_argument
+from .cli import plant_argument, stack_argument
 from .run import run
 
 TILTS_DEG = (2.0, 5.0, 8.5)
@@ -72,11 +72,22 @@ def scenario(tilt_deg: float, margin: float, lateral: str) -> dict:
 
 
 def _one(args) -> dict:
-    tilt, margin, lateral, seed, out, engine = args
+    tilt, margin, lateral, seed, out, engine, stack = args
     path = Path(out) / f"{margin:g}-{tilt:g}-{lateral}-{seed}.yaml"
     path.write_text(yaml.safe_dump(scenario(tilt, margin, lateral), sort_keys=False))
-    o = run(str(path), seed, Path(out) / path.stem, plant=engine)
-    keys = ("aligned", "aligned_truth", "pivot_s", "aborted", "abort_reason", "crashed", "gap_at_free_flight_m")
+    o = run(str(path), seed, Path(out) / path.stem, plant=engine, stack=stack)
+    keys = (
+        "aligned",
+        "aligned_truth",
+        "pivot_s",
+        "aborted",
+        "abort_reason",
+        "crashed",
+        "gap_at_free_flight_m",
+        "delta_aligned",
+        "aligned_truth_share",
+        "stack",
+    )
     return {
         "tilt_deg": tilt,
         "margin": margin,
@@ -87,10 +98,10 @@ def _one(args) -> dict:
     }
 
 
-def sweep(out: Path, seeds: int = 1, jobs: int = 2, plant: str | None = None) -> list[dict]:
-    """Every cell once per seed, on the ``plant`` engine (None: python)."""
+def sweep(out: Path, seeds: int = 1, jobs: int = 2, plant: str | None = None, stack: str | None = None) -> list[dict]:
+    """Every cell once per seed, on the ``plant`` engine (None: python) and ``stack`` (None: full)."""
     cells = [
-        (t, m, lat, s, str(out), plant)
+        (t, m, lat, s, str(out), plant, stack)
         for t in TILTS_DEG
         for m in MARGINS
         for lat in LATERAL
@@ -120,7 +131,11 @@ def table(rows: list[dict]) -> str:
     for lat in lats:
         sel = [r for r in rows if r["lateral"] == lat]
         n, crashes = sum(bool(r["aligned_truth"]) for r in sel), sum(bool(r["crashed"]) for r in sel)
-        lines.append(f"- `{lat}`: aligned (ground truth) in {n} of {len(sel)} cells, {crashes} crashes")
+        piv = sorted(r["pivot_s"] for r in sel if r["aligned_truth"] and r["pivot_s"] is not None)
+        dl = sorted(r["delta_aligned"] for r in sel if r["aligned_truth"] and r.get("delta_aligned") is not None)
+        extra = f"; median pivot {piv[len(piv) // 2]:.2f} s" if piv else ""
+        extra += f", median hold delta {dl[len(dl) // 2]:.3f}" if dl else ""
+        lines.append(f"- `{lat}`: aligned (ground truth) in {n} of {len(sel)} cells, {crashes} crashes{extra}")
     return "\n".join(lines)
 
 
@@ -169,10 +184,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--before", help="a margin_sweep.json of an earlier daemon: print a before/after comparison")
     plant_argument(p)
+    stack_argument(p)
     a = p.parse_args(argv)
     out = Path(a.out) if a.out else Path(tempfile.mkdtemp(prefix="margin-sweep-"))
     out.mkdir(parents=True, exist_ok=True)
-    rows = sweep(out, a.seeds, a.jobs, a.plant)
+    rows = sweep(out, a.seeds, a.jobs, a.plant, a.stack)
     (out / "margin_sweep.json").write_text(json.dumps(rows, indent=1))
     print(table(rows))
     if a.before:

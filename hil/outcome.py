@@ -112,14 +112,19 @@ def _facet_at(h: Harness, t: float) -> int | None:
 
 def _window_figures(h: Harness) -> dict:
     """Ground truth over the daemon's interaction windows: delta over CONTACT and
-    ALIGNED, d_CC over the last second of ALIGNED."""
+    ALIGNED, ``delta_aligned`` over ALIGNED alone (the hold), d_CC over the last second
+    of ALIGNED."""
     d = h.truth.data
     if not len(d):
-        return {"delta": None, "dcc_final_m": None}
+        return {"delta": None, "delta_aligned": None, "dcc_final_m": None}
     st = d[:, IDX["dstate"]]
     aligned = st == DAEMON_STATES["ALIGNED"]
     inter = aligned | (st == DAEMON_STATES["CONTACT"])
-    return {"delta": delta_over(d, inter), "dcc_final_m": dcc_final(d, aligned)}
+    return {
+        "delta": delta_over(d, inter),
+        "delta_aligned": delta_over(d, aligned),
+        "dcc_final_m": dcc_final(d, aligned),
+    }
 
 
 def build_outcome(h: Harness, fig: dict, log_dir: Path, mission, transport: str) -> dict:
@@ -198,6 +203,7 @@ def _truth_keys(h: Harness, fig: dict, push: dict) -> dict:
         "crashed": fig["crashed"],
         "crash_reason": fig["crash_reason"] or None,
         "delta": win["delta"],
+        "delta_aligned": win["delta_aligned"],
         "dcc_final_m": win["dcc_final_m"],
         "mu_max": max(paper_mu) if paper_mu else None,
         "slipped": bool(paper) and max(paper) >= scn.config.limits.slip_distance,

@@ -22,6 +22,7 @@ OUTCOME_KEYS = {
     "final_state",
     "crashed",
     "delta",
+    "delta_aligned",
     "dcc_final_m",
     "mu_max",
     "slipped",
