@@ -657,8 +657,8 @@ def _control(n: Node) -> ControlConfig:
         foot_balance=n.string("foot_balance", None, choices=FOOT_BALANCE, allow_none=True),
         foot_balance_max=n.number("foot_balance_max", 0.5, gt=0.0, le=1.0),
         foot_balance_kp=n.number("foot_balance_kp", 0.0, ge=0.0, le=1.0),
-        foot_balance_ti=n.number("foot_balance_ti", 0.3, gt=0.0),
-        foot_balance_kd=n.number("foot_balance_kd", 5.0, ge=0.0),
+        foot_balance_ti=n.number("foot_balance_ti", 0.1, gt=0.0),
+        foot_balance_kd=n.number("foot_balance_kd", 40.0, ge=0.0),
     )
     n.finish()
     return c

@@ -8,8 +8,9 @@ tip-circle centre CC.  The feet measure it.  The surface pushes each foot back
 along ``-a`` with its load ``f_j``, so about the CoM the contact's torque from the
 CoP offset ``c`` (B, normal to ``a``) is ``F a x c``, ``F = sum f_j``.  Adding
 that torque to the command moves the CoP back to CC and leaves every foot ``F/3``:
-:class:`FootBalance` is a PI on it, bounded to a share of the three-foot tip-over
-torque ``F d_r / 2``, so that it can never itself lift a foot.
+:class:`FootBalance` is a PI on it with rate damping on the released axes, each
+bounded to a share of the three-foot tip-over torque ``F d_r / 2``, so that it can
+never itself lift a foot.
 
 Pure: no clock, time enters as ``dt``.
 """
@@ -21,6 +22,10 @@ import math
 import numpy as np
 
 MIN_LOAD_N = 1.0  # N: below this sum the feet say nothing about the load's distribution
+# The PI with its damping never asks more than this share of the tip-over torque F d_r / 2
+# (or control.foot_balance_max, if larger): the PI keeps its own bound for the disturbance
+# it learns, the damping the rest up to this, and no foot is lifted.
+TOTAL_SHARE_MAX = 0.8
 
 
 def load_figures(forces_n, r_feet_B, r_cc_B, a_B) -> tuple[float, tuple[float, float, float]]:
@@ -47,9 +52,11 @@ def load_figures(forces_n, r_feet_B, r_cc_B, a_B) -> tuple[float, tuple[float, f
 class FootBalance:
     """PI on the contact torque ``F a x c`` about the released axes (N m, B).
 
-    ``kp`` (N m per N m) and ``ti`` (s): ``tau = kp e + (1/ti) int e dt`` with
-    ``e = F a x c``; the output's norm is bounded to ``share_max F d_r / 2`` and the
-    integral to the same (no wind-up against the bound).  :meth:`update` with
+    ``kp`` (N m per N m), ``ti`` (s) and ``kd`` (N m s/rad):
+    ``tau = kp e + (1/ti) int e dt - kd w_perp`` with ``e = F a x c`` and ``w_perp`` the
+    body rate across ``a``; the PI's norm and its integral are bounded to
+    ``share_max F d_r / 2`` (no wind-up against the bound), the output's with the damping
+    to :data:`TOTAL_SHARE_MAX` of ``F d_r / 2``.  :meth:`update` with
     ``active`` false holds the integral (a foot that dipped does not cost the
     learned disturbance) and returns zeros; :meth:`reset` forgets it (a new push).
     """
@@ -75,8 +82,9 @@ class FootBalance:
         w_perp = w_B - float(w_B @ self.a_B) * self.a_B
         return -self.kd * w_perp
 
-    def update(self, total_n: float, c_B, dt: float, active: bool) -> np.ndarray:
-        """The balancing torque (N m, B) for feet carrying ``total_n`` with CoP offset ``c_B`` (m)."""
+    def update(self, total_n: float, c_B, dt: float, active: bool, w_B=None) -> np.ndarray:
+        """The balancing torque (N m, B) for feet carrying ``total_n`` with CoP offset ``c_B``
+        (m), damped by the body rate ``w_B`` (rad/s, B; None: no damping)."""
         if not active or not total_n >= MIN_LOAD_N:
             self.torque[:] = 0.0
             return self.torque
@@ -84,7 +92,11 @@ class FootBalance:
         bound = self.share_max * total_n * self.half_d_r
         if dt > 0.0:
             self.integral = _bounded(self.integral + e * (dt / self.ti), bound)
-        self.torque = _bounded(self.kp * e + self.integral, bound)
+        tau = _bounded(self.kp * e + self.integral, bound)
+        if w_B is not None:
+            total = max(self.share_max, TOTAL_SHARE_MAX) * total_n * self.half_d_r
+            tau = _bounded(tau + self.damping(np.asarray(w_B, dtype=float)), total)
+        self.torque = tau
         return self.torque
 
 

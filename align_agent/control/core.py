@@ -231,9 +231,9 @@ class ControlCore:
             b = self.observer.bias[3:]
             b_perp = b - float(b @ self.a_B) * self.a_B
             w_a[3:] -= cmd.s_ang * b_perp
-        tau = self.balance.update(self.ind.f_feet, self.cop_B, dt, cmd.balance > 0.0)
+        tau = self.balance.update(self.ind.f_feet, self.cop_B, dt, cmd.balance > 0.0, state.w_B)
         if cmd.balance > 0.0:
-            w_a[3:] += cmd.balance * (tau + self.balance.damping(state.w_B))
+            w_a[3:] += cmd.balance * tau
         up_B = -state.R_W_B[2, :]
         self.allocator.attitude_first = cmd.attitude_first
         res = self.allocator.allocate(w_a, up_B)

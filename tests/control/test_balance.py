@@ -8,7 +8,7 @@ import pytest
 
 from align_agent import vehicle
 from align_agent.config import load_config
-from align_agent.control.balance import FootBalance, HoldQuality, load_figures
+from align_agent.control.balance import TOTAL_SHARE_MAX, FootBalance, HoldQuality, load_figures
 
 
 @pytest.fixture(scope="module")
@@ -74,6 +74,20 @@ def test_the_balance_is_bounded_and_cannot_lift_a_foot(ee):
     assert np.linalg.norm(tau) == pytest.approx(0.5 * F * ee.d_r / 2, rel=1e-9)
     loads = three_feet(ee, F, tau)  # the balance alone, on level feet: all three still down
     assert loads.min() > 0.0
+
+
+def test_the_damping_is_bounded_too(ee):
+    """Rate damping across a, the PI's output with it bounded to TOTAL_SHARE_MAX of the
+    tip-over torque: a jolt cannot lift a foot."""
+    F, a = 20.0, np.array(ee.a_B)
+    bal = FootBalance(a, ee.d_r, 0.5, 0.0, 0.3, kd=40.0)
+    across = np.cross(a, [1.0, 0.0, 0.0])
+    across /= np.linalg.norm(across)
+    slow = 0.002 * across + 0.5 * a  # rad/s; the part along a is not damped
+    assert np.allclose(bal.update(F, np.zeros(3), 0.002, True, slow), -40.0 * 0.002 * across)
+    jolt = bal.update(F, np.zeros(3), 0.002, True, 1.0 * across)
+    assert np.linalg.norm(jolt) == pytest.approx(TOTAL_SHARE_MAX * F * ee.d_r / 2, rel=1e-9)
+    assert three_feet(ee, F, jolt).min() > 0.0
 
 
 def test_inactive_holds_the_integral_and_gives_nothing(ee):

@@ -72,8 +72,8 @@ control:
   foot_balance: null               # ALIGNED: on = the feet's centre of pressure driven to the tip centre; null: on with actuator_controls
   foot_balance_max: 0.5           # its torque bound, share of f d_r / 2 (the three-foot tip-over torque)
   foot_balance_kp: 0.0            # N m per N m of contact torque the feet measure
-  foot_balance_ti: 0.3            # s, integral time
-  foot_balance_kd: 5.0            # N m s/rad: rate damping on the released axes while it acts
+  foot_balance_ti: 0.1            # s, integral time
+  foot_balance_kd: 40.0           # N m s/rad: rate damping on the released axes while it acts
   state_rate_hz: 500
   motion:
     kp_pos: [36.0, 36.0, 36.0]    # N/m    (m * (3 rad/s)^2 ~ 38)
