@@ -121,7 +121,7 @@ class Housekeeping:
         d.telemetry.values(
             ind.t,
             (
-                (b"f_ref", d.sm.f_ref),
+                (b"f_ref", d.sm.blend.f_ref),
                 (b"f_est", ind.f_est),
                 (b"n_contact", float(ind.n_contact)),
                 (b"beta_deg", math.degrees(ind.beta)),

@@ -31,7 +31,7 @@ phases, so that FREE_FLIGHT always starts clear of the surface:
 An exit tilted more than ``EXIT_ATTITUDE_FIRST_DEG`` beyond the free-flight
 attitude restores the attitude as soon as no foot touches, without waiting for
 ``contact_lost_time``; like every move between phases it goes through
-``Machine._enter_phase``, which passes through the retreat, so the retreat
+``Machine.enter_phase``, which passes through the retreat, so the retreat
 target is set on every path into the restore phase.
 
 A release that has not cleared the surface within ``sequence.release_timeout``
@@ -42,7 +42,7 @@ the same time ends in FAULT (the flight controller's failsafe takes over).
 from __future__ import annotations
 
 import math
-from enum import Enum
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -51,7 +51,7 @@ from ..config.model import Config
 from ..control.balance import HoldQuality
 from ..control.core import Command
 from ..control.state import MotionReference, VehicleState
-from ..geometry import axis_angle_to_rot, blend_rotation, cross, euler_to_rot, rot_to_quat, yaw_of
+from ..geometry import axis_angle_to_rot, cross, euler_to_rot, rot_to_quat
 from ..touchdown import ImpactRecord
 from ..vehicle import build
 from ..wire import (
@@ -69,7 +69,6 @@ from ..wire import (
 )
 from .interlocks import envelope_denial, push_denial, push_parameter, tilt_limit
 from .machine_io import (
-    EXITS,
     FREE,
     PUSHING,
     Event,
@@ -81,6 +80,7 @@ from .machine_io import (
 )
 from .measure import MAX_DURATION_S as MAX_WINDOW_S
 from .reasons import AbortReason, EndReason
+from .shaping import EXIT_ATTITUDE_FIRST_DEG, Blends, ExitPhase, ExitPlan, level, shape
 
 __all__ = [
     "ACCEPTED",
@@ -89,6 +89,7 @@ __all__ = [
     "TEMPORARILY_REJECTED",
     "UNSUPPORTED",
     "BACKOFF_FRACTION",
+    "EXIT_ATTITUDE_FIRST_DEG",
     "Event",
     "ExitPhase",
     "Inputs",
@@ -105,83 +106,72 @@ BACKOFF_FRACTION = 0.8  # of sequence.backoff: the tip's distance from the surfa
 # The machine measures the retreat along the approach's EE axis (the normal may be unknown),
 # so it asks for more: with that axis up to 27 deg off the normal, 0.9 is still 0.8 along it.
 RETREAT_FRACTION = 0.9
-# An exit tilted this much beyond the free-flight attitude puts attitude before position: the
-# lateral reference follows the vehicle while the retreat along -a goes on, and the attitude
-# is restored as soon as no foot touches. Holding a 15-20 deg tilt in free air asked the
-# rotors for 11-37 N of body-lateral force (gravity support at that tilt, then the position
-# hold), four rotors sat at their minimum, no torque was left, and the vehicle capsized in
-# ABORTING (SITL, paper-fref10 seed 4, 1e5 N/m feet).
-EXIT_ATTITUDE_FIRST_DEG = 8.0
 SETPOINT_MAX_M = 5.0  # the farthest a SETPOINT may be from the vehicle (inspection missions check it too)
 
 
-class ExitPhase(Enum):
-    """The phases of every exit, in order (module docstring); ``Machine._enter_phase`` owns the moves."""
+@dataclass
+class Timers:
+    """FC-time stamps (s) the transitions measure from; None: not running."""
 
-    NONE = ""  # not exiting
-    UNLOAD = "unload"
-    RETREAT = "retreat"
-    RESTORE = "restore"
+    aligned: float | None = None  # the last ALIGNED entry
+    first_contact: float | None = None  # this push's first touch
+    no_contact: float | None = None  # CONTACT: since when no foot touches (bounce)
+    lost: float | None = None  # ALIGNED: since when no foot touches
+    even: float | None = None  # CONTACT: since when every foot carries its share
+    uneven: float | None = None  # ALIGNED: since when a foot is under half its share
+    sat: float | None = None  # since when the allocator saturates
+    last_touch: float = -math.inf  # the last sample with a foot touching
 
 
-def _level(R: np.ndarray) -> np.ndarray:
-    """Roll and pitch removed: the yaw-only attitude with the same heading."""
-    return euler_to_rot(0.0, 0.0, yaw_of(R))
+@dataclass(frozen=True)
+class AbortLimits:
+    """The abort triggers' limits, in radians (docs/architecture.md, "The sequence")."""
 
+    tilt: float  # rad from the approach's EE axis
+    tilt_source: str  # the config key or condition it came from
+    tilt_away: float  # rad away from the surface
+    release_rate: float  # rad/s about the released axes
+    twist: float  # rad about the EE axis
 
-def _ramp(x: float, target: float, rate: float, dt: float) -> float:
-    step = rate * dt
-    return min(target, x + step) if x < target else max(target, x - step)
+    @classmethod
+    def of(cls, cfg: Config) -> AbortLimits:
+        tilt, source = tilt_limit(cfg)
+        lim = cfg.limits
+        return cls(
+            tilt,
+            source,
+            math.radians(lim.max_tilt_away_deg),
+            math.radians(lim.max_release_rate_deg_s),
+            math.radians(lim.max_twist_deg),
+        )
 
 
 class Machine:
     def __init__(self, cfg: Config, a_B: np.ndarray):
         self.cfg = cfg
         self.a_B = np.asarray(a_B, dtype=float)
-        self.tilt_limit, self.tilt_limit_source = tilt_limit(cfg)
-        self.tilt_away_limit = math.radians(cfg.limits.max_tilt_away_deg)
-        self.rate_limit = math.radians(cfg.limits.max_release_rate_deg_s)
+        self.limits = AbortLimits.of(cfg)
         self.envelope = PushEnvelope(build(cfg), cfg.limits.control_margin)
-        self.twist_limit = math.radians(cfg.limits.max_twist_deg)
         self.r_cc_B = np.array(self.envelope.model.ee.r_cc_B)  # the EE tip-circle centre, B
         self.state = S.BOOT
         self.t_enter = 0.0
         self.t_prev: float | None = None
         self.ref: MotionReference | None = None
         self.R_free: np.ndarray | None = None  # the free-flight attitude to return to after a push
-        self.s_lin = 0.0
-        self.s_ang = 0.0
-        self.f_ref = 0.0
+        self.blend = Blends()
+        self.timers = Timers()
         self.f_target = cfg.force.target
         self.ramp = cfg.force.ramp
         self.hold = 0.0
         self.reason = ""
-        self.t_aligned: float | None = None
-        self.t_first_contact: float | None = None
         self.ever_aligned = False  # this push has been ALIGNED (re-alignments time from their CONTACT entry)
-        self.t_no_contact: float | None = None  # CONTACT: since when no foot touches (bounce)
-        self.t_lost: float | None = None  # ALIGNED: since when no foot touches
-        self.t_even: float | None = None  # CONTACT: since when every foot carries its share
-        self.t_uneven: float | None = None  # ALIGNED: since when a foot is under half its share
-        self.s_bal = 0.0  # fade of the foot-balancing torque
-        self.tip_anchor: np.ndarray | None = None  # CONTACT, contact_lateral "tip": the tip held, W
         self.quality = HoldQuality()
-        self.t_last_touch = -math.inf  # last sample with a foot touching
-        self.t_sat: float | None = None
         self.p_approach: np.ndarray | None = None
         self.push: PushRecord | None = None
         self.impact = ImpactRecord(cfg.approach.impact_window)
         self.exiting = False
         self.tare_pending = False
-        # Exit (RELEASING / ABORTING) bookkeeping.
-        self.exit_phase = ExitPhase.NONE
-        self.exit_t0 = 0.0
-        self.exit_p0: np.ndarray | None = None  # position at the start of the exit
-        self.exit_tip0: np.ndarray | None = None  # EE tip (tip-circle centre) in W at the start of the exit
-        self.exit_R_end: np.ndarray | None = None  # the attitude the exit ends with
-        self.exit_a_W: np.ndarray | None = None  # EE axis in W at the start of the exit
-        self.R_hold: np.ndarray | None = None  # attitude held during the retreat
-        self.restore_s = 0.0
+        self.exit = ExitPlan()  # RELEASING / ABORTING
 
     # ------------------------------------------------------------ helpers
     def _go(self, out: Output, new: S, t: float, why: str = "", severity: int = SEV_INFO) -> None:
@@ -200,7 +190,7 @@ class Machine:
         """Hold the current position; attitude level at the current yaw, or, after an
         interaction, the attitude the operator had before it (never a tilt the
         surface imposed)."""
-        R = self.R_free if self.R_free is not None else _level(st.R_W_B)
+        R = self.R_free if self.R_free is not None else level(st.R_W_B)
         self.ref = MotionReference(p_W=np.array(st.p_W), R_W_B=R)
 
     def _facing_surface(self, ref: MotionReference) -> MotionReference:
@@ -214,44 +204,30 @@ class Machine:
         return MotionReference(p_W=ref.p_W, R_W_B=axis_angle_to_rot(axis / s, math.atan2(s, c)) @ ref.R_W_B)
 
     def _backoff_point(self) -> np.ndarray:
-        """Where an exit retreats to: the position that puts the EE tip ``sequence.backoff``
-        back along the approach's EE axis from where it was when the exit began, at the
-        attitude the exit ends with.  The tip, not the CoM, and that axis, not the tilted
-        one: turning a vehicle tilted 18 deg back level swings its tip (0.3 m from the CoM)
-        1.5 cm towards the surface."""
-        tip = self.exit_tip0 - self.cfg.sequence.backoff * self.exit_a_W
-        return tip - self.exit_R_end @ self.r_cc_B
+        """Where an exit retreats to (:meth:`ExitPlan.backoff_point`, ``sequence.backoff``)."""
+        return self.exit.backoff_point(self.cfg.sequence.backoff, self.r_cc_B)
 
     def retreated(self, st: VehicleState) -> float:
-        """m the EE tip is back along the approach's EE axis from where it was when the exit
-        started, with the vehicle at the attitude the exit ends with (0 outside an exit)."""
-        if self.exit_p0 is None:
-            return 0.0
-        return -float(self.exit_a_W @ (st.p_W + self.exit_R_end @ self.r_cc_B - self.exit_tip0))
+        """m the EE tip is back along the approach's EE axis since the exit began (:class:`ExitPlan`)."""
+        return self.exit.retreated(st, self.r_cc_B)
 
     def _start_exit(self, out: Output, inp: Inputs, new: S, reason: str, text: str, severity: int) -> None:
         """Enter RELEASING or ABORTING.  An abort during a release keeps the release's start."""
         self.reason = reason
-        if self.exit_p0 is None:
-            st = inp.state
-            self.exit_t0 = inp.t
-            self.exit_p0 = np.array(st.p_W)
-            # Back off along the EE axis the approach kept (the best proxy for the surface
-            # normal the machine has), not along a pivot's tilt of it.
-            self.exit_a_W = (self.R_free if self.R_free is not None else st.R_W_B) @ self.a_B
-            self.exit_tip0 = st.p_W + st.R_W_B @ self.r_cc_B
-            self.exit_R_end = self.R_free if self.R_free is not None else _level(st.R_W_B)
+        if not self.exit.started:
+            self.exit.begin(inp.t, inp.state, self.R_free, self.a_B, self.r_cc_B)
         if self.state == S.APPROACH:
             # The approach's speed limit held the push below f_ref: unload from what was applied,
             # or the exit would push the vehicle onto the surface at the full reference.
-            self.f_ref = min(self.f_ref, max(0.0, inp.f_cmd))
-        self.exit_phase = ExitPhase.UNLOAD
-        self.R_hold = np.array(inp.state.R_W_B)
-        self.restore_s = 0.0
+            self.blend.f_ref = min(self.blend.f_ref, max(0.0, inp.f_cmd))
+        self.exit.phase = ExitPhase.UNLOAD
+        self.exit.R_hold = np.array(inp.state.R_W_B)
+        self.blend.restore_s = 0.0
         if new == S.ABORTING:
             # Attitude control is re-engaged at once, about the attitude the vehicle has now.
-            self.ref = MotionReference(p_W=np.array(self.ref.p_W), R_W_B=self.R_hold)
-        self.t_sat = self.t_lost = self.t_no_contact = self.t_even = self.t_uneven = None
+            self.ref = MotionReference(p_W=np.array(self.ref.p_W), R_W_B=self.exit.R_hold)
+        tm = self.timers
+        tm.sat = tm.lost = tm.no_contact = tm.even = tm.uneven = None
         self._go(out, new, inp.t, text, severity)
 
     def _start_abort(self, out: Output, inp: Inputs, reason: str) -> None:
@@ -265,9 +241,9 @@ class Machine:
         if p is not None:
             p.end_reason = reason
             p.t_end = inp.t
-            if self.exit_p0 is not None:
+            if self.exit.started:
                 p.retreat_m = self.retreated(inp.state)
-                p.exit_s = inp.t - self.exit_t0
+                p.exit_s = inp.t - self.exit.t0
             if self.ever_aligned:
                 for k, v in self.quality.figures().items():
                     setattr(p, k, v)
@@ -275,8 +251,7 @@ class Machine:
             self.push = None
 
     def _end_interaction(self) -> None:
-        self.exit_p0 = self.exit_a_W = self.R_hold = self.exit_tip0 = self.exit_R_end = None
-        self.exit_phase = ExitPhase.NONE
+        self.exit.end()
 
     def _leave_handover(self, out: Output, inp: Inputs, why: str, severity: int = SEV_INFO) -> None:
         """HANDOVER back to FREE_FLIGHT, or through an abort if a foot touches."""
@@ -298,7 +273,7 @@ class Machine:
             self._hold_here(inp.state)
         out = Output(cmd=Command(self.ref))
         if inp.ind.n_contact > 0:
-            self.t_last_touch = t
+            self.timers.last_touch = t
 
         # Link health first: without state we cannot control at all.
         if not inp.fc_ok:
@@ -346,8 +321,8 @@ class Machine:
         self._answer(out, inp)
         _TRANSITIONS[self.state](self, out, inp)
         self._abort_triggers(out, inp)
-        self._shape(out, inp, dt)
-        if self.push is not None and self.t_first_contact is not None:
+        shape(self, out, inp, dt)
+        if self.push is not None and self.timers.first_contact is not None:
             self.impact.after(t, inp.ind.feet_n)
             self.push.impact_peak_n = self.impact.peak_n
         if self.ever_aligned and self.state in (S.CONTACT, S.ALIGNED):
@@ -358,7 +333,7 @@ class Machine:
         return out
 
     def _reset_blends(self) -> None:
-        self.s_lin = self.s_ang = self.f_ref = self.s_bal = 0.0
+        self.blend.reset()
 
     # ------------------------------------------------------ ground station
     def _answer(self, out: Output, inp: Inputs) -> None:
@@ -428,7 +403,7 @@ class Machine:
         self.f_target, self.ramp, self.hold = force, ramp, hold
         if st == S.HANDOVER:
             self.p_approach = np.array(inp.state.p_W)
-            self.t_first_contact = None
+            self.timers.first_contact = None
             self.ever_aligned = False
             self.quality.reset()
             self.push = PushRecord(t_push=inp.t, target_force_n=force, ramp_n_s=ramp, hold_s=hold)
@@ -504,10 +479,10 @@ class Machine:
             if p is not None and p.time_to_contact_s is None:
                 p.time_to_contact_s = t - p.t_push
                 p.impact_speed_m_s = self.impact.touched(t)
-                self.t_first_contact = t
+                self.timers.first_contact = t
                 # The approach was speed-limited: ramp on from the force actually applied.
-                self.f_ref = min(self.f_ref, max(0.0, inp.f_cmd))
-            self.t_no_contact = None
+                self.blend.f_ref = min(self.blend.f_ref, max(0.0, inp.f_cmd))
+            self.timers.no_contact = None
             self._go(out, S.CONTACT, t, f"{ind.n_contact} feet touching")
             return
         self.impact.approach(t, ind.v_axis)
@@ -522,35 +497,35 @@ class Machine:
         if self.ever_aligned:
             t0, timeout, reason = self.t_enter, q.realign_timeout, AbortReason.REALIGN_TIMEOUT
         else:
-            t0 = self.t_first_contact if self.t_first_contact is not None else self.t_enter
+            t0 = self.timers.first_contact if self.timers.first_contact is not None else self.t_enter
             timeout, reason = q.align_timeout, AbortReason.ALIGN_TIMEOUT
         c = self.cfg.contact
-        even = self._loads_even(ind, c.aligned_min_share, max(c.aligned_min_n, self.cfg.feet.contact_on_n))
-        if even and self.t_even is None:
-            self.t_even = t
+        even = self.loads_even(ind, c.aligned_min_share, max(c.aligned_min_n, self.cfg.feet.contact_on_n))
+        if even and self.timers.even is None:
+            self.timers.even = t
         elif not even:
-            self.t_even = None
-        if even and t - self.t_even >= q.aligned_dwell:
+            self.timers.even = None
+        if even and t - self.timers.even >= q.aligned_dwell:
             p = self.push
             if p is not None and p.time_to_aligned_s is None:
                 p.time_to_aligned_s = t - p.t_push
-            self.t_aligned = t
+            self.timers.aligned = t
             self.ever_aligned = True
-            self.t_even = self.t_uneven = None
+            self.timers.even = self.timers.uneven = None
             self._go(out, S.ALIGNED, t, f"3 feet loaded, least {ind.foot_min_share:.2f} of f/3")
         elif t - t0 > timeout:
             self._start_abort(out, inp, reason)
         elif ind.n_contact == 0:
             # Bounced off: back to a speed-limited approach with the attitude held.
-            if self.t_no_contact is None:
-                self.t_no_contact = t
-            elif t - self.t_no_contact >= q.contact_lost_time:
-                self.t_no_contact = None
+            if self.timers.no_contact is None:
+                self.timers.no_contact = t
+            elif t - self.timers.no_contact >= q.contact_lost_time:
+                self.timers.no_contact = None
                 self._go(out, S.APPROACH, t, "bounced off", SEV_NOTICE)
         else:
-            self.t_no_contact = None
+            self.timers.no_contact = None
 
-    def _loads_even(self, ind, share: float, min_n: float | None = None) -> bool:
+    def loads_even(self, ind, share: float, min_n: float | None = None) -> bool:
         """Three feet touching, each carrying at least ``share`` of f/3 (NaN: no) and at least
         ``min_n`` N (default ``feet.contact_on_n``): at a light push a share alone is less
         than a touch."""
@@ -565,22 +540,22 @@ class Machine:
         if 0 < ind.n_contact < 3 or light < max(self.cfg.contact.aligned_exit_n, self.cfg.feet.contact_on_n):
             # A foot off the surface, or light, is not aligned however briefly: no dwell (that is
             # for a low share on a loaded foot).  No foot is contact-lost's.
-            self.t_uneven = self.t_even = None
+            self.timers.uneven = self.timers.even = None
             why = f"{ind.n_contact} feet touching" if ind.n_contact < 3 else f"a foot at {light:.2f} N"
             self._go(out, S.CONTACT, t, why, SEV_NOTICE)
             return
-        held = ind.n_contact == 0 or self._loads_even(ind, 0.5 * self.cfg.contact.aligned_min_share)
+        held = ind.n_contact == 0 or self.loads_even(ind, 0.5 * self.cfg.contact.aligned_min_share)
         if held:
-            self.t_uneven = None
-        elif self.t_uneven is None:
-            self.t_uneven = t
-        if self.t_uneven is not None and t - self.t_uneven >= self.cfg.sequence.aligned_dwell:
-            self.t_uneven = self.t_even = None
+            self.timers.uneven = None
+        elif self.timers.uneven is None:
+            self.timers.uneven = t
+        if self.timers.uneven is not None and t - self.timers.uneven >= self.cfg.sequence.aligned_dwell:
+            self.timers.uneven = self.timers.even = None
             self._go(out, S.CONTACT, t, f"a foot at {ind.foot_min_share:.2f} of f/3", SEV_NOTICE)
-        elif self.hold > 0 and self.t_aligned is not None and t - self.t_aligned >= self.hold:
+        elif self.hold > 0 and self.timers.aligned is not None and t - self.timers.aligned >= self.hold:
             self._start_release(out, inp, EndReason.HOLD_COMPLETE, "hold time elapsed")
 
-    def _tilt_beyond_free(self, R_W_B: np.ndarray) -> float:
+    def tilt_beyond_free(self, R_W_B: np.ndarray) -> float:
         """Degrees the body's z axis is tilted beyond the free-flight attitude's."""
         free = self.R_free[2, 2] if self.R_free is not None else 1.0
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(R_W_B[2, 2])))))
@@ -591,7 +566,7 @@ class Machine:
         the retreat distance then decides alone)."""
         if not inp.feet_ok:
             return True
-        return inp.ind.n_contact == 0 and inp.t - self.t_last_touch >= self.cfg.sequence.contact_lost_time
+        return inp.ind.n_contact == 0 and inp.t - self.timers.last_touch >= self.cfg.sequence.contact_lost_time
 
     def _clear(self, inp: Inputs) -> bool:
         """Clear of the surface: the feet are off and the vehicle has retreated far enough."""
@@ -600,7 +575,7 @@ class Machine:
     def _in_exit(self, out: Output, inp: Inputs) -> None:
         t, q = inp.t, self.cfg.sequence
         clear = self._clear(inp)
-        if self.exit_phase == ExitPhase.RESTORE and clear and self.restore_s >= 1.0:
+        if self.exit.phase == ExitPhase.RESTORE and clear and self.blend.restore_s >= 1.0:
             self._finish_exit(out, inp)
             return
         if t - self.t_enter >= q.release_timeout:  # each of RELEASING and ABORTING is bounded
@@ -614,20 +589,20 @@ class Machine:
                 self._go(out, S.FAULT, t, f"abort-stuck ({self.reason}): cannot clear the surface", SEV_CRITICAL)
                 self._reset_blends()
             return
-        if self.exit_phase == ExitPhase.UNLOAD:
-            engaged = self.state == S.RELEASING or self.s_ang <= 0.0
-            if self.f_ref <= 0.0 and engaged:
-                self._enter_phase(ExitPhase.RETREAT, inp)
-        elif self.exit_phase == ExitPhase.RETREAT:
+        if self.exit.phase == ExitPhase.UNLOAD:
+            engaged = self.state == S.RELEASING or self.blend.s_ang <= 0.0
+            if self.blend.f_ref <= 0.0 and engaged:
+                self.enter_phase(ExitPhase.RETREAT, inp)
+        elif self.exit.phase == ExitPhase.RETREAT:
             # The attitude is restored as soon as the feet are off: holding a tilt the
             # surface imposed costs lateral thrust the vehicle may not have.
             if self._feet_off(inp):
-                self._enter_phase(ExitPhase.RESTORE, inp)
-        elif self.exit_phase == ExitPhase.RESTORE and not self._feet_off(inp):
+                self.enter_phase(ExitPhase.RESTORE, inp)
+        elif self.exit.phase == ExitPhase.RESTORE and not self._feet_off(inp):
             # Touched again: hold the attitude as it is until the feet are off.
-            self._enter_phase(ExitPhase.RETREAT, inp)
+            self.enter_phase(ExitPhase.RETREAT, inp)
 
-    def _enter_phase(self, phase: ExitPhase, inp: Inputs) -> None:
+    def enter_phase(self, phase: ExitPhase, inp: Inputs) -> None:
         """The one place an exit changes phase.
 
         Entering RETREAT sets the retreat target (``sequence.backoff`` back along -a) and
@@ -635,24 +610,24 @@ class Machine:
         the attitude early (the attitude-first exit) never skips the retreat.
         """
         if phase == ExitPhase.RETREAT:
-            if self.exit_phase == ExitPhase.UNLOAD and self.state == S.RELEASING:
-                self.R_hold = np.array(inp.state.R_W_B)  # a release holds the attitude the vehicle has
-            elif self.exit_phase == ExitPhase.RESTORE:
-                self.R_hold = np.array(self.ref.R_W_B)  # touched again mid-restore: hold it there
-            self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=self.R_hold)
+            if self.exit.phase == ExitPhase.UNLOAD and self.state == S.RELEASING:
+                self.exit.R_hold = np.array(inp.state.R_W_B)  # a release holds the attitude the vehicle has
+            elif self.exit.phase == ExitPhase.RESTORE:
+                self.exit.R_hold = np.array(self.ref.R_W_B)  # touched again mid-restore: hold it there
+            self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=self.exit.R_hold)
         elif phase == ExitPhase.RESTORE:
-            if self.exit_phase == ExitPhase.UNLOAD:
-                self._enter_phase(ExitPhase.RETREAT, inp)
-                self.R_hold = np.array(self.ref.R_W_B)
-            self.restore_s = 0.0
-        self.exit_phase = phase
+            if self.exit.phase == ExitPhase.UNLOAD:
+                self.enter_phase(ExitPhase.RETREAT, inp)
+                self.exit.R_hold = np.array(self.ref.R_W_B)
+            self.blend.restore_s = 0.0
+        self.exit.phase = phase
 
     def _finish_exit(self, out: Output, inp: Inputs) -> None:
         why = "released" if self.state == S.RELEASING else f"abort complete ({self.reason})"
         sev = SEV_INFO if self.state == S.RELEASING else SEV_WARNING
         self._finish_push(out, inp, self.reason or EndReason.RELEASE)
         # Hold the backed-off pose with the free-flight attitude, not wherever the vehicle is.
-        self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=self.exit_R_end)
+        self.ref = MotionReference(p_W=self._backoff_point(), R_W_B=self.exit.R_end)
         self._end_interaction()
         self._go(out, S.FREE_FLIGHT, inp.t, why, sev)
 
@@ -660,9 +635,9 @@ class Machine:
     def _abort_triggers(self, out: Output, inp: Inputs) -> None:
         st, lim = self.state, self.cfg.limits
         if st not in PUSHING and st != S.RELEASING:
-            self.t_sat = None
+            self.timers.sat = None
             return
-        released = inp.ind.n_contact > 0 or self.s_ang > 0.0
+        released = inp.ind.n_contact > 0 or self.blend.s_ang > 0.0
         reason = None
         for check in ABORT_TRIGGERS:  # the first that names a reason wins
             reason = check(self, inp, released)
@@ -670,20 +645,20 @@ class Machine:
                 break
         # Saturation only names the abort when nothing above did; its timer runs regardless.
         if st in PUSHING and inp.saturated:
-            if self.t_sat is None:
-                self.t_sat = inp.t
-            elif inp.t - self.t_sat >= lim.saturation_time and not reason:
+            if self.timers.sat is None:
+                self.timers.sat = inp.t
+            elif inp.t - self.timers.sat >= lim.saturation_time and not reason:
                 reason = AbortReason.SATURATION
         else:
-            self.t_sat = None
+            self.timers.sat = None
         if reason:
             self._start_abort(out, inp, reason)
             if reason == AbortReason.SATURATION:
                 # The rotors cannot give what is asked: the push goes at once, and the motion
                 # reference starts from where the vehicle is, so that the position error the
                 # saturation built up does not come back as a new demand.
-                self.f_ref = 0.0
-                self.ref = MotionReference(p_W=np.array(inp.state.p_W), R_W_B=self.R_hold)
+                self.blend.f_ref = 0.0
+                self.ref = MotionReference(p_W=np.array(inp.state.p_W), R_W_B=self.exit.R_hold)
 
     def _twist(self, R_W_B: np.ndarray) -> float:
         """rad of rotation about the EE axis since the free-flight attitude (0 before ENABLE)."""
@@ -698,108 +673,6 @@ class Machine:
         w = st.w_B
         wa = float(w @ self.a_B)
         return math.sqrt(max(0.0, float(w @ w) - wa * wa))
-
-    # ----------------------------------------------------- command shaping
-    def _shape(self, out: Output, inp: Inputs, dt: float) -> None:
-        """Blends, force ramps and the approach limit for the current state."""
-        st, q, cfg = self.state, self.cfg.sequence, self.cfg
-        lin_rate = 1.0 / q.handover_time
-        restore = 1.0 / q.restore_time
-        axes = 1.0 / q.release_axes_time
-        approach_speed = None
-        attitude_first = False
-        if st in FREE:
-            # Free flight: full pose control (a disengage blends back quickly).
-            self.s_lin = _ramp(self.s_lin, 0.0, restore, dt)
-            self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
-            self.f_ref = 0.0
-        elif st == S.HANDOVER:
-            # Full pose control until a PUSH: with z_E released at zero force nothing holds
-            # the vehicle along a, and a model error walks it onto the surface or away.
-            # z_E is handed over to force control in APPROACH, while the force ramps from 0.
-            self.s_ang = 0.0
-            self.f_ref = 0.0
-            self.s_lin = _ramp(self.s_lin, 0.0, lin_rate, dt)
-        elif st == S.APPROACH:
-            self.s_lin = _ramp(self.s_lin, 1.0, lin_rate, dt)
-            self.f_ref = _ramp(self.f_ref, self.f_target, self.ramp, dt)
-            approach_speed = cfg.approach.speed
-        elif st in (S.CONTACT, S.ALIGNED):
-            lateral = cfg.control.contact_lateral
-            if st != S.CONTACT:
-                self.tip_anchor = None
-            elif lateral == "follow":
-                # While pivoting, lateral position stiffness acts about the touching foot
-                # with the lever |l_C|: the lateral reference follows the vehicle (damping
-                # only) until all feet touch (docs/margin_sweep.md compares the three).
-                self.ref = MotionReference(p_W=np.array(inp.state.p_W), R_W_B=self.ref.R_W_B)
-            elif lateral == "tip":
-                # The tip-circle centre held where it was when CONTACT began: the CoM
-                # reference swings with the attitude about it, as a pivot about the feet does.
-                st_ = inp.state
-                if self.tip_anchor is None:
-                    self.tip_anchor = st_.p_W + st_.R_W_B @ self.r_cc_B
-                self.ref = MotionReference(p_W=self.tip_anchor - st_.R_W_B @ self.r_cc_B, R_W_B=self.ref.R_W_B)
-            self.s_lin = _ramp(self.s_lin, 1.0, lin_rate, dt)
-            if inp.ind.n_contact > 0:  # passive axes released only while a foot touches
-                self.s_ang = _ramp(self.s_ang, 1.0, axes, dt)
-            t1 = self.t_first_contact
-            if t1 is not None and inp.t - t1 < cfg.approach.touchdown_dwell:
-                approach_speed = 0.0  # brake: the speed loop damps the axial speed, the force waits
-            else:
-                self.f_ref = _ramp(self.f_ref, self.f_target, self.ramp, dt)
-        elif st in EXITS:
-            aborting = st == S.ABORTING
-            if (
-                self.exit_a_W is not None
-                and self.R_free is not None
-                and self._tilt_beyond_free(inp.state.R_W_B) > EXIT_ATTITUDE_FIRST_DEG
-            ):
-                # Attitude first: the lateral reference follows the vehicle (the retreat's
-                # target along -a stays), and the free-flight attitude comes back now rather
-                # than once the feet have been off for contact_lost_time.
-                attitude_first = True
-                if self.exit_phase != ExitPhase.RESTORE and inp.ind.n_contact == 0:
-                    self._enter_phase(ExitPhase.RESTORE, inp)
-                p = np.asarray(inp.state.p_W, dtype=float)
-                a = self.exit_a_W
-                along = float(a @ (self.ref.p_W - p))
-                self.ref = MotionReference(p_W=p + along * a, R_W_B=self.ref.R_W_B)
-            self.f_ref = _ramp(self.f_ref, 0.0, q.abort_force_rate if aborting else self.ramp, dt)
-            if aborting or self.exit_phase != ExitPhase.UNLOAD:
-                self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
-            if self.exit_phase in (ExitPhase.RETREAT, ExitPhase.RESTORE):
-                self.s_lin = _ramp(self.s_lin, 0.0, restore, dt)
-            if self.exit_phase == ExitPhase.RESTORE and self.R_free is not None:
-                # An abort turns back fast (within release_axes_time), a release gently.
-                self.restore_s = min(1.0, self.restore_s + (axes if aborting else restore) * dt)
-                R = blend_rotation(self.R_hold, self.R_free, self.restore_s)
-                self.ref = MotionReference(p_W=self.ref.p_W, R_W_B=R)
-            elif self.exit_phase == ExitPhase.RESTORE:
-                self.restore_s = 1.0
-        # Roll/pitch are never left released in free air: re-engaged within release_axes_time.
-        if inp.ind.n_contact == 0:
-            self.s_ang = _ramp(self.s_ang, 0.0, axes, dt)
-        # The foot balance fades in over release_axes_time while ALIGNED with three feet loaded,
-        # and goes at once when a foot drops: it must never act while the vehicle pivots.
-        if (
-            st == S.ALIGNED
-            and cfg.control.foot_balance == "on"
-            and self._loads_even(inp.ind, 0.5 * cfg.contact.aligned_min_share)
-        ):
-            self.s_bal = _ramp(self.s_bal, 1.0, axes, dt)
-        else:
-            self.s_bal = 0.0
-        out.cmd = Command(
-            self.ref,
-            s_lin=self.s_lin,
-            s_ang=self.s_ang,
-            f_ref=self.f_ref,
-            approach_speed=approach_speed,
-            attitude_first=attitude_first,
-            balance=self.s_bal,
-        )
-        out.stream = st != S.FAULT
 
 
 # Dispatch tables: one handler per request kind and per state.
@@ -837,21 +710,21 @@ def _slip(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
 def _tilt(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
     # Not once the feet are off and attitude control is back: restoring the free-flight
     # attitude during a release turns a away from the surface normal.
-    return AbortReason.TILT if released and inp.ind.tilt > m.tilt_limit else None
+    return AbortReason.TILT if released and inp.ind.tilt > m.limits.tilt else None
 
 
 def _tilt_away(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
     # The tilt from the approach axis cannot tell a pivot towards the surface from one away.
-    return AbortReason.TILT_AWAY if released and inp.ind.tilt_away > m.tilt_away_limit else None
+    return AbortReason.TILT_AWAY if released and inp.ind.tilt_away > m.limits.tilt_away else None
 
 
 def _tilt_rate(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
-    return AbortReason.TILT_RATE if released and m._release_rate(inp.state) > m.rate_limit else None
+    return AbortReason.TILT_RATE if released and m._release_rate(inp.state) > m.limits.release_rate else None
 
 
 def _twist(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
     # The tilt indicator cannot see a rotation about the EE axis: a moves not at all.
-    return AbortReason.TWIST if m._twist(inp.state.R_W_B) > m.twist_limit else None
+    return AbortReason.TWIST if m._twist(inp.state.R_W_B) > m.limits.twist else None
 
 
 def _over_force(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
@@ -861,12 +734,12 @@ def _over_force(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
 
 def _contact_lost(m: Machine, inp: Inputs, released: bool) -> AbortReason | None:
     if not (m.state == S.ALIGNED and inp.ind.n_contact == 0):
-        m.t_lost = None
+        m.timers.lost = None
         return None
-    if m.t_lost is None:
-        m.t_lost = inp.t
+    if m.timers.lost is None:
+        m.timers.lost = inp.t
         return None
-    return AbortReason.CONTACT_LOST if inp.t - m.t_lost >= m.cfg.sequence.contact_lost_time else None
+    return AbortReason.CONTACT_LOST if inp.t - m.timers.lost >= m.cfg.sequence.contact_lost_time else None
 
 
 ABORT_TRIGGERS = (_feet_stale, _foot_overload, _slip, _tilt, _tilt_away, _tilt_rate, _twist, _over_force, _contact_lost)

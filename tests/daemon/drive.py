@@ -97,7 +97,7 @@ class Drive:
         out = self.step(Request("enable"))
         assert out.ack == (ACCEPTED, "") and self.state == S.HANDOVER and out.tare
         out = self.run(self.cfg.sequence.tare_time + self.cfg.sequence.handover_time + 0.05)
-        assert self.m.s_lin == 0.0  # z_E held by position control until a PUSH
+        assert self.m.blend.s_lin == 0.0  # z_E held by position control until a PUSH
 
     def to_approach(self, force=0.0):
         self.to_handover()

@@ -92,7 +92,7 @@ def test_a_push_with_a_hold_releases_itself_at_the_hold_time(cfg):
     d.contact(3)
     d.run(cfg.sequence.aligned_dwell + 2 * DT)
     assert d.state == S.ALIGNED
-    t_aligned = d.m.t_aligned
+    t_aligned = d.m.timers.aligned
     d.t = t_aligned + 1.0 - DT  # just short of the hold
     d.step()
     assert d.state == S.ALIGNED
@@ -174,11 +174,11 @@ def test_a_touch_in_a_slowed_approach_ramps_on_from_the_force_applied(cfg):
     d = Drive(cfg)
     d.to_approach(20.0)
     d.run(0.3)
-    assert d.m.f_ref > 1.0
+    assert d.m.blend.f_ref > 1.0
     d.contact(1)
     d.step(f_cmd=0.5)
     # From the 0.5 N applied, then one sample of the ramp.
-    assert d.state == S.CONTACT and d.m.f_ref == pytest.approx(0.5 + cfg.force.ramp * DT)
+    assert d.state == S.CONTACT and d.m.blend.f_ref == pytest.approx(0.5 + cfg.force.ramp * DT)
 
 
 @pytest.mark.parametrize("foot", [0, 1, 2])
@@ -232,10 +232,10 @@ def test_the_tilt_beyond_the_free_flight_attitude_subtracts_that_attitude_s_own(
     d = Drive(cfg)
     m = d.m
     R = euler_to_rot(math.radians(12.0), 0.0, 0.0)
-    assert m._tilt_beyond_free(R) == pytest.approx(12.0)  # no free-flight attitude yet: level
+    assert m.tilt_beyond_free(R) == pytest.approx(12.0)  # no free-flight attitude yet: level
     m.R_free = euler_to_rot(0.0, math.radians(5.0), 0.0)
-    assert m._tilt_beyond_free(R) == pytest.approx(12.0 - 5.0)
-    assert m._tilt_beyond_free(np.diag([1.0, -1.0, -1.0])) == pytest.approx(180.0 - 5.0)  # upside down
+    assert m.tilt_beyond_free(R) == pytest.approx(12.0 - 5.0)
+    assert m.tilt_beyond_free(np.diag([1.0, -1.0, -1.0])) == pytest.approx(180.0 - 5.0)  # upside down
 
 
 def test_a_setpoint_is_refused_beyond_its_reach_and_sets_only_the_yaw(cfg):
@@ -408,13 +408,13 @@ def test_a_second_push_retreats_from_its_own_start(cfg):
     assert len(recs) == 2
     for rec in recs:
         assert rec.retreat_m == pytest.approx(recs[0].retreat_m, abs=0.01)
-    assert d.m.exit_phase == ExitPhase.NONE
+    assert d.m.exit.phase == ExitPhase.NONE
 
 
 def test_the_tilt_beyond_free_is_clamped_against_rounding(cfg):
     m = Drive(cfg).m
-    assert m._tilt_beyond_free(np.diag([1.0, 1.0, 1.0000000001])) == 0.0
-    assert m._tilt_beyond_free(np.diag([1.0, -1.0, -1.0000000001])) == pytest.approx(180.0)
+    assert m.tilt_beyond_free(np.diag([1.0, 1.0, 1.0000000001])) == 0.0
+    assert m.tilt_beyond_free(np.diag([1.0, -1.0, -1.0000000001])) == pytest.approx(180.0)
 
 
 def test_a_setpoint_exactly_at_its_reach_is_accepted(cfg):
@@ -457,17 +457,17 @@ def test_the_feet_must_stay_off_for_contact_lost_time_before_an_exit_is_clear(cf
     d.step(Request("release"))
     d.run(cfg.force.target / cfg.force.ramp + 0.05)
     d.run(1.0)  # retreating with a foot still down: the retreat target is reached
-    assert d.state == S.RELEASING and d.m.exit_phase == ExitPhase.RETREAT
+    assert d.state == S.RELEASING and d.m.exit.phase == ExitPhase.RETREAT
     d.t = 1000.0  # a late clock: the dwell must count from the last touch, not from zero
     d.contact(1)
     d.step()  # the last sample touching, one foot
     d.contact(0)
     d.t = 1000.125 - DT
     d.step()
-    assert d.m.exit_phase == ExitPhase.RETREAT  # off, but not yet for contact_lost_time
+    assert d.m.exit.phase == ExitPhase.RETREAT  # off, but not yet for contact_lost_time
     d.t = 1000.125
     d.step()
-    assert d.m.exit_phase == ExitPhase.RESTORE
+    assert d.m.exit.phase == ExitPhase.RESTORE
 
 
 @pytest.mark.parametrize("force_rate", [100.0, 1.0e5])
@@ -479,10 +479,10 @@ def test_an_abort_retreats_only_once_unloaded_and_with_the_attitude_engaged(cfg,
     d = Drive(_exact(cfg, abort_force_rate=force_rate))
     d.to_aligned()
     d.step(Request("abort"))
-    seen = [(d.m.exit_phase, d.m.f_ref, d.m.s_ang)]
-    while d.m.exit_phase == ExitPhase.UNLOAD:
+    seen = [(d.m.exit.phase, d.m.blend.f_ref, d.m.blend.s_ang)]
+    while d.m.exit.phase == ExitPhase.UNLOAD:
         d.step()
-        seen.append((d.m.exit_phase, d.m.f_ref, d.m.s_ang))
+        seen.append((d.m.exit.phase, d.m.blend.f_ref, d.m.blend.s_ang))
     k = next(i for i, (ph, _, _) in enumerate(seen) if ph == ExitPhase.RETREAT)
     _, f_before, s_before = seen[k - 1]
     assert f_before <= 0.0 and s_before <= 0.0
@@ -506,23 +506,23 @@ def test_a_release_holds_the_attitude_it_has_and_a_touch_mid_restore_holds_the_r
     d = _exit_tilted(cfg, "release", 0.05)
     tilted = euler_to_rot(0.05, 0.0, 0.0)
     d.run(cfg.force.target / cfg.force.ramp + 0.05)
-    assert d.m.exit_phase == ExitPhase.RETREAT
+    assert d.m.exit.phase == ExitPhase.RETREAT
     np.testing.assert_allclose(d.m.ref.R_W_B, tilted)  # held as it was when unloaded
     d.contact(0)
     d.run(cfg.sequence.contact_lost_time + 0.05)
-    assert d.m.exit_phase == ExitPhase.RESTORE
+    assert d.m.exit.phase == ExitPhase.RESTORE
     d.run(0.5 * cfg.sequence.restore_time)
     mid = np.array(d.m.ref.R_W_B)
-    assert 0.0 < d.m.restore_s < 1.0
+    assert 0.0 < d.m.blend.restore_s < 1.0
     d.contact(1)  # touched again mid-restore
     d.step()
-    assert d.m.exit_phase == ExitPhase.RETREAT
-    np.testing.assert_allclose(d.m.R_hold, mid, atol=1e-12)  # held where the restore had got to
+    assert d.m.exit.phase == ExitPhase.RETREAT
+    np.testing.assert_allclose(d.m.exit.R_hold, mid, atol=1e-12)  # held where the restore had got to
     d.run(0.3)
     np.testing.assert_allclose(d.m.ref.R_W_B, mid, atol=1e-12)
     d.contact(0)
     d.run(cfg.sequence.contact_lost_time + 0.05)
-    assert d.m.exit_phase == ExitPhase.RESTORE and d.m.restore_s < 0.5  # the restore starts over
+    assert d.m.exit.phase == ExitPhase.RESTORE and d.m.blend.restore_s < 0.5  # the restore starts over
     d.run(2 * cfg.sequence.restore_time)
     assert d.state == S.FREE_FLIGHT
 
@@ -648,10 +648,10 @@ def test_enable_is_refused_in_its_own_words(cfg):
 def test_a_gap_in_the_state_moves_a_ramp_by_at_most_a_tenth_of_a_second(cfg):
     d = Drive(cfg)
     d.to_approach(20.0)
-    f0 = d.m.f_ref
+    f0 = d.m.blend.f_ref
     d.t += 0.9  # the state arrives 0.9 s late
     d.step()
-    assert d.m.f_ref - f0 == pytest.approx(cfg.force.ramp * 0.1, rel=1e-6)
+    assert d.m.blend.f_ref - f0 == pytest.approx(cfg.force.ramp * 0.1, rel=1e-6)
 
 
 def test_a_slip_abort_counts_one_slip_in_the_push_record(cfg):
@@ -676,7 +676,7 @@ def test_a_tilt_with_the_feet_off_and_the_attitude_back_is_no_abort(cfg):
     d.run(cfg.force.target / cfg.force.ramp + 0.05)
     d.contact(0)
     d.run(cfg.sequence.contact_lost_time + cfg.sequence.release_axes_time + 0.05)
-    assert d.m.exit_phase == ExitPhase.RESTORE and d.m.s_ang == 0.0
+    assert d.m.exit.phase == ExitPhase.RESTORE and d.m.blend.s_ang == 0.0
     d.ind.tilt = math.radians(cfg.limits.max_tilt_deg + 5.0)
     d.step()
     assert d.state == S.RELEASING
@@ -693,15 +693,15 @@ def test_the_restore_ends_at_the_free_flight_attitude_and_an_abort_restores_fast
         d.R = euler_to_rot(0.06, 0.0, 0.0)  # tilted by the surface
         d.step(Request(kind))
         d.contact(0)
-        while d.m.exit_phase != ExitPhase.RESTORE:
+        while d.m.exit.phase != ExitPhase.RESTORE:
             d.step()
         n = 0
-        while d.m.restore_s < 1.0:
+        while d.m.blend.restore_s < 1.0:
             d.step()
             n += 1
         assert n * DT == pytest.approx(seconds, abs=2 * DT), kind
         d.run(3 * cfg.sequence.restore_time)
-        assert d.m.restore_s == 1.0
+        assert d.m.blend.restore_s == 1.0
         np.testing.assert_allclose(d.outs[-1].cmd.ref.R_W_B, d.m.R_free, atol=1e-12)
 
 
@@ -709,13 +709,13 @@ def test_a_release_unloads_at_the_push_ramp_with_the_axes_still_released(cfg):
     d = Drive(cfg)
     d.to_aligned()
     d.step(Request("release"))
-    f = d.m.f_ref
+    f = d.m.blend.f_ref
     for _ in range(5):
         out = d.step()
-        assert d.m.exit_phase == ExitPhase.UNLOAD
-        assert d.m.f_ref == pytest.approx(f - cfg.force.ramp * DT)  # the push's ramp, not the abort's
+        assert d.m.exit.phase == ExitPhase.UNLOAD
+        assert d.m.blend.f_ref == pytest.approx(f - cfg.force.ramp * DT)  # the push's ramp, not the abort's
         assert out.cmd.s_ang == 1.0 and out.cmd.s_lin == 1.0  # released and force-controlled while unloading
-        f = d.m.f_ref
+        f = d.m.blend.f_ref
 
 
 def test_contact_blends_stop_at_one_and_the_balance_acts_down_to_half_the_share(cfg):
@@ -741,13 +741,13 @@ def test_the_touchdown_brake_holds_the_force_for_its_dwell(cfg):
     d.contact(1)
     d.step(f_cmd=3.0)
     assert d.state == S.CONTACT
-    held = d.m.f_ref
+    held = d.m.blend.f_ref
     d.t = 128.0 + 0.125 - DT
     out = d.step()
-    assert out.cmd.approach_speed == 0.0 and d.m.f_ref == held  # braking: the force waits
+    assert out.cmd.approach_speed == 0.0 and d.m.blend.f_ref == held  # braking: the force waits
     d.t = 128.125
     out = d.step()
-    assert out.cmd.approach_speed is None and d.m.f_ref > held
+    assert out.cmd.approach_speed is None and d.m.blend.f_ref > held
 
 
 def test_the_tip_lateral_mode_swings_the_com_reference_about_the_held_tip(cfg):
@@ -756,7 +756,7 @@ def test_the_tip_lateral_mode_swings_the_com_reference_about_the_held_tip(cfg):
     d = Drive(cfg, control=dataclasses.replace(cfg.control, contact_lateral="tip"))
     d.to_contact(1)
     R0 = np.array(d.m.ref.R_W_B)
-    tip = d.m.tip_anchor.copy()
+    tip = d.m.blend.tip_anchor.copy()
     d.R = euler_to_rot(0.05, 0.0, 0.0)  # pivoting
     out = d.step()
     np.testing.assert_allclose(out.cmd.ref.R_W_B, R0)  # the attitude reference is kept
@@ -800,11 +800,11 @@ def test_an_abort_limit_is_not_crossed_at_its_own_value(cfg, which):
 
     def at(scale):
         if which == "tilt":
-            d.ind.tilt = m.tilt_limit * scale
+            d.ind.tilt = m.limits.tilt * scale
         elif which == "tilt-away":
-            d.ind.tilt_away = m.tilt_away_limit * scale
+            d.ind.tilt_away = m.limits.tilt_away * scale
         elif which == "tilt-rate":
-            d.w = np.array([m.rate_limit * scale, 0.0, 0.0])
+            d.w = np.array([m.limits.release_rate * scale, 0.0, 0.0])
         else:
             d.ind.observer_valid, d.ind.f_est = True, cfg.limits.max_force * scale
         d.step()
@@ -841,9 +841,9 @@ def test_an_abort_retreats_holding_the_attitude_it_had_when_it_began(cfg):
     d = _exit_tilted(cfg, "abort", 0.04)
     R0 = euler_to_rot(0.04, 0.0, 0.0)
     d.R = euler_to_rot(0.08, 0.0, 0.0)  # turned further while unloading
-    while d.m.exit_phase == ExitPhase.UNLOAD:
+    while d.m.exit.phase == ExitPhase.UNLOAD:
         d.step()
-    np.testing.assert_allclose(d.m.R_hold, R0, atol=1e-12)
+    np.testing.assert_allclose(d.m.exit.R_hold, R0, atol=1e-12)
 
 
 def test_when_several_abort_limits_are_crossed_at_once_the_first_in_priority_names_it(cfg):
@@ -852,8 +852,8 @@ def test_when_several_abort_limits_are_crossed_at_once_the_first_in_priority_nam
     d = Drive(cfg)
     d.to_contact(1)
     m = d.m
-    d.ind.tilt = m.tilt_limit * 1.1
-    d.w = np.array([m.rate_limit * 1.1, 0.0, 0.0])
+    d.ind.tilt = m.limits.tilt * 1.1
+    d.w = np.array([m.limits.release_rate * 1.1, 0.0, 0.0])
     d.ind.observer_valid, d.ind.f_est = True, cfg.limits.max_force * 1.1
     d.step()
     assert d.state == S.ABORTING and d.m.reason == "tilt"

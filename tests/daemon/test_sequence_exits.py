@@ -113,7 +113,7 @@ def test_retreat_holds_the_attitude_then_restores_after_clear(cfg):
     d.to_aligned()
     d.R = euler_to_rot(math.radians(5), 0.0, 0.0)  # an 5-deg surface tilted the vehicle
     _release_then(d, seconds=cfg.force.target / cfg.force.ramp + 0.05)
-    assert d.m.exit_phase == ExitPhase.RETREAT
+    assert d.m.exit.phase == ExitPhase.RETREAT
     np.testing.assert_allclose(d.outs[-1].cmd.ref.R_W_B, d.R, atol=1e-12)
     d.run(0.5)  # still touching: the attitude is not restored
     np.testing.assert_allclose(d.outs[-1].cmd.ref.R_W_B, d.R, atol=1e-12)
@@ -140,10 +140,10 @@ def test_an_abort_tilted_beyond_free_flight_puts_attitude_first(cfg):
         d.contact(0, slipped=False)
         out = d.step()
         assert out.cmd.attitude_first is first and (deg > EXIT_ATTITUDE_FIRST_DEG) is first
-        assert (d.m.exit_phase == ExitPhase.RESTORE) is first
+        assert (d.m.exit.phase == ExitPhase.RESTORE) is first
         if first:
             lateral = out.cmd.ref.p_W - d.p
-            a = d.m.exit_a_W
+            a = d.m.exit.a_W
             np.testing.assert_allclose(lateral - (lateral @ a) * a, 0.0, atol=1e-12)  # follows across a
 
 
@@ -160,7 +160,7 @@ def _tilted_exit_with_feet_off_at_once(cfg, exit_kind, deg, follow_attitude=Fals
     r_cc = d.m.r_cc_B
     tip0 = d.p + d.R @ r_cc
     if exit_kind == "abort":
-        d.ind.tilt = d.m.tilt_limit + math.radians(0.5)  # the indicator crosses the runtime limit
+        d.ind.tilt = d.m.limits.tilt + math.radians(0.5)  # the indicator crosses the runtime limit
         d.step()
         assert d.state == S.ABORTING and d.m.reason == "tilt"
     else:
@@ -375,12 +375,12 @@ def test_tilt_aborts_where_the_feet_slide_not_at_the_design_bound(cfg):
         d.contact(3, tilt=tilt)
         d.step()
         assert (d.state == S.ABORTING) == aborts, math.degrees(tilt)
-    assert Drive(cfg).m.tilt_limit == pytest.approx(physical)
+    assert Drive(cfg).m.limits.tilt == pytest.approx(physical)
 
 
 def test_a_high_friction_tilt_limit_is_capped_by_max_tilt(cfg):
     d = Drive(cfg, contact=dataclasses.replace(cfg.contact, mu_s=1.2))
-    assert d.m.tilt_limit == pytest.approx(math.radians(cfg.limits.max_tilt_deg))
+    assert d.m.limits.tilt == pytest.approx(math.radians(cfg.limits.max_tilt_deg))
 
 
 def test_allow_unsafe_keeps_only_max_tilt(cfg):

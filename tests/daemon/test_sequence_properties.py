@@ -280,9 +280,9 @@ def test_every_exit_of_a_following_vehicle_ends_in_free_flight(
     elif trigger == "abort":
         request = Request("abort")
     elif trigger == "tilt":
-        d.ind.tilt = d.m.tilt_limit + math.radians(1.0)
+        d.ind.tilt = d.m.limits.tilt + math.radians(1.0)
     elif trigger == "tilt-away":  # held through the exit, as the core holds it
-        d.ind.tilt_away = d.m.tilt_away_limit + math.radians(1.0)
+        d.ind.tilt_away = d.m.limits.tilt_away + math.radians(1.0)
     elif trigger == "slip":
         d.ind.slipped = True
     out = d.step(request, saturated=trigger == "saturation")

@@ -225,7 +225,7 @@ def test_first_contact_releases_passive_axes_and_records_impact(cfg):
     out = d.step(f_cmd=1.5)
     assert d.state == S.CONTACT
     assert out.cmd.approach_speed is None
-    assert d.m.f_ref <= 1.5 + cfg.force.ramp * DT + 1e-9  # force ramps on from what was applied
+    assert d.m.blend.f_ref <= 1.5 + cfg.force.ramp * DT + 1e-9  # force ramps on from what was applied
     out = d.run(cfg.sequence.release_axes_time + 0.01)
     assert out.cmd.s_ang == pytest.approx(1.0)
     # 40 ms through a 10 ms low-pass: 0.04 + 0.10 (1 - e^-4) within the sampling.
@@ -332,7 +332,7 @@ def test_release_retreats_holding_the_tilt_then_restores_the_free_flight_attitud
     d.step(Request("release"))
     d.run(cfg.force.target / cfg.force.ramp + 0.01)  # unloaded: the retreat has begun
     out = d.step()
-    assert d.m.exit_phase == ExitPhase.RETREAT
+    assert d.m.exit.phase == ExitPhase.RETREAT
     # The EE tip backed off along the approach's EE axis (up) from where it was, at the
     # free-flight (level) attitude.
     r_cc = d.m.r_cc_B
@@ -558,7 +558,7 @@ def test_contact_lateral_tip_holds_the_tip_circle_centre_while_pivoting(cfg):
     assert np.allclose(out.cmd.ref.p_W + d.R @ r_cc, tip0, atol=1e-12)  # the CoM reference swings about the tip
     d.contact(3)
     d.run(cfg.sequence.aligned_dwell + 2 * DT)
-    assert d.state == S.ALIGNED and d.m.tip_anchor is None
+    assert d.state == S.ALIGNED and d.m.blend.tip_anchor is None
 
 
 @pytest.mark.parametrize("leave", ["release", "abort"])
@@ -569,7 +569,7 @@ def test_an_exit_from_approach_unloads_from_the_force_applied(cfg, leave):
     d = Drive(cfg)
     d.to_approach(force=20.0)
     d.run(1.0, f_cmd=0.8)
-    assert d.m.f_ref > 5.0  # the reference ramped on, the speed loop held the push at 0.8 N
+    assert d.m.blend.f_ref > 5.0  # the reference ramped on, the speed loop held the push at 0.8 N
     out = d.step(Request(leave), f_cmd=0.8)
     assert d.state in (S.RELEASING, S.ABORTING)
     assert out.cmd.f_ref <= 0.8 and out.cmd.approach_speed is None
