@@ -266,6 +266,8 @@ class Machine:
 
     # --------------------------------------------------------------- step
     def step(self, inp: Inputs) -> Output:
+        """One cycle: link health, SIGTERM and the FC's mode first, then the request, the
+        state's transition, the abort triggers and the command shaping."""
         t = inp.t
         dt = 0.0 if self.t_prev is None else max(0.0, min(0.1, t - self.t_prev))
         self.t_prev = t
@@ -274,50 +276,14 @@ class Machine:
         out = Output(cmd=Command(self.ref))
         if inp.ind.n_contact > 0:
             self.timers.last_touch = t
-
         # Link health first: without state we cannot control at all.
-        if not inp.fc_ok:
-            if self.state not in (S.BOOT, S.FAULT):
-                why = inp.fc_why or AbortReason.FC_STALE
-                self._finish_push(out, inp, why)
-                self._end_interaction()
-                text = (
-                    "flight-controller state invalid"
-                    if why == AbortReason.FC_STATE_INVALID
-                    else "flight-controller state stale"
-                )
-                self._go(out, S.FAULT, t, text, SEV_CRITICAL)
-                self._reset_blends()
+        if not self._links_usable(out, inp):
             out.stream = False
             self._answer(out, inp)
             # Nothing to release without state (the FC's failsafe flies): SIGTERM exits now.
             out.exit = inp.sigterm
             return out
-        if self.state == S.FAULT:
-            # Recover only once the flight controller has taken over (not in offboard).
-            if not inp.offboard:
-                self._hold_here(inp.state)
-                self._go(out, S.IDLE, t, "flight-controller state back")
-            else:
-                out.stream = False
-                self._answer(out, inp)
-                out.exit = inp.sigterm
-                return out
-
-        if inp.sigterm and not self.exiting:
-            self.exiting = True
-            if self.state in PUSHING:
-                self._start_release(out, inp, EndReason.SIGTERM, "SIGTERM: releasing first", SEV_WARNING)
-            elif self.state == S.HANDOVER:
-                self._leave_handover(out, inp, "SIGTERM", SEV_WARNING)
-
-        # The flight controller left offboard or disarmed: it has taken over.
-        if self.state not in (S.BOOT, S.IDLE) and not (inp.armed and inp.offboard):
-            self._finish_push(out, inp, "fc-mode")
-            self._end_interaction()
-            self._go(out, S.IDLE, t, "flight controller not armed in offboard", SEV_WARNING)
-            self._reset_blends()
-
+        self._on_sigterm_and_mode(out, inp)
         self._answer(out, inp)
         _TRANSITIONS[self.state](self, out, inp)
         self._abort_triggers(out, inp)
@@ -331,6 +297,41 @@ class Machine:
         if self.exiting and self.state in FREE:
             out.exit = True
         return out
+
+    def _links_usable(self, out: Output, inp: Inputs) -> bool:
+        """False while the FC's state is stale or invalid (FAULT is entered) or FAULT has not
+        yet been handed back (the FC not out of offboard); True once it is back (IDLE)."""
+        if not inp.fc_ok:
+            if self.state not in (S.BOOT, S.FAULT):
+                why = inp.fc_why or AbortReason.FC_STALE
+                self._finish_push(out, inp, why)
+                self._end_interaction()
+                invalid = why == AbortReason.FC_STATE_INVALID
+                text = "flight-controller state invalid" if invalid else "flight-controller state stale"
+                self._go(out, S.FAULT, inp.t, text, SEV_CRITICAL)
+                self._reset_blends()
+            return False
+        if self.state == S.FAULT:
+            # Recover only once the flight controller has taken over (not in offboard).
+            if inp.offboard:
+                return False
+            self._hold_here(inp.state)
+            self._go(out, S.IDLE, inp.t, "flight-controller state back")
+        return True
+
+    def _on_sigterm_and_mode(self, out: Output, inp: Inputs) -> None:
+        """SIGTERM releases first; the FC out of armed offboard has taken over (IDLE)."""
+        if inp.sigterm and not self.exiting:
+            self.exiting = True
+            if self.state in PUSHING:
+                self._start_release(out, inp, EndReason.SIGTERM, "SIGTERM: releasing first", SEV_WARNING)
+            elif self.state == S.HANDOVER:
+                self._leave_handover(out, inp, "SIGTERM", SEV_WARNING)
+        if self.state not in (S.BOOT, S.IDLE) and not (inp.armed and inp.offboard):
+            self._finish_push(out, inp, "fc-mode")
+            self._end_interaction()
+            self._go(out, S.IDLE, inp.t, "flight controller not armed in offboard", SEV_WARNING)
+            self._reset_blends()
 
     def _reset_blends(self) -> None:
         self.blend.reset()
