@@ -683,7 +683,18 @@ def write_summary(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path
         cells = " | ".join(str(t[pred][c]) for c in CLASSES)
         rate_s = "-" if rate is None else f"{rate:.2f} [{ci[0]:.2f}, {ci[1]:.2f}]"
         lines.append(f"| {pred} | {n} | {cells} | {rate_s} |")
-    lines += [
+    lines += _claim_lines(summary)
+    lines += ["", *[f"![{f.stem}]({f.name})" for f in figs], ""]
+    lines += _safe_not_aligned_lines(rows)
+    md = "\n".join(lines) + "\n"
+    (out / "summary.md").write_text(md)
+    write_page(out, md, f"Campaign {spec.name}")
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+
+
+def _claim_lines(summary: dict) -> list[str]:
+    """The daemon's ALIGNED against ground truth, the hold's delta and the hold margin."""
+    return [
         "",
         f"`not-aligned` runs the daemon reported ALIGNED (a foot dipped under 0.5 N within every second of "
         f"the hold): {summary['daemon_aligned_not_truth']}.",
@@ -700,7 +711,11 @@ def write_summary(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path
         "",
         _hold_text(summary["hold_margin"]),
     ]
-    lines += ["", *[f"![{f.stem}]({f.name})" for f in figs], ""]
+
+
+def _safe_not_aligned_lines(rows: list[dict]) -> list[str]:
+    """Predicted-safe runs that did not align, counted by class and reason."""
+    lines: list[str] = []
     by_class_reason: dict[str, int] = {}
     for r in rows:
         if (
@@ -714,10 +729,7 @@ def write_summary(spec: CampaignSpec, rows: list[dict], summary: dict, out: Path
         lines += ["Predicted safe but not aligned, by reason:", ""]
         lines += [f"- {k}: {v}" for k, v in sorted(by_class_reason.items(), key=lambda kv: -kv[1])]
         lines.append("")
-    md = "\n".join(lines) + "\n"
-    (out / "summary.md").write_text(md)
-    write_page(out, md, f"Campaign {spec.name}")
-    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+    return lines
 
 
 def _hold_text(h: dict | None) -> str:

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from align_agent.config import ConfigError
-from hil.campaign import CLASSES, PARAMETERS, classify, draw_params, load_spec, read_rows, wilson
+from hil.campaign import CLASSES, PARAMETERS, classify, draw_params, load_spec, read_rows, summarise, wilson
 from tests.browser import assert_page_complete
 
 SPEC = "paper-hex-design"
@@ -91,6 +91,20 @@ def test_classes_come_from_ground_truth():
     assert classify({**ok, "crashed": True, "aligned_truth": True}) == "crashed"
     assert classify({"status": "timeout"}) == "failed"
     assert set(CLASSES) >= {"aligned", "slipped", "aborted", "crashed", "failed"}
+
+
+def test_the_hold_delta_is_the_median_of_the_aligned_runs_alone():
+    """``aligned_hold_delta_median`` over the aligned runs' ``delta_aligned``, beside the
+    interaction's ``delta``: a run that did not align does not count."""
+
+    def row(cls, delta, hold):
+        return {"class": cls, "delta": delta, "delta_aligned": hold, "condition1_ok": True, "condition2_ok": True}
+
+    rows = [row("aligned", 0.7, 0.1), row("aligned", 0.8, 0.3), row("aligned", 0.6, 0.2), row("not-aligned", 0.9, 0.9)]
+    s = summarise(rows)
+    assert s["aligned_delta_median"] == pytest.approx(0.7)
+    assert s["aligned_hold_delta_median"] == pytest.approx(0.2)
+    assert summarise([row("aligned", 0.7, None)])["aligned_hold_delta_median"] is None
 
 
 def _campaign(out, *extra, runs=4, workers=2):
