@@ -89,7 +89,7 @@ def _points(h: Harness, path: Path) -> list[dict]:
             m = (d[:, IDX["t"]] >= t0) & (d[:, IDX["t"]] <= t0 + w)
             facet = _facet_at(h, t0)
             if m.any() and facet is not None:
-                n_W = h.plant.facets[facet][1].n_W if h.plant.facets else h.plant.surface.n_W
+                n_W = h.plant.facets.planes[facet][1].n_W if h.plant.facets else h.plant.surface.n_W
                 fc = d[m][:, [IDX["fcx"], IDX["fcy"], IDX["fcz"]]] @ n_W
                 fn = d[m][:, [IDX["fn1"], IDX["fn2"], IDX["fn3"]]]
                 pt["truth_force_mean_n"] = float(fc.mean())
@@ -104,7 +104,7 @@ def _facet_at(h: Harness, t: float) -> int | None:
     if h.plant.surface is None:
         return None
     k = 0
-    for t_k, f in h.plant.facet_log:
+    for t_k, f in h.plant.facets.log:
         if t_k <= t:
             k = f
     return k

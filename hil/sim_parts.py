@@ -204,9 +204,9 @@ class Sensing:
     def restart(self, plant, t: float) -> None:
         """Every noise stream from its seed again, from sim time ``t`` (the vehicle sat still)."""
         r_plant, r_est, r_feet = (np.random.default_rng(s) for s in self.ready_seeds)
-        plant.disturbance.rng = r_plant
-        plant.force_disturbance.rng = r_plant
-        plant.disturbance.window_end = t
+        plant.loads.torque.rng = r_plant
+        plant.loads.force.rng = r_plant
+        plant.loads.torque.window_end = t
         self.estimator.rng_reset(r_est)
         self.pressure.rng_reset(r_feet)
 

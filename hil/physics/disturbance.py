@@ -69,3 +69,25 @@ class ForceDisturbance:
 
 
 _Z = np.zeros(3)
+
+
+class Loads:
+    """What acts on the body besides its rotors and contacts (the scenario's
+    ``disturbance`` section): the random ``torque`` and ``force`` and a torque fixed in
+    the body (a CoM offset or a steady aerodynamic moment) from ``constant_torque_start_s``."""
+
+    def __init__(self, spec, rng: np.random.Generator):
+        self.torque = TorqueDisturbance(spec.torque_amplitude, spec.bandwidth_hz, spec.oppose_fraction, rng)
+        self.const_B = np.asarray(spec.constant_torque_body, dtype=float)  # N m, B
+        self.const_t0 = float(spec.constant_torque_start_s)  # s
+        self.force = ForceDisturbance(spec.force_amplitude, spec.bandwidth_hz, rng)
+
+    def sample(
+        self, t: float, period: float, R: np.ndarray, axis_W: np.ndarray, n_W: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The torque (N m) and force (N), both in W, for the ``period`` s from ``t``, at
+        attitude ``R`` with the EE axis ``axis_W`` and the surface normal ``n_W``."""
+        tau_W = self.torque.sample(t, period, axis_W, n_W)
+        if self.const_B.any() and t >= self.const_t0:
+            tau_W = tau_W + R @ self.const_B
+        return tau_W, self.force.sample(t, period)

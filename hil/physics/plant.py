@@ -18,7 +18,7 @@ from align_agent.config.model import Config
 
 from ..scenario import draw
 from .body import BodyState, RigidBody, cross3, quat_to_rot, rot_to_quat
-from .disturbance import ForceDisturbance, TorqueDisturbance
+from .disturbance import Loads
 from .feet import FeetContact, Surface
 from .rotors import RotorBank
 
@@ -83,14 +83,49 @@ class StepTruth:
     fn_sum_peak: float = 0.0  # N
 
 
+@dataclass(frozen=True)
+class Hull:
+    """The parts that must never touch the surface: rotor hubs and prop tips (points, m,
+    B about the true CoM) and the EE face, a disc of ``face_radius`` (0: none) at ``face_B``."""
+
+    points_B: np.ndarray
+    face_B: np.ndarray
+    face_radius: float
+
+    def hits(self, R: np.ndarray, p_W: np.ndarray, surface, E_B: np.ndarray) -> bool:
+        """A hull point or the face beyond ``surface`` with the body at ``p_W``, ``R``."""
+        n = surface.n_W
+        if float(((self.points_B @ R.T + p_W - surface.P_W) @ n).min()) < 0.0:
+            return True
+        if not self.face_radius:
+            return False
+        # The face disc's nearest point to the plane lies on its rim, where the rim
+        # leans most towards the plane: centre height less radius x |n across the disc|.
+        e1, e2 = n @ (R @ E_B[:, 0]), n @ (R @ E_B[:, 1])
+        return float((R @ self.face_B + p_W - surface.P_W) @ n - self.face_radius * math.hypot(e1, e2)) < 0.0
+
+
+class Facets:
+    """A faceted surface: its ``planes`` (centre, surface, tilt rad), the one in use
+    (``current``) and ``log``, ``(t, index)`` each time the plane in use changed."""
+
+    def __init__(self, planes: list):
+        self.planes = planes
+        self.current: int | None = None
+        self.log: list[tuple[float, int]] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.planes)
+
+
 class Plant:
     """The Python plant: its own rigid body and contact model (module docstring).
 
     The harness uses this interface, which :class:`hil.physics.mujoco_plant.MujocoPlant`
     keeps: ``step``, ``on_stand``, ``state``, ``last``, ``t``, ``surface``, ``feet``
     (geometry and per-foot :class:`FootState`), ``foot_axis_forces``, ``reference_pose``,
-    ``crashed``/``crash_reason``, ``disturbance``/``force_disturbance`` and the geometry
-    (``a_B``, ``cc_B``, ``feet_B``, ``hull_B``).
+    ``crashed``/``crash_reason``, ``loads`` (the disturbances) and the geometry
+    (``a_B``, ``cc_B``, ``feet_B``, ``hull``).
     """
 
     engine = "python"
@@ -133,10 +168,8 @@ class Plant:
             t2 = np.cross(u, t1)
             hull.append(r)
             hull += [r + rp * (math.cos(k * math.pi / 2) * t1 + math.sin(k * math.pi / 2) * t2) for k in range(4)]
-        self.hull_B = np.array(hull)
         # The EE face (end_effector.face_radius, foot_protrusion behind the tips); 0: none.
-        self.face_B = self.cc_B - e.foot_protrusion * self.a_B
-        self.face_radius = e.face_radius or 0.0
+        self.hull = Hull(np.array(hull), self.cc_B - e.foot_protrusion * self.a_B, e.face_radius or 0.0)
         # Initial state and the surface placed relative to the initial EE tip.
         ini = scn.initial
         R0 = _rot_about([0, 0, 1], math.radians(draw(self.rng, ini.yaw_deg)))
@@ -145,18 +178,11 @@ class Plant:
         self.state = BodyState(p0, np.zeros(3), rot_to_quat(R0), np.zeros(3))
         self.w_mean_B = np.zeros(3)  # body rate averaged over the last step: what a delta-angle IMU reports
         self.surface, self.surface_tilt_rad = self._make_surface(scn.surface, R0, p0)
-        self.facets = self._make_facets(scn.surface) if self.surface is not None else []
-        self.facet = None  # index of the facet in use (faceted surfaces)
-        self.facet_log: list[tuple[float, int]] = []  # (t, facet) each time the plane changes
+        self.facets = Facets(self._make_facets(scn.surface) if self.surface is not None else [])
         if self.facets:
             self._select_facet(p0 + R0 @ self.cc_B)
         self.feet = FeetContact(centres, e.foot_radius, self.surface) if self.surface else None
-        d = scn.disturbance
-        self.disturbance = TorqueDisturbance(d.torque_amplitude, d.bandwidth_hz, d.oppose_fraction, rng)
-        # A torque fixed in the body (N m, B): a CoM offset or a steady aerodynamic moment.
-        self.tau_const_B = np.asarray(d.constant_torque_body, dtype=float)
-        self.tau_const_t0 = float(d.constant_torque_start_s)
-        self.force_disturbance = ForceDisturbance(d.force_amplitude, d.bandwidth_hz, rng)
+        self.loads = Loads(scn.disturbance, rng)
         self._draw_rotor_spread(pl, rng)
         if pl.weak_rotor >= 0:  # (load_scenario checked the index)
             self.rotors.t_cap[pl.weak_rotor] *= pl.weak_rotor_max_scale
@@ -208,14 +234,15 @@ class Plant:
 
     def _select_facet(self, tip_W: np.ndarray) -> None:
         """The facet whose centre is nearest the EE tip (horizontally) becomes the surface."""
-        d = [float(np.hypot(*(tip_W[:2] - c[:2]))) for c, _, _ in self.facets]
+        f = self.facets
+        d = [float(np.hypot(*(tip_W[:2] - c[:2]))) for c, _, _ in f.planes]
         k = int(np.argmin(d))
-        if k != self.facet:
-            self.facet = k
-            _, self.surface, self.surface_tilt_rad = self.facets[k]
+        if k != f.current:
+            f.current = k
+            _, self.surface, self.surface_tilt_rad = f.planes[k]
             if getattr(self, "feet", None) is not None:
                 self.feet.s = self.surface
-            self.facet_log.append((getattr(self, "t", 0.0), k))
+            f.log.append((getattr(self, "t", 0.0), k))
 
     def _make_surface(self, s, R0: np.ndarray, p0: np.ndarray):
         if not s.present:
@@ -310,10 +337,7 @@ class Plant:
         """The disturbance torque and force (W) for the next ``period`` s, and the rotors'
         ceiling-effect gain at attitude ``R``: what acts on the body besides rotors and contacts."""
         n_W = self.surface.n_W if self.surface else _DOWN
-        tau_d_W = self.disturbance.sample(self.t, period, R @ self.a_B, n_W)
-        if self.tau_const_B.any() and self.t >= self.tau_const_t0:
-            tau_d_W = tau_d_W + R @ self.tau_const_B
-        f_d_W = self.force_disturbance.sample(self.t, period)
+        tau_d_W, f_d_W = self.loads.sample(self.t, period, R, R @ self.a_B, n_W)
         if self.ceiling_k > 0.0:
             self.rotors.gain = self._ceiling_gain(R)
         return tau_d_W, f_d_W
@@ -344,19 +368,9 @@ class Plant:
         if self.crashed:
             return
         s = self.state
-        if self.surface is not None:
-            n = self.surface.n_W
-            d = (self.hull_B @ R.T + s.p_W - self.surface.P_W) @ n
-            # The face disc's nearest point to the plane lies on its rim, where the rim
-            # leans most towards the plane: centre height less radius x |n across the disc|.
-            hit = float(d.min()) < 0.0
-            if self.face_radius:
-                e1, e2 = n @ (R @ self.E_B[:, 0]), n @ (R @ self.E_B[:, 1])
-                face = (R @ self.face_B + s.p_W - self.surface.P_W) @ n - self.face_radius * math.hypot(e1, e2)
-                hit = hit or float(face) < 0.0
-            if hit:
-                self.crashed, self.crash_reason = True, "a non-foot part hit the surface"
-                return
+        if self.surface is not None and self.hull.hits(R, s.p_W, self.surface, self.E_B):
+            self.crashed, self.crash_reason = True, "a non-foot part hit the surface"
+            return
         if R[2, 2] < math.cos(math.radians(70.0)):
             self.crashed, self.crash_reason = True, "capsized (tilt beyond 70 deg)"
 

@@ -142,7 +142,7 @@ def _run_plant(seed):
     cmd = np.full(6, 0.55)
     for _ in range(500):
         pl.step(0.001, cmd, True, 2)
-    return np.concatenate((pl.state.p_W, pl.state.v_W, pl.state.w_B, pl.disturbance.x))
+    return np.concatenate((pl.state.p_W, pl.state.v_W, pl.state.w_B, pl.loads.torque.x))
 
 
 def test_same_seed_same_trajectory():
