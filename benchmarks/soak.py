@@ -118,7 +118,7 @@ def main(argv=None) -> int:
         # bursting (Harness.tick), and a state never sent cannot be missed by the daemon.
         skipped = hh.pacing.states_skipped_late - mark["skipped"]
         states = hh.ticks - mark["ticks"] - skipped
-        answered = hh.fc.sp_count - mark["sp"]
+        answered = hh.fc.sp.count - mark["sp"]
         aligned = sum(1 for line in mission.log if line.endswith("reached ALIGNED"))
         samples.append(
             {
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
             }
         )
         mark.update(
-            wall=now, ticks=hh.ticks, sp=hh.fc.sp_count, cpu=cpu, aligned=aligned, skipped=hh.pacing.states_skipped_late
+            wall=now, ticks=hh.ticks, sp=hh.fc.sp.count, cpu=cpu, aligned=aligned, skipped=hh.pacing.states_skipped_late
         )
 
     next_sample = [time.monotonic() + args.every]

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import struct
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -91,6 +92,23 @@ class Stream:
         self.next = 0.0
 
 
+@dataclass
+class SetpointStream:
+    """The offboard setpoints the flight controller has taken (or had no handler for)."""
+
+    count: int = 0
+    time_usec: int = -1  # time_usec of the last one
+    sim_t: float = -math.inf  # s, sim time the last one arrived
+    first_t: float = -math.inf  # s, sim time the first one arrived
+    ignored: int = 0  # setpoints this firmware has no handler for
+
+    def accepted(self, time_usec: int, t: float) -> None:
+        if self.count == 0:
+            self.first_t = t
+        self.time_usec, self.sim_t = time_usec, t
+        self.count += 1
+
+
 class FakeFlightController:
     def __init__(
         self,
@@ -115,10 +133,7 @@ class FakeFlightController:
         self.sub_mode = 0
         self.motor_cmd = np.zeros(n_motors)
         self.velocity_frame = velocity_frame
-        self.sp_time_usec = -1  # time_usec of the last setpoint
-        self.sp_sim_t = -math.inf  # sim time it arrived
-        self.sp_count = 0
-        self.sp_first_t = -math.inf  # sim time the first one arrived
+        self.sp = SetpointStream()
         self.hold_engage_requested = False
         self.events: list[str] = []  # human-readable log of what happened
         self.streams = {
@@ -142,7 +157,6 @@ class FakeFlightController:
         self.next_heartbeat = 0.0
         self.pending_once: list[tuple[str, int]] = []  # REQUEST_MESSAGE answers due
         self.on_setpoint = None  # callback(time_usec) for latency measurement
-        self.ignored_setpoints = 0  # setpoints this firmware has no handler for
         self.triggers: list[tuple[float, str, int]] = []  # (t, output, value): camera/relay commands
         # px4-1.15: the attitude setpoint and the chain below it
         self.px4 = Px4Multicopter({k: p.value for k, p in self.params.items()}) if firmware == "px4-1.15" else None
@@ -163,7 +177,7 @@ class FakeFlightController:
         return p.value if p is not None else default
 
     def setpoints_fresh(self, t: float) -> bool:
-        return t - self.sp_sim_t < 0.5
+        return t - self.sp.sim_t < 0.5
 
     def _event(self, t: float, text: str) -> None:
         self.events.append(f"{t:9.3f} {text}")
@@ -180,7 +194,7 @@ class FakeFlightController:
             if msg.target_system in (0, self.sysid):
                 handler = self._SETPOINT_HANDLERS[self.firmware].get(typ)
                 if handler is None:
-                    self.ignored_setpoints += 1
+                    self.sp.ignored += 1
                 else:
                     handler(self, msg, t)
             return
@@ -202,18 +216,14 @@ class FakeFlightController:
         return ts in (0, self.sysid) and tc in (0, FC_COMPONENT)
 
     def _accepted(self, time_usec: int, t: float) -> None:
-        if self.sp_count == 0:
-            self.sp_first_t = t
-        self.sp_time_usec = time_usec
-        self.sp_sim_t = t
-        self.sp_count += 1
+        self.sp.accepted(time_usec, t)
         if self.on_setpoint is not None:
             self.on_setpoint(time_usec)
 
     def _attitude_target(self, msg, t: float) -> None:
         """PX4 >= 1.14's handler: attitude + thrust_body; no thrust, no offboard refresh."""
         if msg.type_mask & ATTITUDE_IGNORE or not msg.type_mask & THRUST_BODY_SET:
-            self.ignored_setpoints += 1
+            self.sp.ignored += 1
             return
         q = np.array(msg.q, dtype=float)
         tb = np.array(msg.thrust_body, dtype=float)
@@ -399,7 +409,7 @@ class FakeFlightController:
             link.send(link.mav.statustext_encode(severity, text[:50].encode()))
 
     def check_failsafe(self, t: float) -> None:
-        if self.armed and self.offboard and t - self.sp_sim_t > self.param("COM_OF_LOSS_T", 1.0):
+        if self.armed and self.offboard and t - self.sp.sim_t > self.param("COM_OF_LOSS_T", 1.0):
             self.main_mode, self.sub_mode = PX4_MAIN["AUTO"], PX4_AUTO_LOITER
             self.hold_engage_requested = True
             self._event(t, "failsafe: offboard lost, holding")

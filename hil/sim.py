@@ -228,7 +228,7 @@ class Harness:
             self.daemon.observe(msg, self.t)
 
     def _note_setpoints(self) -> None:
-        if self.pacing.setpoints_seen(self.fc.sp_count) and self.t_ready is None:
+        if self.pacing.setpoints_seen(self.fc.sp.count) and self.t_ready is None:
             self._on_companion_ready()
 
     def _on_companion_ready(self) -> None:
@@ -390,7 +390,7 @@ class Harness:
         try:
             while True:
                 # >= want - 999: the compact state pair carries milliseconds only.
-                if self.fc.sp_time_usec >= want - 999:
+                if self.fc.sp.time_usec >= want - 999:
                     return True
                 left = deadline - time.monotonic()
                 if left <= 0:
@@ -457,7 +457,7 @@ class Harness:
             self.service(0.0)
             if not self.state_sent:
                 continue
-            answered = self.fc.sp_time_usec >= int(round(self.t * 1e6)) - 999
+            answered = self.fc.sp.time_usec >= int(round(self.t * 1e6)) - 999
             if streaming:  # as the full stack counts: while the companion streams
                 self.pacing.ticks += 1
                 self.pacing.misses += not answered
@@ -497,8 +497,8 @@ class Harness:
             surface_tilt_deg=math.degrees(self.plant.surface_tilt_rad),
             attitude_bias_deg=self.sensing.estimator.bias_deg,
             fc_events=list(self.fc.events),
-            setpoints_received=self.fc.sp_count,
-            setpoints_ignored=self.fc.ignored_setpoints,
+            setpoints_received=self.fc.sp.count,
+            setpoints_ignored=self.fc.sp.ignored,
             link={
                 "kind": self.link_budget.kind,
                 "datarate_bytes_s": self.link_budget.datarate,
@@ -512,7 +512,7 @@ class Harness:
                 ),
             },
             fc_firmware=self.fc.firmware,
-            setpoint_span_s=round(self.fc.sp_sim_t - self.fc.sp_first_t, 4) if self.fc.sp_count else 0.0,
+            setpoint_span_s=round(self.fc.sp.sim_t - self.fc.sp.first_t, 4) if self.fc.sp.count else 0.0,
             bad_frames={k: link.bad_frames for k, link in self.links.items()},
             tx_dropped_frames={k: getattr(link, "tx_dropped_frames", 0) for k, link in self.links.items()},
         )

@@ -113,14 +113,14 @@ def test_px4_115_ignores_actuator_controls_and_flies_attitude_targets():
     fc = _fake("px4-1.15")
     act = _decoded(mav.MAVLink_set_actuator_control_target_message(1000, 0, 1, 1, [0.5] * 8))
     fc.handle("companion", act, 0.0)
-    assert fc.sp_count == 0 and fc.ignored_setpoints == 1
+    assert fc.sp.count == 0 and fc.sp.ignored == 1
     # no thrust_body: PX4 does not refresh offboard from it
     no_thrust = _decoded(SetAttitudeTargetMessage(2, 1, 1, 7, [1, 0, 0, 0], 0, 0, 0, 0.5))
     fc.handle("companion", no_thrust, 0.0)
-    assert fc.sp_count == 0 and not fc.setpoints_fresh(0.0)
+    assert fc.sp.count == 0 and not fc.setpoints_fresh(0.0)
     sp = _decoded(SetAttitudeTargetMessage(3, 1, 1, 39, [1, 0, 0, 0], 0, 0, 0, 0, [0.0, 0.0, -1.3]))
     fc.handle("companion", sp, 0.01)
-    assert fc.sp_count == 1 and fc.sp_time_usec == 3000 and fc.setpoints_fresh(0.01)
+    assert fc.sp.count == 1 and fc.sp.time_usec == 3000 and fc.setpoints_fresh(0.01)
     assert np.allclose(fc.thrust_body, (0.0, 0.0, -1.3), atol=1e-6)
     u = fc.control((0.0, np.zeros(3), np.zeros(3), (1.0, 0.0, 0.0, 0.0), np.zeros(3)), 0.002)
     assert np.all(u > 0.0)
@@ -130,10 +130,10 @@ def test_px4_113_flies_actuator_controls_and_not_attitude_targets():
     fc = _fake("px4-1.13")
     sp = _decoded(SetAttitudeTargetMessage(3, 1, 1, 39, [1, 0, 0, 0], 0, 0, 0, 0, [0.0, 0.0, -1.3]))
     fc.handle("companion", sp, 0.0)
-    assert fc.sp_count == 0 and fc.ignored_setpoints == 1
+    assert fc.sp.count == 0 and fc.sp.ignored == 1
     act = _decoded(mav.MAVLink_set_actuator_control_target_message(1000, 0, 1, 1, [0.5] * 8))
     fc.handle("companion", act, 0.0)
-    assert fc.sp_count == 1 and np.allclose(fc.motor_cmd, 0.5)
+    assert fc.sp.count == 1 and np.allclose(fc.motor_cmd, 0.5)
 
 
 def test_unknown_firmware_is_refused():
