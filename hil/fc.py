@@ -277,70 +277,79 @@ class FakeFlightController:
         link.send(link.mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
 
     def _command(self, link_name: str, msg, t: float) -> None:
-        c = msg.command
-        R = mav
-        if c == R.MAV_CMD_COMPONENT_ARM_DISARM:
-            want = msg.param1 > 0.5
-            if want and self.offboard and not self.setpoints_fresh(t):
-                self._ack(link_name, msg, R.MAV_RESULT_DENIED)
-                self.statustext("Arming denied: no offboard setpoints", R.MAV_SEVERITY_CRITICAL)
-                return
-            if want != self.armed:
-                self.armed = want
-                self._event(t, "armed" if want else "disarmed")
-                self.hold_engage_requested = want
-            self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
-        elif c == R.MAV_CMD_DO_SET_MODE:
-            main, sub = int(round(msg.param2)), int(round(msg.param3))
-            if not (int(msg.param1) & R.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) or main not in PX4_MAIN.values():
-                self._ack(link_name, msg, R.MAV_RESULT_DENIED)
-                return
-            if main == PX4_MAIN["OFFBOARD"] and not self.setpoints_fresh(t):
-                self._ack(link_name, msg, R.MAV_RESULT_DENIED)
-                self.statustext("Switching to Offboard is currently not available", R.MAV_SEVERITY_CRITICAL)
-                return
-            if main != self.main_mode or sub != self.sub_mode:
-                leaving_offboard = self.offboard and main != PX4_MAIN["OFFBOARD"]
-                self.main_mode, self.sub_mode = main, sub
-                self._event(t, f"mode main={main} sub={sub}")
-                if leaving_offboard or main != PX4_MAIN["OFFBOARD"]:
-                    self.hold_engage_requested = True
-            self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
-        elif c == R.MAV_CMD_SET_MESSAGE_INTERVAL:
-            mid, us = int(msg.param1), msg.param2
-            if mid not in STREAM_IDS:
-                self._ack(link_name, msg, R.MAV_RESULT_UNSUPPORTED)
-                return
-            streams = self.streams[link_name]
-            if us < 0:
-                streams.pop(mid, None)
-            elif us == 0:
-                streams.setdefault(mid, Stream(1.0 / 30))
-            else:
-                streams[mid] = Stream(us * 1e-6)
-            self._rebudget(link_name, t)
-            self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
-        elif c in (R.MAV_CMD_REQUEST_MESSAGE, R.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES):
-            mid = 148 if c == R.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES else int(msg.param1)
-            if mid == R.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-                self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
-                self._autopilot_version(link_name)
-            elif mid in STREAM_IDS:
-                self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
-                self.pending_once.append((link_name, mid))
-            else:
-                self._ack(link_name, msg, R.MAV_RESULT_UNSUPPORTED)
-        elif c == R.MAV_CMD_DO_DIGICAM_CONTROL:
-            # An instrument wired to the camera trigger output: a measurement trigger.
-            self.triggers.append((t, "digicam", int(round(msg.param5))))
-            self._event(t, "trigger: digicam")
-            self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
-        elif c == R.MAV_CMD_DO_SET_RELAY:
-            self.triggers.append((t, f"relay {int(msg.param1)}", int(round(msg.param2))))
-            self._event(t, f"trigger: relay {int(msg.param1)} {'on' if msg.param2 >= 0.5 else 'off'}")
-            self._ack(link_name, msg, R.MAV_RESULT_ACCEPTED)
+        handler = _COMMAND_HANDLERS.get(msg.command)
+        if handler is None:
+            self._ack(link_name, msg, mav.MAV_RESULT_UNSUPPORTED)
+            return
+        result = handler(self, link_name, msg, t)
+        if result is not None:
+            self._ack(link_name, msg, result)
+
+    # Command handlers: each returns the ACK's result (None: it answered itself).
+    def _cmd_arm(self, link_name: str, msg, t: float) -> int | None:
+        want = msg.param1 > 0.5
+        if want and self.offboard and not self.setpoints_fresh(t):
+            self._ack(link_name, msg, mav.MAV_RESULT_DENIED)  # the ACK before the text, as PX4
+            self.statustext("Arming denied: no offboard setpoints", mav.MAV_SEVERITY_CRITICAL)
+            return None
+        if want != self.armed:
+            self.armed = want
+            self._event(t, "armed" if want else "disarmed")
+            self.hold_engage_requested = want
+        return mav.MAV_RESULT_ACCEPTED
+
+    def _cmd_set_mode(self, link_name: str, msg, t: float) -> int | None:
+        main, sub = int(round(msg.param2)), int(round(msg.param3))
+        if not (int(msg.param1) & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) or main not in PX4_MAIN.values():
+            return mav.MAV_RESULT_DENIED
+        if main == PX4_MAIN["OFFBOARD"] and not self.setpoints_fresh(t):
+            self._ack(link_name, msg, mav.MAV_RESULT_DENIED)
+            self.statustext("Switching to Offboard is currently not available", mav.MAV_SEVERITY_CRITICAL)
+            return None
+        if main != self.main_mode or sub != self.sub_mode:
+            leaving_offboard = self.offboard and main != PX4_MAIN["OFFBOARD"]
+            self.main_mode, self.sub_mode = main, sub
+            self._event(t, f"mode main={main} sub={sub}")
+            if leaving_offboard or main != PX4_MAIN["OFFBOARD"]:
+                self.hold_engage_requested = True
+        return mav.MAV_RESULT_ACCEPTED
+
+    def _cmd_message_interval(self, link_name: str, msg, t: float) -> int:
+        mid, us = int(msg.param1), msg.param2
+        if mid not in STREAM_IDS:
+            return mav.MAV_RESULT_UNSUPPORTED
+        streams = self.streams[link_name]
+        if us < 0:
+            streams.pop(mid, None)
+        elif us == 0:
+            streams.setdefault(mid, Stream(1.0 / 30))
         else:
-            self._ack(link_name, msg, R.MAV_RESULT_UNSUPPORTED)
+            streams[mid] = Stream(us * 1e-6)
+        self._rebudget(link_name, t)
+        return mav.MAV_RESULT_ACCEPTED
+
+    def _cmd_request_message(self, link_name: str, msg, t: float) -> int | None:
+        caps = msg.command == mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES
+        mid = mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION if caps else int(msg.param1)
+        if mid == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            self._ack(link_name, msg, mav.MAV_RESULT_ACCEPTED)  # the ACK before the answer
+            self._autopilot_version(link_name)
+            return None
+        if mid not in STREAM_IDS:
+            return mav.MAV_RESULT_UNSUPPORTED
+        self.pending_once.append((link_name, mid))
+        return mav.MAV_RESULT_ACCEPTED
+
+    def _cmd_digicam(self, link_name: str, msg, t: float) -> int:
+        # An instrument wired to the camera trigger output: a measurement trigger.
+        self.triggers.append((t, "digicam", int(round(msg.param5))))
+        self._event(t, "trigger: digicam")
+        return mav.MAV_RESULT_ACCEPTED
+
+    def _cmd_relay(self, link_name: str, msg, t: float) -> int:
+        self.triggers.append((t, f"relay {int(msg.param1)}", int(round(msg.param2))))
+        self._event(t, f"trigger: relay {int(msg.param1)} {'on' if msg.param2 >= 0.5 else 'off'}")
+        return mav.MAV_RESULT_ACCEPTED
 
     def _rebudget(self, link_name: str, t: float = 0.0) -> None:
         """PX4's rate multiplier for ``link_name`` after its streams changed."""
@@ -448,76 +457,121 @@ class FakeFlightController:
         return states
 
     def _send_one(self, link_name: str, mid: int, t: float, est) -> None:
-        link = self.links[link_name]
-        m = link.mav
-        _, p, v, q, w = est
-        R = quat_to_rot(q)
-        t_us = int(round(t * 1e6))
-        t_ms = int(round(t * 1e3))
-        if mid == mav.MAVLINK_MSG_ID_ODOMETRY:
-            vel = R.T @ v if self.velocity_frame == mav.MAV_FRAME_BODY_FRD else v
-            link.send(
-                m.odometry_encode(
-                    t_us,
-                    mav.MAV_FRAME_LOCAL_NED,
-                    self.velocity_frame,
-                    p[0],
-                    p[1],
-                    p[2],
-                    q,
-                    vel[0],
-                    vel[1],
-                    vel[2],
-                    w[0],
-                    w[1],
-                    w[2],
-                    NAN21,
-                    NAN21,
-                    0,
-                    mav.MAV_ESTIMATOR_TYPE_VISION,
-                    100,
-                )
-            )
-        elif mid == mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
-            link.send(m.attitude_quaternion_encode(t_ms, q[0], q[1], q[2], q[3], w[0], w[1], w[2], [0.0] * 4))
-        elif mid == mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
-            link.send(m.local_position_ned_encode(t_ms, p[0], p[1], p[2], v[0], v[1], v[2]))
-        elif mid == mav.MAVLINK_MSG_ID_ATTITUDE:
-            roll = math.atan2(R[2, 1], R[2, 2])
-            pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
-            yaw = math.atan2(R[1, 0], R[0, 0])
-            link.send(m.attitude_encode(t_ms, roll, pitch, yaw, w[0], w[1], w[2]))
-        elif mid == mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
-            if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v))):
-                return  # integer fields: an invalid estimate is not sent (PX4 does not either)
-            lat0, lon0 = 47.3977, 8.5456  # a fixed local origin
-            lat = lat0 + math.degrees(p[0] / 6378137.0)
-            lon = lon0 + math.degrees(p[1] / (6378137.0 * math.cos(math.radians(lat0))))
-            alt_mm = int(-p[2] * 1000)
-            yaw = math.atan2(R[1, 0], R[0, 0])
-            link.send(
-                m.global_position_int_encode(
-                    t_ms,
-                    int(lat * 1e7),
-                    int(lon * 1e7),
-                    488000 + alt_mm,
-                    alt_mm,
-                    int(v[0] * 100),
-                    int(v[1] * 100),
-                    int(v[2] * 100),
-                    int(math.degrees(yaw) % 360 * 100),
-                )
-            )
-        elif mid == mav.MAVLINK_MSG_ID_SYS_STATUS:
-            link.send(m.sys_status_encode(0, 0, 0, 200, 24000, 1500, 90, 0, 0, 0, 0, 0, 0))
-        elif mid == mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
-            link.send(
-                m.extended_sys_state_encode(
-                    0, mav.MAV_LANDED_STATE_IN_AIR if self.armed else mav.MAV_LANDED_STATE_ON_GROUND
-                )
-            )
-        elif mid == mav.MAVLINK_MSG_ID_BATTERY_STATUS:
-            link.send(m.battery_status_encode(0, 0, 0, 2500, [4000] * 6 + [65535] * 4, 1500, -1, -1, 90))
-        elif mid == mav.MAVLINK_MSG_ID_HEARTBEAT:
+        if mid == mav.MAVLINK_MSG_ID_HEARTBEAT:
             self.next_heartbeat = 0.0
             self.heartbeat(t)
+            return
+        encode = _STREAM_ENCODERS.get(mid)
+        link = self.links[link_name]
+        msg = encode(self, link.mav, t, *est[1:]) if encode is not None else None
+        if msg is not None:
+            link.send(msg)
+
+
+# Stream encoders: (fc, mav, t s, p_W m, v_W m/s, q, w_B rad/s) -> a message, or None (not sent).
+def _odometry(fc, m, t, p, v, q, w):
+    vel = quat_to_rot(q).T @ v if fc.velocity_frame == mav.MAV_FRAME_BODY_FRD else v
+    return m.odometry_encode(
+        int(round(t * 1e6)),
+        mav.MAV_FRAME_LOCAL_NED,
+        fc.velocity_frame,
+        p[0],
+        p[1],
+        p[2],
+        q,
+        vel[0],
+        vel[1],
+        vel[2],
+        w[0],
+        w[1],
+        w[2],
+        NAN21,
+        NAN21,
+        0,
+        mav.MAV_ESTIMATOR_TYPE_VISION,
+        100,
+    )
+
+
+def _attitude_quaternion(fc, m, t, p, v, q, w):
+    return m.attitude_quaternion_encode(_ms(t), q[0], q[1], q[2], q[3], w[0], w[1], w[2], [0.0] * 4)
+
+
+def _local_position(fc, m, t, p, v, q, w):
+    return m.local_position_ned_encode(_ms(t), p[0], p[1], p[2], v[0], v[1], v[2])
+
+
+def _attitude(fc, m, t, p, v, q, w):
+    R = quat_to_rot(q)
+    roll = math.atan2(R[2, 1], R[2, 2])
+    pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    return m.attitude_encode(_ms(t), roll, pitch, yaw, w[0], w[1], w[2])
+
+
+GPS_ORIGIN_DEG = (47.3977, 8.5456)  # the fixed local origin of GLOBAL_POSITION_INT
+EARTH_RADIUS_M = 6378137.0
+
+
+def _global_position(fc, m, t, p, v, q, w):
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v))):
+        return None  # integer fields: an invalid estimate is not sent (PX4 does not either)
+    lat0, lon0 = GPS_ORIGIN_DEG
+    lat = lat0 + math.degrees(p[0] / EARTH_RADIUS_M)
+    lon = lon0 + math.degrees(p[1] / (EARTH_RADIUS_M * math.cos(math.radians(lat0))))
+    alt_mm = int(-p[2] * 1000)
+    R = quat_to_rot(q)
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    return m.global_position_int_encode(
+        _ms(t),
+        int(lat * 1e7),
+        int(lon * 1e7),
+        488000 + alt_mm,
+        alt_mm,
+        int(v[0] * 100),
+        int(v[1] * 100),
+        int(v[2] * 100),
+        int(math.degrees(yaw) % 360 * 100),
+    )
+
+
+def _sys_status(fc, m, t, p, v, q, w):
+    return m.sys_status_encode(0, 0, 0, 200, 24000, 1500, 90, 0, 0, 0, 0, 0, 0)
+
+
+def _extended_sys_state(fc, m, t, p, v, q, w):
+    landed = mav.MAV_LANDED_STATE_IN_AIR if fc.armed else mav.MAV_LANDED_STATE_ON_GROUND
+    return m.extended_sys_state_encode(0, landed)
+
+
+def _battery(fc, m, t, p, v, q, w):
+    return m.battery_status_encode(0, 0, 0, 2500, [4000] * 6 + [65535] * 4, 1500, -1, -1, 90)
+
+
+def _ms(t: float) -> int:
+    return int(round(t * 1e3))
+
+
+_STREAM_ENCODERS = {
+    mav.MAVLINK_MSG_ID_ODOMETRY: _odometry,
+    mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: _attitude_quaternion,
+    mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: _local_position,
+    mav.MAVLINK_MSG_ID_ATTITUDE: _attitude,
+    mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: _global_position,
+    mav.MAVLINK_MSG_ID_SYS_STATUS: _sys_status,
+    mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: _extended_sys_state,
+    mav.MAVLINK_MSG_ID_BATTERY_STATUS: _battery,
+}
+"""The streamed messages and how each is encoded from the estimate (HEARTBEAT is its own)."""
+
+
+_COMMAND_HANDLERS = {
+    mav.MAV_CMD_COMPONENT_ARM_DISARM: FakeFlightController._cmd_arm,
+    mav.MAV_CMD_DO_SET_MODE: FakeFlightController._cmd_set_mode,
+    mav.MAV_CMD_SET_MESSAGE_INTERVAL: FakeFlightController._cmd_message_interval,
+    mav.MAV_CMD_REQUEST_MESSAGE: FakeFlightController._cmd_request_message,
+    mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: FakeFlightController._cmd_request_message,
+    mav.MAV_CMD_DO_DIGICAM_CONTROL: FakeFlightController._cmd_digicam,
+    mav.MAV_CMD_DO_SET_RELAY: FakeFlightController._cmd_relay,
+}
+"""COMMAND_LONG ids the fake flight controller answers; any other is UNSUPPORTED."""

@@ -139,3 +139,13 @@ def test_px4_113_flies_actuator_controls_and_not_attitude_targets():
 def test_unknown_firmware_is_refused():
     with pytest.raises(ValueError, match="firmware"):
         _fake("px4-2.0")
+
+
+def test_every_stream_has_an_encoder_and_every_command_a_handler():
+    """A stream the FC offers is encoded, and the commands it answers are the ones its table names."""
+    from pymavlink.dialects.v20 import common as mav
+
+    from hil.fc import _COMMAND_HANDLERS, _STREAM_ENCODERS, STREAM_IDS
+
+    assert set(STREAM_IDS) - {mav.MAVLINK_MSG_ID_HEARTBEAT} == set(_STREAM_ENCODERS)
+    assert mav.MAV_CMD_COMPONENT_ARM_DISARM in _COMMAND_HANDLERS and mav.MAV_CMD_DO_SET_MODE in _COMMAND_HANDLERS
