@@ -483,13 +483,69 @@ def run_campaign(
     ``stack``: ``full`` or ``core`` (None: the base scenario's ``companion.stack``);
     ``batch``: runs per Dask task on the core stack (default 1; the full stack takes 1).
     """
-    from dask.distributed import as_completed
-
     if seed is not None:
         spec = _replace(spec, seed=seed)
     n = runs if runs is not None else spec.runs
     spec = _replace(spec, runs=n)
     out.mkdir(parents=True, exist_ok=True)
+    rows_path = out / "results.jsonl"
+    stack, batch = _open_campaign(spec, out, resume, plant, stack, batch)
+    rows = read_rows(rows_path) if resume else {}
+    todo = [i for i in range(n) if i not in rows]
+    n_workers = workers or os.cpu_count() or 1
+    client, cluster = _client(scheduler, n_workers)
+    # One run alone may spin its harness while it waits for the daemon (faster); several
+    # runs on a machine must not, or each harness holds a core the other run's daemon needs.
+    spin_s = 0.002 if scheduler is None and n_workers == 1 else 0.0
+    prog = Progress(len(todo), progress_stream)
+    t0 = time.monotonic()
+    try:
+        futures = {}
+        work = [_task(spec, i, spin_s, plant) for i in todo]
+        fly = run_core_batch if stack == "core" else _full_batch
+        for k in range(0, len(work), batch):
+            group = work[k : k + batch]
+            key = f"align-run-{spec.digest()}-{stack}-{group[0][0]}-{len(group)}"
+            futures[client.submit(fly, [t for _, _, t in group], key=key, retries=1, pure=False)] = group
+        _collect(spec, futures, rows_path, rows, prog)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    wall = time.monotonic() - t0
+    ordered = [rows[i] for i in sorted(rows) if i < n]
+    write_parquet(ordered, out / "results.parquet")
+    summary = summarise(ordered)
+    summary.update(campaign=spec.name, runs=len(ordered), wall_s=round(wall, 1), new_runs=len(todo), stack=stack)
+    summary["runs_per_hour"] = round(3600 * len(todo) / wall, 1) if todo and wall > 0 else None
+    write_summary(spec, ordered, summary, out)
+    return summary
+
+
+def _collect(spec: CampaignSpec, futures: dict, rows_path: Path, rows: dict, prog: Progress) -> None:
+    """Each task's rows into ``results.jsonl`` (flushed per row) and ``rows``, as tasks finish."""
+    from dask.distributed import as_completed
+
+    with rows_path.open("a") as f:
+        for fut in as_completed(futures):
+            group = futures[fut]
+            try:
+                results = fut.result()
+            except Exception as e:  # KilledWorker after retries, a lost scheduler...
+                results = [{"status": "worker-lost", "reason": f"{type(e).__name__}: {e}"[:200]}] * len(group)
+            for (i, params, task), res in zip(group, results):
+                row = _row(spec, i, task, params, res)
+                f.write(json.dumps(row, default=_json_default) + "\n")
+                f.flush()
+                rows[i] = row
+                prog.update(row)
+
+
+def _open_campaign(
+    spec: CampaignSpec, out: Path, resume: bool, plant: str | None, stack: str | None, batch: int | None
+) -> tuple[str, int]:
+    """Check ``out`` (a new campaign, or the same one resumed), resolve the stack and the
+    batch size, and write ``campaign.json``."""
     meta_path, rows_path = out / "campaign.json", out / "results.jsonl"
     if meta_path.exists() and not resume and rows_path.exists() and rows_path.stat().st_size:
         raise ConfigError("--out", f"{out} holds a campaign already: --resume to finish it, or another --out")
@@ -506,56 +562,18 @@ def run_campaign(
         raise ConfigError("--batch", "expected at least 1 run per task")
     meta = {"digest": spec.digest(), "plant": plant, "stack": stack, "spec": asdict(spec)}
     meta_path.write_text(json.dumps(meta, indent=1, default=str))
-    rows = read_rows(rows_path) if resume else {}
-    todo = [i for i in range(n) if i not in rows]
-    n_workers = workers or os.cpu_count() or 1
-    client, cluster = _client(scheduler, n_workers)
-    # One run alone may spin its harness while it waits for the daemon (faster); several
-    # runs on a machine must not, or each harness holds a core the other run's daemon needs.
-    spin_s = 0.002 if scheduler is None and n_workers == 1 else 0.0
-    prog = Progress(len(todo), progress_stream)
-    t0 = time.monotonic()
-    try:
-        futures = {}
-        work = []
-        for i in todo:
-            params = draw_params(spec, i)
-            with tempfile.TemporaryDirectory() as d:
-                text = write_scenario(spec, i, params, Path(d)).read_text()
-            task = {"index": i, "seed": spec.seed * 100_000 + i, "scenario": text, "timeout": spec.timeout}
-            task["spin_s"] = spin_s
-            task["plant"] = plant
-            work.append((i, params, task))
-        fly = run_core_batch if stack == "core" else _full_batch
-        for k in range(0, len(work), batch):
-            group = work[k : k + batch]
-            key = f"align-run-{spec.digest()}-{stack}-{group[0][0]}-{len(group)}"
-            futures[client.submit(fly, [t for _, _, t in group], key=key, retries=1, pure=False)] = group
-        with rows_path.open("a") as f:
-            for fut in as_completed(futures):
-                group = futures[fut]
-                try:
-                    results = fut.result()
-                except Exception as e:  # KilledWorker after retries, a lost scheduler...
-                    results = [{"status": "worker-lost", "reason": f"{type(e).__name__}: {e}"[:200]}] * len(group)
-                for (i, params, task), res in zip(group, results):
-                    row = _row(spec, i, task, params, res)
-                    f.write(json.dumps(row, default=_json_default) + "\n")
-                    f.flush()
-                    rows[i] = row
-                    prog.update(row)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    wall = time.monotonic() - t0
-    ordered = [rows[i] for i in sorted(rows) if i < n]
-    write_parquet(ordered, out / "results.parquet")
-    summary = summarise(ordered)
-    summary.update(campaign=spec.name, runs=len(ordered), wall_s=round(wall, 1), new_runs=len(todo), stack=stack)
-    summary["runs_per_hour"] = round(3600 * len(todo) / wall, 1) if todo and wall > 0 else None
-    write_summary(spec, ordered, summary, out)
-    return summary
+    return stack, batch
+
+
+def _task(spec: CampaignSpec, i: int, spin_s: float, plant: str | None) -> tuple[int, dict, dict]:
+    """Run ``i``'s drawn parameters and its Dask task (the scenario as text, its seed)."""
+    params = draw_params(spec, i)
+    with tempfile.TemporaryDirectory() as d:
+        text = write_scenario(spec, i, params, Path(d)).read_text()
+    task = {"index": i, "seed": spec.seed * 100_000 + i, "scenario": text, "timeout": spec.timeout}
+    task["spin_s"] = spin_s
+    task["plant"] = plant
+    return i, params, task
 
 
 def _replace(spec: CampaignSpec, **kw) -> CampaignSpec:
