@@ -136,70 +136,11 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
     pushes = read_pushes(files.get("pushes"))
     outcome = json.loads(files["outcome"].read_text()) if "outcome" in files else None
     plots = []
-    s = read_align_rows(files["tlog"]) if "tlog" in files else {"t": np.array([])}
-    t = s["t"]
-    if len(t):
-        t = t - t[0]
-        fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-        ax = axes[0]
-        _shade_states(ax, t, s["state"])
-        ax.plot(t, s["f_ref"], "k", label="f_ref")
-        ax.plot(t, s["f_est"], label="f_est (observer)", alpha=0.8)
-        ax.plot(t, s["f_feet"], label="sum of feet", alpha=0.8)
-        ax.set_ylabel("force along a [N]")
-        ax.legend(fontsize=8, loc="upper left")
-        ax.set_title("force tracking (shaded: approach, contact, aligned, releasing, aborting)")
-        ax = axes[1]
-        for j in (1, 2, 3):
-            ax.plot(t, s[f"feet{j}"], label=f"foot {j}")
-        ax.set_ylabel("foot force [N]")
-        ax.legend(fontsize=8, loc="upper left")
-        ax = axes[2]
-        ax.step(t, s["n_contact"], where="post", label="feet touching")
-        ax.step(t, s["state"], where="post", label="state number")
-        ax.set_yticks(range(10))
-        ax.set_ylabel("n_contact / state")
-        ax.set_xlabel("time [s]")
-        ax.legend(fontsize=8, loc="upper left")
-        for a in axes:
-            a.grid(alpha=0.3)
-        fig.tight_layout()
-        p = out_dir / "force_feet_state.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        plots.append(p.name)
+    if "tlog" in files:
+        plots += _force_feet_figure(read_align_rows(files["tlog"]), out_dir, plt)
     plots.append(mu_lim_figure(out_dir / "mu_lim.png").name)
     if "truth" in files:
-        z = np.load(files["truth"])
-        cols = [str(c) for c in z["columns"]]
-        d = z["data"]
-        n_W = z["surface_n_W"]
-        if len(d) and np.all(np.isfinite(n_W)):
-            ix = {c: i for i, c in enumerate(cols)}
-            fc = d[:, [ix["fcx"], ix["fcy"], ix["fcz"]]]
-            fn = fc @ n_W
-            ft = np.linalg.norm(fc - np.outer(fn, n_W), axis=1)
-            ok = fn > 1.0
-            tt = d[:, ix["t"]]
-            fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-            axes[0].plot(tt[ok], ft[ok] / fn[ok], ".", ms=2, label=r"$\mu$ = |f_t| / |f_n| (F/T ground truth)")
-            if pushes or outcome:
-                from .conditions import mu_lim
-
-                axes[0].axhline(mu_lim(math.radians(6.0)) / 0.4, color="r", ls="--", label=r"$\mu_{lim}(6°)/\eta$")
-            axes[0].set_ylabel(r"$\mu$")
-            axes[0].legend(fontsize=8)
-            dcc = d[:, ix["dcc"]]
-            axes[1].plot(tt, dcc * 1000, label="d_CC (ground truth)")
-            axes[1].set_ylabel("d_CC [mm]")
-            axes[1].set_xlabel("sim time [s]")
-            for a in axes:
-                a.grid(alpha=0.3)
-            fig.tight_layout()
-            p = out_dir / "mu_dcc.png"
-            fig.savefig(p, dpi=110)
-            plt.close(fig)
-            plots.append(p.name)
+        plots += _mu_dcc_figure(np.load(files["truth"]), bool(pushes or outcome), out_dir, plt)
     points = read_pushes(files.get("measurements"))  # one JSON object a line, like pushes
     if points:
         plots.append(_points_figure(points, out_dir / "points.png", plt))
@@ -213,61 +154,7 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=1))
     lines = ["# Flight report", "", f"Logs: `{log_dir}`", ""]
-    if pushes:
-        lines += [
-            "| # | target N | to contact s | to aligned s | impact m/s | impact peak N | delta | slips | end |",
-            "|---|---|---|---|---|---|---|---|---|",
-        ]
-        for i, p in enumerate(pushes, 1):
-
-            def f(x, fmt="{:.3g}"):
-                return "-" if x is None else fmt.format(x)
-
-            lines.append(
-                f"| {i} | {f(p.get('target_force_n'))} | {f(p.get('time_to_contact_s'))} | "
-                f"{f(p.get('time_to_aligned_s'))} | {f(p.get('impact_speed_m_s'))} | {f(p.get('impact_peak_n'))} | "
-                f"{f(p.get('delta'))} | "
-                f"{p.get('slips', 0)} | {p.get('end_reason')} |"
-            )
-    if outcome:
-        lines += [
-            "",
-            "SITL outcome: "
-            + ", ".join(
-                f"{k} = {outcome[k]}"
-                for k in (
-                    "aligned_truth",
-                    "aligned",
-                    "pivot_s",
-                    "time_to_aligned_s",
-                    "slipped",
-                    "mu_max",
-                    "delta",
-                    "dcc_final_m",
-                    "impact_speed_m_s",
-                    "impact_peak_n",
-                    "impact_peak_sum_n",
-                    "max_penetration_m",
-                    "gap_at_free_flight_m",
-                    "feet_touching_at_free_flight",
-                    "crashed",
-                    "realtime_factor",
-                )
-                if k in outcome
-            ),
-        ]
-        phases = ("impact", "pivot", "aligned", "release")
-        if outcome.get("slip_by_phase_m"):
-            slip, mu = outcome["slip_by_phase_m"], outcome.get("mu_max_by_phase") or {}
-            lines += [
-                "",
-                "| phase (ground truth) | slip mm | mu max |",
-                "|---|---|---|",
-                *[
-                    f"| {p} | {_text(None if slip.get(p) is None else 1000 * slip[p])} | {_text(mu.get(p))} |"
-                    for p in phases
-                ],
-            ]
+    lines += _pushes_table(pushes) + _outcome_lines(outcome)
     if points:
         lines += ["", *points_table(points)]
     lines += ["", *[f"![{p}]({p})" for p in plots]]
@@ -275,6 +162,133 @@ def make_report(log_dir: Path, out_dir: Path) -> dict:
     (out_dir / "summary.md").write_text(md)
     write_page(out_dir, md, f"Flight report: {Path(log_dir).name}")
     return summary
+
+
+def _force_feet_figure(s: dict, out_dir: Path, plt) -> list[str]:
+    """Force tracking, the feet and the state over time, from the tlog (no rows: no figure)."""
+    t = s["t"]
+    if not len(t):
+        return []
+    t = t - t[0]
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    ax = axes[0]
+    _shade_states(ax, t, s["state"])
+    ax.plot(t, s["f_ref"], "k", label="f_ref")
+    ax.plot(t, s["f_est"], label="f_est (observer)", alpha=0.8)
+    ax.plot(t, s["f_feet"], label="sum of feet", alpha=0.8)
+    ax.set_ylabel("force along a [N]")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title("force tracking (shaded: approach, contact, aligned, releasing, aborting)")
+    ax = axes[1]
+    for j in (1, 2, 3):
+        ax.plot(t, s[f"feet{j}"], label=f"foot {j}")
+    ax.set_ylabel("foot force [N]")
+    ax.legend(fontsize=8, loc="upper left")
+    ax = axes[2]
+    ax.step(t, s["n_contact"], where="post", label="feet touching")
+    ax.step(t, s["state"], where="post", label="state number")
+    ax.set_yticks(range(10))
+    ax.set_ylabel("n_contact / state")
+    ax.set_xlabel("time [s]")
+    ax.legend(fontsize=8, loc="upper left")
+    return [_save(fig, axes, out_dir / "force_feet_state.png", plt)]
+
+
+def _mu_dcc_figure(z, with_limit: bool, out_dir: Path, plt) -> list[str]:
+    """The friction ratio and d_CC from the harness's ground truth (``truth.npz``)."""
+    from .conditions import mu_lim
+
+    cols = [str(c) for c in z["columns"]]
+    d = z["data"]
+    n_W = z["surface_n_W"]
+    if not len(d) or not np.all(np.isfinite(n_W)):
+        return []
+    ix = {c: i for i, c in enumerate(cols)}
+    fc = d[:, [ix["fcx"], ix["fcy"], ix["fcz"]]]
+    fn = fc @ n_W
+    ft = np.linalg.norm(fc - np.outer(fn, n_W), axis=1)
+    ok = fn > 1.0
+    tt = d[:, ix["t"]]
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    axes[0].plot(tt[ok], ft[ok] / fn[ok], ".", ms=2, label=r"$\mu$ = |f_t| / |f_n| (F/T ground truth)")
+    if with_limit:
+        axes[0].axhline(mu_lim(math.radians(6.0)) / 0.4, color="r", ls="--", label=r"$\mu_{lim}(6°)/\eta$")
+    axes[0].set_ylabel(r"$\mu$")
+    axes[0].legend(fontsize=8)
+    axes[1].plot(tt, d[:, ix["dcc"]] * 1000, label="d_CC (ground truth)")
+    axes[1].set_ylabel("d_CC [mm]")
+    axes[1].set_xlabel("sim time [s]")
+    return [_save(fig, axes, out_dir / "mu_dcc.png", plt)]
+
+
+def _save(fig, axes, path: Path, plt) -> str:
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path.name
+
+
+def _pushes_table(pushes: list[dict]) -> list[str]:
+    if not pushes:
+        return []
+
+    def f(x, fmt="{:.3g}"):
+        return "-" if x is None else fmt.format(x)
+
+    lines = [
+        "| # | target N | to contact s | to aligned s | impact m/s | impact peak N | delta | slips | end |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for i, p in enumerate(pushes, 1):
+        lines.append(
+            f"| {i} | {f(p.get('target_force_n'))} | {f(p.get('time_to_contact_s'))} | "
+            f"{f(p.get('time_to_aligned_s'))} | {f(p.get('impact_speed_m_s'))} | {f(p.get('impact_peak_n'))} | "
+            f"{f(p.get('delta'))} | "
+            f"{p.get('slips', 0)} | {p.get('end_reason')} |"
+        )
+    return lines
+
+
+OUTCOME_KEYS = (
+    "aligned_truth",
+    "aligned",
+    "pivot_s",
+    "time_to_aligned_s",
+    "slipped",
+    "mu_max",
+    "delta",
+    "dcc_final_m",
+    "impact_speed_m_s",
+    "impact_peak_n",
+    "impact_peak_sum_n",
+    "max_penetration_m",
+    "gap_at_free_flight_m",
+    "feet_touching_at_free_flight",
+    "crashed",
+    "realtime_factor",
+)
+"""The SITL outcome's keys a flight report lists (``align-hil run``'s outcome.json)."""
+
+
+def _outcome_lines(outcome: dict | None) -> list[str]:
+    if not outcome:
+        return []
+    lines = ["", "SITL outcome: " + ", ".join(f"{k} = {outcome[k]}" for k in OUTCOME_KEYS if k in outcome)]
+    phases = ("impact", "pivot", "aligned", "release")
+    if outcome.get("slip_by_phase_m"):
+        slip, mu = outcome["slip_by_phase_m"], outcome.get("mu_max_by_phase") or {}
+        lines += [
+            "",
+            "| phase (ground truth) | slip mm | mu max |",
+            "|---|---|---|",
+            *[
+                f"| {p} | {_text(None if slip.get(p) is None else 1000 * slip[p])} | {_text(mu.get(p))} |"
+                for p in phases
+            ],
+        ]
+    return lines
 
 
 def points_table(points: list[dict]) -> list[str]:
