@@ -83,6 +83,33 @@ class StepTruth:
     fn_sum_peak: float = 0.0  # N
 
 
+def _rotor_bank(v, pl, com_true: np.ndarray) -> RotorBank:
+    """The config's rotors about the true CoM, with the scenario's motor lag and thrust scale."""
+    return RotorBank(
+        [np.asarray(r.position) - com_true for r in v.rotors],
+        [_unit(r.axis) for r in v.rotors],
+        [r.spin for r in v.rotors],
+        [r.torque_ratio for r in v.rotors],
+        [r.thrust_min for r in v.rotors],
+        [r.thrust_max for r in v.rotors],
+        v.thrust_curve_k,
+        pl.motor_tau,
+        pl.thrust_scale,
+        pl.motor_tau_down,
+    )
+
+
+def _rotor_hull(rotors: RotorBank, prop_radius: float) -> np.ndarray:
+    """Rotor hubs and four prop tips each (m, B): the points of the hull a crash checks."""
+    hull = []
+    for r, u in zip(rotors.r_B, rotors.u_B):
+        t1 = _unit(np.cross(u, [1.0, 0, 0]) if abs(u[0]) < 0.9 else np.cross(u, [0, 1.0, 0]))
+        t2 = np.cross(u, t1)
+        hull.append(r)
+        hull += [r + prop_radius * (math.cos(k * math.pi / 2) * t1 + math.sin(k * math.pi / 2) * t2) for k in range(4)]
+    return np.array(hull)
+
+
 @dataclass(frozen=True)
 class Hull:
     """The parts that must never touch the surface: rotor hubs and prop tips (points, m,
@@ -143,33 +170,15 @@ class Plant:
         # True CoM in the reference frame, and its error w.r.t. what the config says.
         self.com_error_B = np.asarray(pl.com_error, dtype=float)
         com_true = np.asarray(v.com_offset, dtype=float) + self.com_error_B
-        self.rotors = RotorBank(
-            [np.asarray(r.position) - com_true for r in v.rotors],
-            [_unit(r.axis) for r in v.rotors],
-            [r.spin for r in v.rotors],
-            [r.torque_ratio for r in v.rotors],
-            [r.thrust_min for r in v.rotors],
-            [r.thrust_max for r in v.rotors],
-            v.thrust_curve_k,
-            pl.motor_tau,
-            pl.thrust_scale,
-            pl.motor_tau_down,
-        )
+        self.rotors = _rotor_bank(v, pl, com_true)
         self.E_B = ee_frame(cfg)
         self.a_B = self.E_B[:, 2]
         self.feet_B = foot_points_ref(cfg) - com_true  # contact points, about the true CoM
         self.cc_B = np.asarray(e.position, dtype=float) - com_true
         centres = self.feet_B - e.foot_radius * self.a_B
-        # Hull: rotor hubs and prop tips (points), and the EE face (a disc, _check_crash).
-        hull = []
-        rp = pl.prop_radius
-        for r, u in zip(self.rotors.r_B, self.rotors.u_B):
-            t1 = _unit(np.cross(u, [1.0, 0, 0]) if abs(u[0]) < 0.9 else np.cross(u, [0, 1.0, 0]))
-            t2 = np.cross(u, t1)
-            hull.append(r)
-            hull += [r + rp * (math.cos(k * math.pi / 2) * t1 + math.sin(k * math.pi / 2) * t2) for k in range(4)]
         # The EE face (end_effector.face_radius, foot_protrusion behind the tips); 0: none.
-        self.hull = Hull(np.array(hull), self.cc_B - e.foot_protrusion * self.a_B, e.face_radius or 0.0)
+        face_B = self.cc_B - e.foot_protrusion * self.a_B
+        self.hull = Hull(_rotor_hull(self.rotors, pl.prop_radius), face_B, e.face_radius or 0.0)
         # Initial state and the surface placed relative to the initial EE tip.
         ini = scn.initial
         R0 = _rot_about([0, 0, 1], math.radians(draw(self.rng, ini.yaw_deg)))
