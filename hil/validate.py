@@ -313,6 +313,16 @@ def _count(runs: list[dict], key: str) -> str:
 
 def _reading(results: dict) -> list[str]:
     """Sentences computed from the runs: where SITL agrees with the paper and where not."""
+    return [
+        *_fref_lines(results),
+        *_condition1_lines(results),
+        *_mu_lines(results),
+        *_slip_lines(results),
+        *_touchdown_lines(results),
+    ]
+
+
+def _fref_lines(results: dict) -> list[str]:
     out = []
     d = {
         n: _mean([o["delta"] for o in results[n]])
@@ -330,6 +340,11 @@ def _reading(results: dict) -> list[str]:
             f"{_count(results['paper-fref10'], 'aligned_truth')}, 20 N "
             f"{_count(results['paper-fref20'], 'aligned_truth')}."
         )
+    return out
+
+
+def _condition1_lines(results: dict) -> list[str]:
+    out = []
     for name in ("paper-group1", "paper-group3"):
         if name in results:
             runs = results[name]
@@ -339,10 +354,15 @@ def _reading(results: dict) -> list[str]:
                 f"{_count(runs, 'slipped')}, crashed {_count(runs, 'crashed')}, daemon noticed the slip "
                 f"{_count(runs, 'slip_detected')}. The paper saw slip and instability."
             )
+    return out
+
+
+def _mu_lines(results: dict) -> list[str]:
+    from align_agent.conditions import mu_lim
+
+    out = []
     for name, beta in (("paper-group2", 6.0), ("paper-group4", 11.0)):
         if name in results:
-            from align_agent.conditions import mu_lim
-
             bound = mu_lim(math.radians(beta)) / 0.4
             mus = [o["mu_max"] for o in results[name] if o["mu_max"] is not None]
             below = sum(1 for m in mus if m < bound)
@@ -350,6 +370,11 @@ def _reading(results: dict) -> list[str]:
                 f"- {name}: mu_max below mu_lim/eta = {bound:.2f} in {below}/{len(mus)} runs "
                 f"(largest {_fmt(max(mus) if mus else None)}); the paper: always below."
             )
+    return out
+
+
+def _slip_lines(results: dict) -> list[str]:
+    out = []
     by_phase = {p: [] for p in ("impact", "pivot", "aligned", "release")}
     for runs in results.values():
         for o in runs:
@@ -363,6 +388,11 @@ def _reading(results: dict) -> list[str]:
             + ", ".join(f"{p} {_fmt(w)}" for p, w in worst.items())
             + ". The paper's quantities (slipped, mu_max) count pivot and aligned only."
         )
+    return out
+
+
+def _touchdown_lines(results: dict) -> list[str]:
+    out = []
     runs = [o for rs in results.values() for o in rs if o.get("impact_peak_n") is not None]
     if runs:
         worst = max(runs, key=lambda o: o["impact_peak_n"])
@@ -417,37 +447,55 @@ def _write(results: dict, path: Path, seeds: int, engine: str = "python") -> Non
         " | impact peak N, one foot (max) | daemon's impact speed error % (max) |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, runs in results.items():
-        rng, mu, expect = PAPER.get(name, ("", "", ""))
-        reasons = sorted({o["abort_reason"] for o in runs if o["abort_reason"]})
-        dcc_mm = [o["dcc_final_m"] * 1000 if o["dcc_final_m"] is not None else None for o in runs]
-        slips = " / ".join(
-            _fmt(_max([_phase(o, "slip_by_phase_m", p, 1000.0) for o in runs])) for p in ("pivot", "aligned", "release")
-        )
-        mus = " / ".join(
-            _fmt(_max([_phase(o, "mu_max_by_phase", p) for o in runs])) for p in ("pivot", "aligned", "release")
-        )
-        gaps = [o.get("gap_at_free_flight_m") for o in runs]
-        gap_min = _max([-g for g in gaps if g is not None])
-        lines.append(
-            f"| {name} | {rng}, {mu}: {expect} | {_count(runs, 'aligned_truth')} | {_count(runs, 'aligned')}"
-            f" | {_fmt(_mean([o.get('pivot_s') for o in runs]))} | {_count(runs, 'slipped')} | {slips} | {mus}"
-            f" | {_count(runs, 'aborted')} ({', '.join(reasons) or '-'}) | {_count(runs, 'crashed')}"
-            f" | {_fmt(_mean([o['delta'] for o in runs]))} | {_fmt(_mean(dcc_mm))}"
-            f" | {_fmt(None if gap_min is None else -1000 * gap_min)}"
-            f" | {_fmt(_max([o.get('impact_peak_n') for o in runs]))}"
-            f" | {_fmt(_max([_impact_error(o) for o in runs]))} |"
-        )
+    lines += [_scenario_row(name, runs) for name, runs in results.items()]
     lines += ["", "## Reading", "", *_reading(results)]
+    lines += _notes()
+    lines += [_run_row(name, o) for name, runs in results.items() for o in runs]
     lines += [
+        "",
+        "![mu_lim](figures/mu_lim.png)",
+        "",
+        "![mu groups 2 and 4](figures/mu_groups_2_4.png)",
+        "",
+        "![delta and d_CC per f_ref](figures/delta_dcc_fref.png)",
+        "",
+    ]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _scenario_row(name: str, runs: list[dict]) -> str:
+    """One scenario's line of the table: counts, means and maxima over its seeds."""
+    rng, mu, expect = PAPER.get(name, ("", "", ""))
+    reasons = sorted({o["abort_reason"] for o in runs if o["abort_reason"]})
+    dcc_mm = [o["dcc_final_m"] * 1000 if o["dcc_final_m"] is not None else None for o in runs]
+    slips = " / ".join(
+        _fmt(_max([_phase(o, "slip_by_phase_m", p, 1000.0) for o in runs])) for p in ("pivot", "aligned", "release")
+    )
+    mus = " / ".join(
+        _fmt(_max([_phase(o, "mu_max_by_phase", p) for o in runs])) for p in ("pivot", "aligned", "release")
+    )
+    gaps = [o.get("gap_at_free_flight_m") for o in runs]
+    gap_min = _max([-g for g in gaps if g is not None])
+    return (
+        f"| {name} | {rng}, {mu}: {expect} | {_count(runs, 'aligned_truth')} | {_count(runs, 'aligned')}"
+        f" | {_fmt(_mean([o.get('pivot_s') for o in runs]))} | {_count(runs, 'slipped')} | {slips} | {mus}"
+        f" | {_count(runs, 'aborted')} ({', '.join(reasons) or '-'}) | {_count(runs, 'crashed')}"
+        f" | {_fmt(_mean([o['delta'] for o in runs]))} | {_fmt(_mean(dcc_mm))}"
+        f" | {_fmt(None if gap_min is None else -1000 * gap_min)}"
+        f" | {_fmt(_max([o.get('impact_peak_n') for o in runs]))}"
+        f" | {_fmt(_max([_impact_error(o) for o in runs]))} |"
+    )
+
+
+def _notes() -> list[str]:
+    """What the table's columns mean, and the head of the per-run table."""
+    return [
         "",
         "Condition 2 near its boundary (margins 1.05 to 1.6 at tilts 2 to 8.5°, the daemon's law against the "
         "paper's x/y hold, before and after the fix of a stalled pivot) is in "
         "[margin_sweep.md](margin_sweep.md) (`python -m hil.margin_sweep`); it was flown on the round-1 plant "
         "(6000 N/m feet, white estimate noise) and not re-flown on this one. The Monte-Carlo campaign of "
         "[campaign.md](campaign.md) tests both conditions on this plant.",
-    ]
-    lines += [
         "",
         "Means over the seeds that produced a value, maxima where the column says so. Phases come from ground "
         "truth: `impact` (0.1 s after each touchdown), `pivot` (first touch to three feet loaded, 0.5 N), "
@@ -465,28 +513,20 @@ def _write(results: dict, path: Path, seeds: int, engine: str = "python") -> Non
         " | penetration mm | rt factor |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, runs in results.items():
-        for o in runs:
-            slips = " / ".join(_fmt(_phase(o, "slip_by_phase_m", p, 1000.0)) for p in ("pivot", "aligned", "release"))
-            pen = o.get("max_penetration_m")
-            lines.append(
-                f"| {name} | {o['seed']} | {_fmt(o['surface_tilt_deg'])} | {_fmt(o['aligned_truth'])}"
-                f" | {_fmt(o.get('pivot_s'))} | {_fmt(o['slipped'])} | {slips} | {o['abort_reason'] or '-'}"
-                f" | {_fmt(o['crashed'])} | {_fmt(o['mu_max'])} | {_fmt(o['delta'])} | {_fmt(o['impact_speed_m_s'])}"
-                f" ({_fmt(o.get('impact_speed_daemon_m_s'))}) | {_fmt(o.get('impact_peak_n'))}"
-                f" ({_fmt(o.get('impact_peak_daemon_n'))})"
-                f" | {_fmt(None if pen is None else 1000 * pen)} | {_fmt(o['realtime_factor'])} |"
-            )
-    lines += [
-        "",
-        "![mu_lim](figures/mu_lim.png)",
-        "",
-        "![mu groups 2 and 4](figures/mu_groups_2_4.png)",
-        "",
-        "![delta and d_CC per f_ref](figures/delta_dcc_fref.png)",
-        "",
-    ]
-    path.write_text("\n".join(lines) + "\n")
+
+
+def _run_row(name: str, o: dict) -> str:
+    """One run's line of the per-run table."""
+    slips = " / ".join(_fmt(_phase(o, "slip_by_phase_m", p, 1000.0)) for p in ("pivot", "aligned", "release"))
+    pen = o.get("max_penetration_m")
+    return (
+        f"| {name} | {o['seed']} | {_fmt(o['surface_tilt_deg'])} | {_fmt(o['aligned_truth'])}"
+        f" | {_fmt(o.get('pivot_s'))} | {_fmt(o['slipped'])} | {slips} | {o['abort_reason'] or '-'}"
+        f" | {_fmt(o['crashed'])} | {_fmt(o['mu_max'])} | {_fmt(o['delta'])} | {_fmt(o['impact_speed_m_s'])}"
+        f" ({_fmt(o.get('impact_speed_daemon_m_s'))}) | {_fmt(o.get('impact_peak_n'))}"
+        f" ({_fmt(o.get('impact_peak_daemon_n'))})"
+        f" | {_fmt(None if pen is None else 1000 * pen)} | {_fmt(o['realtime_factor'])} |"
+    )
 
 
 if __name__ == "__main__":
