@@ -54,68 +54,84 @@ def markdown_to_html(md: str, title: str) -> str:
     str
         A complete HTML5 document.
     """
+    body = _Body()
     lines = md.splitlines()
-    body: list[str] = []
-    para: list[str] = []
-    items: list[str] = []
-
-    def flush() -> None:
-        if para:
-            body.append("<p>" + _inline(" ".join(para)) + "</p>")
-            para.clear()
-        if items:
-            body.append("<ul>" + "".join(f"<li>{_inline(x)}</li>" for x in items) + "</ul>")
-            items.clear()
-
     i = 0
     while i < len(lines):
         line = lines[i].rstrip()
         i += 1
-        if not line.strip():
-            flush()
-            continue
-        if line.startswith("#"):
-            flush()
-            level = min(len(line) - len(line.lstrip("#")), 6)
-            body.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
-            continue
-        m = _IMAGE.match(line.strip())
-        if m:
-            flush()
-            alt, src = html.escape(m.group(1)), html.escape(m.group(2))
-            body.append(f'<figure><img src="{src}" alt="{alt}"><figcaption>{alt}</figcaption></figure>')
-            continue
         if line.startswith("|") and i < len(lines) and _RULE.match(lines[i].strip()):
-            flush()
-            head = _cells(line)
-            i += 1  # the rule
-            rows = []
-            while i < len(lines) and lines[i].startswith("|"):
-                rows.append(_cells(lines[i]))
-                i += 1
-            body.append(
-                "<table><thead><tr>"
-                + "".join(f"<th>{_inline(c)}</th>" for c in head)
-                + "</tr></thead><tbody>"
-                + "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in rows)
-                + "</tbody></table>"
-            )
-            continue
-        if line.startswith("- "):
-            if para:
-                flush()
-            items.append(line[2:].strip())
-            continue
-        if items:
-            flush()
-        para.append(line.strip())
-    flush()
+            i = body.table(line, lines, i + 1)
+        else:
+            body.line(line)
+    body.flush()
     return (
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
         f"<title>{html.escape(title)}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
-        + "\n".join(body)
+        + "\n".join(body.out)
         + "\n</body>\n</html>\n"
     )
+
+
+class _Body:
+    """The page's elements as the Markdown lines come: a paragraph and a list are open
+    until a blank line or another element ends them."""
+
+    def __init__(self):
+        self.out: list[str] = []
+        self.para: list[str] = []
+        self.items: list[str] = []
+
+    def flush(self) -> None:
+        if self.para:
+            self.out.append("<p>" + _inline(" ".join(self.para)) + "</p>")
+            self.para.clear()
+        if self.items:
+            self.out.append("<ul>" + "".join(f"<li>{_inline(x)}</li>" for x in self.items) + "</ul>")
+            self.items.clear()
+
+    def line(self, line: str) -> None:
+        """Any line but a table's: blank, heading, image, list item or paragraph text."""
+        if not line.strip():
+            self.flush()
+            return
+        if line.startswith("#"):
+            self.flush()
+            level = min(len(line) - len(line.lstrip("#")), 6)
+            self.out.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
+            return
+        m = _IMAGE.match(line.strip())
+        if m:
+            self.flush()
+            alt, src = html.escape(m.group(1)), html.escape(m.group(2))
+            self.out.append(f'<figure><img src="{src}" alt="{alt}"><figcaption>{alt}</figcaption></figure>')
+            return
+        if line.startswith("- "):
+            if self.para:
+                self.flush()
+            self.items.append(line[2:].strip())
+            return
+        if self.items:
+            self.flush()
+        self.para.append(line.strip())
+
+    def table(self, head_line: str, lines: list[str], i: int) -> int:
+        """The table whose head is ``head_line`` and whose rows start at ``lines[i]``
+        (after the rule); returns the index of the first line after it."""
+        self.flush()
+        head = _cells(head_line)
+        rows = []
+        while i < len(lines) and lines[i].startswith("|"):
+            rows.append(_cells(lines[i]))
+            i += 1
+        self.out.append(
+            "<table><thead><tr>"
+            + "".join(f"<th>{_inline(c)}</th>" for c in head)
+            + "</tr></thead><tbody>"
+            + "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in rows)
+            + "</tbody></table>"
+        )
+        return i
 
 
 def write_page(out_dir: Path, md: str, title: str) -> Path:
