@@ -356,11 +356,31 @@ def paper_figures(runs: dict[str, list[Path]], out_dir: Path) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .conditions import mu_lim
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     names = [mu_lim_figure(out_dir / "mu_lim.png").name]
+    names += _mu_groups_figure(runs, out_dir, plt)
+    names += _fref_figure(runs, out_dir, plt)
+    md = "\n".join(
+        [
+            "# The paper's figures from SITL runs",
+            "",
+            "| scenario | runs |",
+            "|---|---|",
+            *[f"| {k} | {len(v)} |" for k, v in sorted(runs.items())],
+            "",
+            *[f"![{n}]({n})" for n in names],
+        ]
+    )
+    (out_dir / "summary.md").write_text(md + "\n")
+    write_page(out_dir, md, "The paper's figures from SITL runs")
+    return names
+
+
+def _mu_groups_figure(runs: dict[str, list[Path]], out_dir: Path, plt) -> list[str]:
+    """Measured mu over time against mu_lim/eta, groups 2 and 4 (first run each)."""
+    from .conditions import mu_lim
+
     groups = [(n, b) for n, b in (("paper-group2", 6.0), ("paper-group4", 11.0)) if runs.get(n)]
     if groups:
         fig, ax = plt.subplots(figsize=(8, 4))
@@ -384,7 +404,12 @@ def paper_figures(runs: dict[str, list[Path]], out_dir: Path) -> list[str]:
         fig.tight_layout()
         fig.savefig(out_dir / "mu_groups_2_4.png", dpi=110)
         plt.close(fig)
-        names.append("mu_groups_2_4.png")
+        return ["mu_groups_2_4.png"]
+    return []
+
+
+def _fref_figure(runs: dict[str, list[Path]], out_dir: Path, plt) -> list[str]:
+    """delta per f_ref (mean over runs) and d_CC over time per f_ref (first run)."""
     frefs = [n for n in ("paper-fref5", "paper-fref10", "paper-fref20") if runs.get(n)]
     if frefs:
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
@@ -407,21 +432,8 @@ def paper_figures(runs: dict[str, list[Path]], out_dir: Path) -> list[str]:
         fig.tight_layout()
         fig.savefig(out_dir / "delta_dcc_fref.png", dpi=110)
         plt.close(fig)
-        names.append("delta_dcc_fref.png")
-    md = "\n".join(
-        [
-            "# The paper's figures from SITL runs",
-            "",
-            "| scenario | runs |",
-            "|---|---|",
-            *[f"| {k} | {len(v)} |" for k, v in sorted(runs.items())],
-            "",
-            *[f"![{n}]({n})" for n in names],
-        ]
-    )
-    (out_dir / "summary.md").write_text(md + "\n")
-    write_page(out_dir, md, "The paper's figures from SITL runs")
-    return names
+        return ["delta_dcc_fref.png"]
+    return []
 
 
 def _text(x, fmt="{:.3g}") -> str:
