@@ -59,6 +59,15 @@ class Endpoints:
         return dict(self.__dict__)
 
 
+_COMPANION_LINKS = {"pty": PtyLink, "memory": MemoryLink, "udp": UdpServerLink}
+
+
+def _links(transport: str, sysid: int) -> dict:
+    """The companion link on ``transport`` (any other name: UDP) and the ground station's (UDP)."""
+    companion = _COMPANION_LINKS.get(transport, UdpServerLink)
+    return {"companion": companion("companion", sysid, 1), "gcs": UdpServerLink("gcs", sysid, 1)}
+
+
 class Harness:
     def __init__(
         self,
@@ -83,38 +92,10 @@ class Harness:
         self.period = StatePeriod(scn.rates)
         self.pacing = Pacing(realtime, lockstep_timeout)
         self.out_dir = Path(out_dir) if out_dir else None
-        # Transports.
-        sysid = cfg.mavlink.system_id
-        if transport == "pty":
-            companion = PtyLink("companion", sysid, 1)
-        elif transport == "memory":
-            companion = MemoryLink("companion", sysid, 1)
-        else:
-            companion = UdpServerLink("companion", sysid, 1)
-        gcs = UdpServerLink("gcs", sysid, 1)
-        self.links = {"companion": companion, "gcs": gcs}
+        self.links = _links(transport, cfg.mavlink.system_id)
         self.feet = FootMcu()
         self.params_file = self._params_file(scn, out_dir)
-        params = read_params(self.params_file)
-        for name, value in scn.fc.param_overrides:
-            params[name].value = value
-        vframe = mav.MAV_FRAME_LOCAL_NED if scn.fc.velocity_frame == "local" else mav.MAV_FRAME_BODY_FRD
-        kind = scn.fc.link if scn.fc.link != "auto" else ("serial" if transport == "pty" else "udp")
-        self.link_budget = LinkBudget(
-            kind,
-            int(params["SER_TEL2_BAUD"].value) if "SER_TEL2_BAUD" in params else 921600,
-            int(params[RATE_PARAM[kind]].value) if RATE_PARAM[kind] in params else 0,
-        )
-        self.fc = FakeFlightController(
-            params,
-            self.links,
-            len(cfg.vehicle.rotors),
-            self.period.state_hz,
-            sysid,
-            vframe,
-            firmware=scn.fc.firmware,
-            budgets={"companion": self.link_budget},
-        )
+        self.fc, self.link_budget = self._flight_controller(transport)
         self.state_sent = False  # a state sample went to the companion this tick
         self.hold = HoldController(cfg)
         self.truth = TruthLog()
@@ -137,6 +118,32 @@ class Harness:
         # The core stack (hil.stack): one wake-up of the in-process daemon after each tick.
         self.companion_step = None
         self.feet_sent = False
+
+    def _flight_controller(self, transport: str) -> tuple[FakeFlightController, LinkBudget]:
+        """The fake FC with the scenario's parameters, velocity frame and firmware, and the
+        companion link's byte budget (PX4's MAVLink instance on that link)."""
+        scn, cfg = self.scn, self.scn.config
+        params = read_params(self.params_file)
+        for name, value in scn.fc.param_overrides:
+            params[name].value = value
+        vframe = mav.MAV_FRAME_LOCAL_NED if scn.fc.velocity_frame == "local" else mav.MAV_FRAME_BODY_FRD
+        kind = scn.fc.link if scn.fc.link != "auto" else ("serial" if transport == "pty" else "udp")
+        budget = LinkBudget(
+            kind,
+            int(params["SER_TEL2_BAUD"].value) if "SER_TEL2_BAUD" in params else 921600,
+            int(params[RATE_PARAM[kind]].value) if RATE_PARAM[kind] in params else 0,
+        )
+        fc = FakeFlightController(
+            params,
+            self.links,
+            len(cfg.vehicle.rotors),
+            self.period.state_hz,
+            cfg.mavlink.system_id,
+            vframe,
+            firmware=scn.fc.firmware,
+            budgets={"companion": budget},
+        )
+        return fc, budget
 
     @property
     def cfg(self):
