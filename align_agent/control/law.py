@@ -267,22 +267,7 @@ class HybridController:
         w_mot = self.motion.wrench(state, ref, dt, lin_mask, horizontal_scale=1.0 - s_ang)
         if self._w_lo is not None:
             np.clip(w_mot, self._w_lo, self._w_hi, out=w_mot)
-        if s_lin > 0.0:
-            f = self.force.update(f_ref, f_est, dt, integrate=in_contact and f_valid, valid=f_valid)
-            if approach_speed is not None:
-                v_axis = float(self.a_B @ state.v_B)
-                f = approach_force(f, v_axis, approach_speed, approach_gain, self.mass)
-            self.last_f_axis = f
-            # Clamp the total: a feed-forward added after the PI's clamp could exceed the limit, or,
-            # in contact, pull.  In free air a negative total is thrust away from the surface that
-            # cancels the model error f_ff stands for; clamped at 0 it let that error push the
-            # vehicle towards the surface at zero force.
-            lowest = 0.0 if in_contact else -self.force.max_force
-            f = min(self.force.max_force, max(lowest, f + f_ff))
-            f *= s_lin  # bumpless: the force path fades in with the selection
-        else:
-            self.force.reset()
-            f = self.last_f_axis = 0.0
+        f = self._axial_force(state, dt, s_lin, f_ref, f_est, in_contact, approach_speed, approach_gain, f_ff, f_valid)
         w_a = L @ w_mot
         w_a[:3] += f * self.a_B
         if h is None:
@@ -290,3 +275,35 @@ class HybridController:
         w_a += h
         self.last_w_mot = w_mot
         return w_a
+
+    def _axial_force(
+        self,
+        state: VehicleState,
+        dt: float,
+        s_lin: float,
+        f_ref: float,
+        f_est: float,
+        in_contact: bool,
+        approach_speed: float | None,
+        approach_gain: float,
+        f_ff: float,
+        f_valid: bool,
+    ) -> float:
+        """The push along a (N): the force PI, speed-limited on approach, plus ``f_ff``,
+        faded in with ``s_lin`` (the arguments as :meth:`update`'s)."""
+        if not s_lin > 0.0:
+            self.force.reset()
+            self.last_f_axis = 0.0
+            return 0.0
+        f = self.force.update(f_ref, f_est, dt, integrate=in_contact and f_valid, valid=f_valid)
+        if approach_speed is not None:
+            v_axis = float(self.a_B @ state.v_B)
+            f = approach_force(f, v_axis, approach_speed, approach_gain, self.mass)
+        self.last_f_axis = f
+        # Clamp the total: a feed-forward added after the PI's clamp could exceed the limit, or,
+        # in contact, pull.  In free air a negative total is thrust away from the surface that
+        # cancels the model error f_ff stands for; clamped at 0 it let that error push the
+        # vehicle towards the surface at zero force.
+        lowest = 0.0 if in_contact else -self.force.max_force
+        f = min(self.force.max_force, max(lowest, f + f_ff))
+        return f * s_lin  # bumpless: the force path fades in with the selection
