@@ -48,14 +48,21 @@ class VehicleConfig:
 
 @dataclass(frozen=True)
 class EndEffectorConfig:
-    position: Vec3  # m, tip-circle centre CC in the geometric reference, B
-    axis: Vec3  # a_B: unit, from the vehicle towards the surface
-    x_axis: Vec3 | None  # hint for x_E; None = the body axis least aligned with a_B
-    d_r: float  # m, radius of the foot circle
-    first_foot_deg: float  # azimuth of foot 1 from x_E about z_E
-    foot_radius: float  # m, radius of each spherical foot
-    face_radius: float | None  # m, the EE face's disc behind the feet; None: nothing wider than the feet
-    foot_protrusion: float  # m, the foot tips ahead of that face
+    position: Vec3 = key(unit="m", doc="tip-circle centre CC in the geometric reference, B", kind="vector", n=3)
+    axis: Vec3 = key(doc="a_B: unit, from the vehicle towards the surface", kind="vector", n=3, unit_vector=True)
+    x_axis: Vec3 | None = key(None, doc="hint for x_E; null: the body axis least aligned with a_B", kind="vector", n=3)
+    d_r: float = key(unit="m", doc="radius of the foot circle", gt=0.0, le=1.0)
+    first_foot_deg: float = key(0.0, unit="deg", doc="azimuth of foot 1 from x_E about z_E")
+    foot_radius: float = key(0.0, unit="m", doc="radius of each spherical foot", ge=0.0)
+    face_radius: float | None = key(
+        None,
+        unit="m",
+        doc="the EE face's disc behind the feet; null: nothing wider than the feet",
+        kind="optional",
+        gt=0.0,
+        le=1.0,
+    )
+    foot_protrusion: float = key(0.015, unit="m", doc="the foot tips ahead of that face", gt=0.0, le=0.5)
 
 
 @dataclass(frozen=True)
@@ -103,35 +110,80 @@ class ForceConfig:
     max_ramp: float = key(200.0, unit="N/s", doc="the largest ramp a PUSH may ask for", gt=0.0)
 
 
+def _gains(default: list[float]):
+    """A reader of three per-axis gains (B), none negative, ``default`` when absent."""
+    return lambda node, k: node.vector(k, 3, tuple(default), ge=0.0)
+
+
 @dataclass(frozen=True)
 class MotionGains:
-    kp_pos: Vec3  # N/m
-    kd_pos: Vec3  # N s/m
-    ki_pos: Vec3  # N/(m s)
-    integral_limit: float  # N, clamp on the integral term per axis
-    integral_zone: float  # m: the integral only runs while |position error| is below this
-    kp_att: Vec3  # N m/rad
-    kd_att: Vec3  # N m s/rad
+    kp_pos: Vec3 = key([36.0, 36.0, 36.0], unit="N/m", doc="position gains, B", kind=_gains([36.0, 36.0, 36.0]))
+    kd_pos: Vec3 = key([24.0, 24.0, 24.0], unit="N s/m", doc="velocity gains, B", kind=_gains([24.0, 24.0, 24.0]))
+    ki_pos: Vec3 = key([10.0, 10.0, 10.0], unit="N/(m s)", doc="position integral gains", kind=_gains([10.0] * 3))
+    integral_limit: float = key(3.0, unit="N", doc="clamp on the integral term per axis", ge=0.0)
+    integral_zone: float = key(
+        0.25, unit="m", doc="the integral only runs while the position error is below this", gt=0.0
+    )
+    kp_att: Vec3 = key([8.0, 8.0, 6.0], unit="N m/rad", doc="attitude gains, B", kind=_gains([8.0, 8.0, 6.0]))
+    kd_att: Vec3 = key([1.2, 1.2, 1.0], unit="N m s/rad", doc="body-rate gains, B", kind=_gains([1.2, 1.2, 1.0]))
 
 
 @dataclass(frozen=True)
 class ObserverConfig:
-    gain: tuple[float, ...]  # 1/s per wrench channel [fx fy fz tx ty tz]
-    max_gap: float  # s: a longer gap between samples re-anchors the observer
-    bias_time: float  # s: the free-flight bias is a running mean of about this length
+    gain: tuple[float, ...] = key(
+        [25.0] * 6,
+        unit="1/s",
+        doc="per wrench channel [fx fy fz tx ty tz]; K dt in (0, 2) at state_rate_hz",
+        kind=lambda node, k: node.vector(k, 6, (25.0,) * 6, gt=0.0),
+    )
+    max_gap: float = key(0.05, unit="s", doc="a longer gap between samples re-anchors the observer", gt=0.0)
+    bias_time: float = key(
+        2.0, unit="s", doc="the free-flight bias is a running mean of about this length", gt=0.0, le=60.0
+    )
+
+
+FOOT_BALANCE = ("off", "on")
 
 
 @dataclass(frozen=True)
 class ControlConfig:
-    state_rate_hz: float
-    motion: MotionGains
-    observer: ObserverConfig
-    contact_lateral: str  # CONTACT: lateral reference "follow"s the vehicle, "hold"s the CoM (paper) or the "tip"
-    foot_balance: str | None  # ALIGNED: "on" drives the centre of pressure to the tip centre; None = from fc_output
-    foot_balance_max: float  # its torque bound, a share of f d_r / 2 (the three-foot tip-over torque)
-    foot_balance_kp: float  # its proportional gain on the contact torque the feet measure (N m / N m)
-    foot_balance_ti: float  # s, its integral time
-    foot_balance_kd: float  # N m s/rad, rate damping on the released axes while it acts
+    state_rate_hz: float = key(500.0, unit="Hz", doc="the flight controller's state stream", ge=50.0, le=2000.0)
+    motion: MotionGains = key(
+        {}, doc="the motion gains (control.motion)", kind=lambda node, k: read_section(node.section(k), MotionGains)
+    )
+    observer: ObserverConfig = key(
+        {},
+        doc="the wrench observer (control.observer)",
+        kind=lambda node, k: read_section(node.section(k), ObserverConfig),
+    )
+    contact_lateral: str = key(
+        "follow",
+        doc="CONTACT: the lateral reference follows the vehicle, holds the CoM (the paper's law) or holds the "
+        "tip-circle centre (docs/margin_sweep.md)",
+        kind="string",
+        choices=("follow", "hold", "tip"),
+    )
+    foot_balance: str | None = key(
+        None,
+        doc="ALIGNED: on drives the centre of pressure to the tip-circle centre; null: on with actuator_controls, "
+        "off with attitude_thrust",
+        kind="string",
+        choices=FOOT_BALANCE,
+        allow_none=True,
+    )
+    foot_balance_max: float = key(
+        0.5, doc="the balance PI's torque bound, a share of f d_r / 2 (the three-foot tip-over torque)", gt=0.0, le=1.0
+    )
+    foot_balance_kp: float = key(
+        0.0, unit="N m/N m", doc="its proportional gain on the contact torque the feet measure", ge=0.0, le=1.0
+    )
+    foot_balance_ti: float = key(0.1, unit="s", doc="its integral time", gt=0.0)
+    foot_balance_kd: float = key(
+        40.0,
+        unit="N m s/rad",
+        doc="rate damping on the released axes while it acts (with the PI, at most 0.8 f d_r / 2)",
+        ge=0.0,
+    )
 
 
 @dataclass(frozen=True)
@@ -293,9 +345,6 @@ class LinksConfig:
     )
 
 
-FOOT_BALANCE = ("off", "on")
-
-
 def _id_list(n: Node, name: str) -> tuple[int, ...]:
     return n.int_list(name, (255, 245), ge=1, le=255)
 
@@ -427,6 +476,10 @@ class Config:
 
 
 DECLARED = {
+    "end_effector": EndEffectorConfig,
+    "control": ControlConfig,
+    "control.motion": MotionGains,
+    "control.observer": ObserverConfig,
     "contact": ContactConfig,
     "force": ForceConfig,
     "approach": ApproachConfig,
@@ -588,16 +641,7 @@ def _vehicle(n: Node) -> VehicleConfig:
 
 
 def _end_effector(n: Node) -> EndEffectorConfig:
-    e = EndEffectorConfig(
-        position=n.vector("position", 3),
-        axis=n.vector("axis", 3, unit=True),
-        x_axis=n.vector("x_axis", 3, None),
-        d_r=n.number("d_r", gt=0.0, le=1.0),
-        first_foot_deg=n.number("first_foot_deg", 0.0),
-        foot_radius=n.number("foot_radius", 0.0, ge=0.0),
-        face_radius=n.number("face_radius", gt=0.0, le=1.0) if n.has("face_radius") else n.raw_value("face_radius"),
-        foot_protrusion=n.number("foot_protrusion", 0.015, gt=0.0, le=0.5),
-    )
+    e = read_section(n, EndEffectorConfig)
     if e.foot_radius >= e.d_r:
         raise ConfigError(n.key_path("foot_radius"), f"must be smaller than d_r ({e.d_r})")
     if e.face_radius is not None and e.foot_protrusion < e.foot_radius:
@@ -607,7 +651,6 @@ def _end_effector(n: Node) -> EndEffectorConfig:
         dot = abs(sum(a * b for a, b in zip(e.x_axis, e.axis)))
         if nx < 1e-9 or dot / nx > 0.99:
             raise ConfigError(n.key_path("x_axis"), "must not be (nearly) parallel to end_effector.axis")
-    n.finish()
     return e
 
 
@@ -623,44 +666,14 @@ def _force(n: Node) -> ForceConfig:
 
 
 def _control(n: Node) -> ControlConfig:
-    m = n.section("motion")
-    motion = MotionGains(
-        kp_pos=m.vector("kp_pos", 3, (36.0, 36.0, 36.0), ge=0.0),
-        kd_pos=m.vector("kd_pos", 3, (24.0, 24.0, 24.0), ge=0.0),
-        ki_pos=m.vector("ki_pos", 3, (10.0, 10.0, 10.0), ge=0.0),
-        integral_limit=m.number("integral_limit", 3.0, ge=0.0),
-        integral_zone=m.number("integral_zone", 0.25, gt=0.0),
-        kp_att=m.vector("kp_att", 3, (8.0, 8.0, 6.0), ge=0.0),
-        kd_att=m.vector("kd_att", 3, (1.2, 1.2, 1.0), ge=0.0),
-    )
-    m.finish()
-    rate = n.number("state_rate_hz", 500.0, ge=50.0, le=2000.0)
-    o = n.section("observer")
-    obs = ObserverConfig(
-        gain=o.vector("gain", 6, (25.0, 25.0, 25.0, 25.0, 25.0, 25.0), gt=0.0),
-        max_gap=o.number("max_gap", 0.05, gt=0.0),
-        bias_time=o.number("bias_time", 2.0, gt=0.0, le=60.0),
-    )
-    dt = 1.0 / rate
-    for i, k in enumerate(obs.gain):
+    c = read_section(n, ControlConfig)
+    dt = 1.0 / c.state_rate_hz
+    for i, k in enumerate(c.observer.gain):
         if not 0.0 < k * dt < 2.0:
             raise ConfigError(
-                f"{o.key_path('gain')}[{i}]",
-                f"K*dt = {k * dt:.3g} at {rate:g} Hz; the discrete observer needs 0 < K*dt < 2",
+                f"{n.key_path('observer')}.gain[{i}]",
+                f"K*dt = {k * dt:.3g} at {c.state_rate_hz:g} Hz; the discrete observer needs 0 < K*dt < 2",
             )
-    o.finish()
-    c = ControlConfig(
-        state_rate_hz=rate,
-        motion=motion,
-        observer=obs,
-        contact_lateral=n.string("contact_lateral", "follow", choices=("follow", "hold", "tip")),
-        foot_balance=n.string("foot_balance", None, choices=FOOT_BALANCE, allow_none=True),
-        foot_balance_max=n.number("foot_balance_max", 0.5, gt=0.0, le=1.0),
-        foot_balance_kp=n.number("foot_balance_kp", 0.0, ge=0.0, le=1.0),
-        foot_balance_ti=n.number("foot_balance_ti", 0.1, gt=0.0),
-        foot_balance_kd=n.number("foot_balance_kd", 40.0, ge=0.0),
-    )
-    n.finish()
     return c
 
 

@@ -212,8 +212,9 @@ def test_every_declared_key_has_a_meaning_and_its_defaults_load():
     for name, cls in DECLARED.items():
         for f in dataclasses.fields(cls):
             assert f.metadata.get("doc"), f"{name}.{f.name} has no meaning in its declaration"
-        if name == "contact":  # required keys: mu_s, beta_max_deg, tau_d_max
-            raw = {"mu_s": 0.6, "beta_max_deg": 6.0, "tau_d_max": 0.5}
-        else:
-            raw = {}
+        required = {  # the sections' required keys
+            "contact": {"mu_s": 0.6, "beta_max_deg": 6.0, "tau_d_max": 0.5},
+            "end_effector": {"position": [0.0, 0.0, -0.3], "axis": [0.0, 0.0, -1.0], "d_r": 0.05},
+        }
+        raw = required.get(name, {})
         assert isinstance(read_section(Node(raw, name), cls), cls)
