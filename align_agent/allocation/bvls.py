@@ -55,49 +55,62 @@ def bvls(
                 Gf = GF[:, F]
                 rhs = c[F] - GF[:, Bd] @ xa[Bd]
             z = _solve(Gf, rhs, len(F) > M.shape[0])
-            # Step from the feasible point towards z, up to the first bound.
-            alpha, hit = 1.0, -1
-            for k, i in enumerate(F):
-                zi = z[k]
-                if zi < lo_l[i]:
-                    a = (lo_l[i] - x[i]) / (zi - x[i])
-                elif zi > hi_l[i]:
-                    a = (hi_l[i] - x[i]) / (zi - x[i])
-                else:
-                    continue
-                if a < alpha:
-                    alpha, hit = a, i
-            if hit >= 0:
-                alpha = max(0.0, alpha)
-                for k, i in enumerate(F):
-                    xi = x[i] + alpha * (z[k] - x[i])
-                    if xi <= lo_l[i] + eps[i]:
-                        x[i], free[i] = lo_l[i], False
-                    elif xi >= hi_l[i] - eps[i]:
-                        x[i], free[i] = hi_l[i], False
-                    else:
-                        x[i] = xi
-                if free[hit]:  # rounding kept it inside: put it on its bound
-                    free[hit] = False
-                    x[hit] = lo_l[hit] if z[F.index(hit)] < lo_l[hit] else hi_l[hit]
+            if _step_to_bound(F, z, x, free, lo_l, hi_l, eps):
                 xa = np.array(x)
                 continue
             for k, i in enumerate(F):
                 x[i] = z[k]
             xa = np.array(x)
-        # KKT on the bound variables: none may want to move into the box.
-        g = (G @ xa - c).tolist()
-        worst, j = gtol, -1
-        for i in range(n):
-            if free[i]:
-                continue
-            v = -g[i] if x[i] <= lo_l[i] + eps[i] else g[i]
-            if v > worst:
-                worst, j = v, i
+        j = _most_violating((G @ xa - c).tolist(), x, free, lo_l, eps, gtol)
         if j < 0:
             return xa
         free[j] = True
     return xa
+
+
+def _step_to_bound(F, z, x, free, lo_l, hi_l, eps) -> bool:
+    """Step the free variables ``F`` from the feasible ``x`` towards ``z`` up to the first
+    bound, moving the variables that reach one into the bound set; False (``x`` untouched)
+    when ``z`` itself is inside the box."""
+    alpha, hit = 1.0, -1
+    for k, i in enumerate(F):
+        zi = z[k]
+        if zi < lo_l[i]:
+            a = (lo_l[i] - x[i]) / (zi - x[i])
+        elif zi > hi_l[i]:
+            a = (hi_l[i] - x[i]) / (zi - x[i])
+        else:
+            continue
+        if a < alpha:
+            alpha, hit = a, i
+    if hit < 0:
+        return False
+    alpha = max(0.0, alpha)
+    for k, i in enumerate(F):
+        xi = x[i] + alpha * (z[k] - x[i])
+        if xi <= lo_l[i] + eps[i]:
+            x[i], free[i] = lo_l[i], False
+        elif xi >= hi_l[i] - eps[i]:
+            x[i], free[i] = hi_l[i], False
+        else:
+            x[i] = xi
+    if free[hit]:  # rounding kept it inside: put it on its bound
+        free[hit] = False
+        x[hit] = lo_l[hit] if z[F.index(hit)] < lo_l[hit] else hi_l[hit]
+    return True
+
+
+def _most_violating(g, x, free, lo_l, eps, gtol) -> int:
+    """KKT on the bound variables (gradient ``g``): the one that most wants to move into
+    the box by more than ``gtol``, or -1 when none does."""
+    worst, j = gtol, -1
+    for i in range(len(g)):
+        if free[i]:
+            continue
+        v = -g[i] if x[i] <= lo_l[i] + eps[i] else g[i]
+        if v > worst:
+            worst, j = v, i
+    return j
 
 
 def _solve(Gf: np.ndarray, r: np.ndarray, rank_deficient: bool) -> list[float]:
