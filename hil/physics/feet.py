@@ -141,7 +141,7 @@ class FeetContact:
         vx, vy, vz = v_W.tolist()
         wx, wy, wz = w_B.tolist()
         nbx, nby, nbz = r00 * nx + r10 * ny + r20 * nz, r01 * nx + r11 * ny + r21 * nz, r02 * nx + r12 * ny + r22 * nz
-        rad, k_n, lam, k_t, c_t = self.r, s.k_n, s.lam, s.k_t, s.c_t
+        rad, k_n, lam = self.r, s.k_n, s.lam
         fx = fy = fz = tx = ty = tz = 0.0
         fn_sum = 0.0
         peak = self.peak_fn
@@ -164,37 +164,7 @@ class FeetContact:
             vn = nx * ux + ny * uy + nz * uz
             f_n = max(0.0, k_n * depth - lam * depth * vn)  # -vn is the penetration rate
             vtx, vty, vtz = ux - vn * nx, uy - vn * ny, uz - vn * nz
-            if foot.anchor is None:
-                foot.anchor = (xx, xy, xz)
-            ox, oy, oz = foot.anchor
-            dx, dy, dz = xx - ox, xy - oy, xz - oz
-            dn = nx * dx + ny * dy + nz * dz
-            ex, ey, ez = -k_t * (dx - dn * nx), -k_t * (dy - dn * ny), -k_t * (dz - dn * nz)  # the bristle
-            el_mag = math.sqrt(ex * ex + ey * ey + ez * ez)
-            speed = math.sqrt(vtx * vtx + vty * vty + vtz * vtz)
-            limit = s.mu_s * f_n
-            if foot.sliding and speed < s.v_stick and el_mag <= limit:
-                foot.sliding = False
-            if not foot.sliding and el_mag > limit:
-                foot.sliding = True
-            if foot.sliding:
-                if speed > 1e-9:
-                    gx, gy, gz = vtx / speed, vty / speed, vtz / speed
-                elif el_mag > 0:
-                    gx, gy, gz = -ex / el_mag, -ey / el_mag, -ez / el_mag
-                else:
-                    gx = gy = gz = 0.0
-                k = -s.mu_k * f_n
-                ftx, fty, ftz = k * gx, k * gy, k * gz
-                ax_, ay_, az_ = xx + ftx / k_t, xy + fty / k_t, xz + ftz / k_t  # bristle held at the kinetic limit
-                foot.slip_m += math.sqrt((ax_ - ox) ** 2 + (ay_ - oy) ** 2 + (az_ - oz) ** 2)
-                foot.anchor = (ax_, ay_, az_)
-            else:
-                ftx, fty, ftz = ex - c_t * vtx, ey - c_t * vty, ez - c_t * vtz
-                ft_mag = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
-                if ft_mag > limit:  # the damper saturates at the cone; the foot still sticks
-                    q = limit / ft_mag
-                    ftx, fty, ftz = ftx * q, fty * q, ftz * q
+            ftx, fty, ftz = _friction(foot, s, f_n, (xx, xy, xz), (vtx, vty, vtz), (nx, ny, nz))
             Fx, Fy, Fz = f_n * nx + ftx, f_n * ny + fty, f_n * nz + ftz
             foot.f_n = f_n
             fn_sum += f_n
@@ -212,3 +182,46 @@ class FeetContact:
     @property
     def touching(self) -> list[bool]:
         return [f.f_n > 0.0 for f in self.feet]
+
+
+def _friction(foot: FootState, s: Surface, f_n: float, x_W, vt_W, n_W) -> tuple[float, float, float]:
+    """The tangential force (N, W) of a foot pressed with ``f_n`` at the contact point ``x_W``
+    moving at ``vt_W`` along the surface (normal ``n_W``): a bristle from its anchor that
+    holds inside the static cone and slides at the kinetic limit (``foot``'s anchor,
+    sliding flag and slip are updated)."""
+    k_t, c_t = s.k_t, s.c_t
+    xx, xy, xz = x_W
+    vtx, vty, vtz = vt_W
+    nx, ny, nz = n_W
+    if foot.anchor is None:
+        foot.anchor = (xx, xy, xz)
+    ox, oy, oz = foot.anchor
+    dx, dy, dz = xx - ox, xy - oy, xz - oz
+    dn = nx * dx + ny * dy + nz * dz
+    ex, ey, ez = -k_t * (dx - dn * nx), -k_t * (dy - dn * ny), -k_t * (dz - dn * nz)  # the bristle
+    el_mag = math.sqrt(ex * ex + ey * ey + ez * ez)
+    speed = math.sqrt(vtx * vtx + vty * vty + vtz * vtz)
+    limit = s.mu_s * f_n
+    if foot.sliding and speed < s.v_stick and el_mag <= limit:
+        foot.sliding = False
+    if not foot.sliding and el_mag > limit:
+        foot.sliding = True
+    if foot.sliding:
+        if speed > 1e-9:
+            gx, gy, gz = vtx / speed, vty / speed, vtz / speed
+        elif el_mag > 0:
+            gx, gy, gz = -ex / el_mag, -ey / el_mag, -ez / el_mag
+        else:
+            gx = gy = gz = 0.0
+        k = -s.mu_k * f_n
+        ftx, fty, ftz = k * gx, k * gy, k * gz
+        ax_, ay_, az_ = xx + ftx / k_t, xy + fty / k_t, xz + ftz / k_t  # bristle held at the kinetic limit
+        foot.slip_m += math.sqrt((ax_ - ox) ** 2 + (ay_ - oy) ** 2 + (az_ - oz) ** 2)
+        foot.anchor = (ax_, ay_, az_)
+    else:
+        ftx, fty, ftz = ex - c_t * vtx, ey - c_t * vty, ez - c_t * vtz
+        ft_mag = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
+        if ft_mag > limit:  # the damper saturates at the cone; the foot still sticks
+            q = limit / ft_mag
+            ftx, fty, ftz = ftx * q, fty * q, ftz * q
+    return ftx, fty, ftz
