@@ -493,9 +493,9 @@ def _notes() -> list[str]:
         "",
         "Condition 2 near its boundary (margins 1.05 to 1.6 at tilts 2 to 8.5°, the daemon's law against the "
         "paper's x/y hold, before and after the fix of a stalled pivot) is in "
-        "[margin_sweep.md](margin_sweep.md) (`python -m hil.margin_sweep`); it was flown on the round-1 plant "
-        "(6000 N/m feet, white estimate noise) and not re-flown on this one. The Monte-Carlo campaign of "
-        "[campaign.md](campaign.md) tests both conditions on this plant.",
+        "[margin_sweep.md](margin_sweep.md) (`python -m hil.margin_sweep`), flown on the round-1 plant and "
+        "again on this one and on MuJoCo with three lateral laws (under its constant opposing torque none aligns "
+        "here). The Monte-Carlo campaign of [campaign.md](campaign.md) tests both conditions on this plant.",
         "",
         "Means over the seeds that produced a value, maxima where the column says so. Phases come from ground "
         "truth: `impact` (0.1 s after each touchdown), `pivot` (first touch to three feet loaded, 0.5 N), "
