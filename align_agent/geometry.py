@@ -56,7 +56,13 @@ def quat_to_rot(q) -> np.ndarray:
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if n == 0.0 or not math.isfinite(n):
         raise ValueError("quaternion has zero or non-finite norm")
-    w, x, y, z = w / n, x / n, y / n, z / n
+    return unit_quat_to_rot((w / n, x / n, y / n, z / n))
+
+
+def unit_quat_to_rot(q) -> np.ndarray:
+    """:func:`quat_to_rot` of a quaternion already of unit norm (not checked: the plant's
+    integrator keeps its own at unit norm, and calls this every step)."""
+    w, x, y, z = q
     return np.array(
         (
             (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),

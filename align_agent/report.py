@@ -114,10 +114,7 @@ def mu_lim_figure(path: Path, eta: float = 0.4, cases=(0.1, 0.6, 1.2)) -> Path:
     ax.set_ylabel(r"$\mu$")
     ax.set_ylim(0, 1.4)
     ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, [ax], path, plt)
     return path
 
 
@@ -400,11 +397,7 @@ def _mu_groups_figure(runs: dict[str, list[Path]], out_dir: Path, plt) -> list[s
         ax.set_xlabel("sim time [s]")
         ax.set_ylabel(r"$\mu$ = |f_t|/|f_n|")
         ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(out_dir / "mu_groups_2_4.png", dpi=110)
-        plt.close(fig)
-        return ["mu_groups_2_4.png"]
+        return [_save(fig, [ax], out_dir / "mu_groups_2_4.png", plt)]
     return []
 
 
@@ -427,12 +420,7 @@ def _fref_figure(runs: dict[str, list[Path]], out_dir: Path, plt) -> list[str]:
         a2.set_xlabel("sim time [s]")
         a2.set_ylabel("d_CC [mm] (first run)")
         a2.legend(fontsize=8)
-        for a in (a1, a2):
-            a.grid(alpha=0.3)
-        fig.tight_layout()
-        fig.savefig(out_dir / "delta_dcc_fref.png", dpi=110)
-        plt.close(fig)
-        return ["delta_dcc_fref.png"]
+        return [_save(fig, (a1, a2), out_dir / "delta_dcc_fref.png", plt)]
     return []
 
 

@@ -23,10 +23,10 @@ os.environ.setdefault("MAVLINK20", "1")
 import numpy as np  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
 
-from align_agent.config import load_config  # noqa: E402
 from align_agent.control import MotionReference, VehicleState  # noqa: E402
 from align_agent.control.core import Command, ControlCore  # noqa: E402
 from align_agent.geometry import euler_to_rot  # noqa: E402
+from align_agent.load import load_config  # noqa: E402
 
 
 def main(argv=None) -> int:

@@ -34,8 +34,9 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 os.environ.setdefault("MAVLINK20", "1")
 
-from align_agent.config import ConfigError, builtin_path, load_mapping  # noqa: E402
+from align_agent.config import ConfigError, builtin_path  # noqa: E402
 from align_agent.daemon.feet_link import FootFrameParser  # noqa: E402
+from align_agent.load import load_mapping  # noqa: E402
 from hil.feet_mcu import encode_frame  # noqa: E402
 from hil.fuzz import DaemonUnderFuzz, random_foot_input, random_mavlink_input  # noqa: E402
 

@@ -9,7 +9,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from align_agent.config import ConfigError
+from align_agent.cli import run_command
 
 from .fc import FIRMWARES
 from .physics.engines import ENGINES
@@ -217,15 +217,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except ConfigError as e:
-        what = "invalid campaign" if args.command == "campaign" else "invalid scenario"
-        print(f"align-hil {args.command}: {what}: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
+    def invalid(args) -> str:
+        return "invalid campaign" if args.command == "campaign" else "invalid scenario"
+
+    return run_command("align-hil", build_parser(), argv, invalid)
 
 
 if __name__ == "__main__":  # pragma: no cover

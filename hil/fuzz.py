@@ -142,8 +142,9 @@ class DaemonUnderFuzz:
     def __init__(self, log_dir: Path, config: str = "paper-hex"):
         import yaml
 
-        from align_agent.config import builtin_path, load_mapping
+        from align_agent.config import builtin_path
         from align_agent.daemon.loop import Daemon
+        from align_agent.load import load_mapping
 
         from .feet_mcu import FootMcu
 

@@ -36,32 +36,41 @@ SPECS = {
 }
 
 
+def _restart_evidence(o: dict, st: dict) -> str:
+    r = o.get("restart") or {}
+    return (
+        f"exit {o['daemon_exit_codes']}, up in {r.get('state_after_restart')}, "
+        f"unclean stop reported: {r.get('unclean_stop_reported')}, "
+        f"jump {r.get('setpoint_jump_after_restart')} (normal flight {o.get('setpoint_jump_before_fault')})"
+    )
+
+
+# fault name -> the counters (from the outcome and its daemon status) that show it was seen and handled
+EVIDENCE = {
+    "feet-garbage": lambda o, st: (
+        f"{(st.get('feet') or {}).get('bad_crc')} bad foot frames, "
+        f"{(st.get('feet') or {}).get('skipped_bytes')} bytes skipped"
+    ),
+    "mavlink-corrupt": lambda o, st: (
+        f"{(st.get('bad_mavlink') or {}).get('fc')} bad frames at the daemon, {o['fc_bad_frames']} at the FC"
+    ),
+    "mavlink-loss": lambda o, st: f"{st.get('state_lost')} FC frames lost",
+    "state-nan": lambda o, st: f"{st.get('bad_state')} invalid samples rejected",
+    "cmd-flood": lambda o, st: (
+        f"{st.get('bad_commands')} commands ignored, {st.get('messages_not_logged')} log lines suppressed"
+    ),
+    "forged-command": lambda o, st: f"signing {st.get('signing')}",
+    "sigkill-restart": _restart_evidence,
+    "sigterm": lambda o, st: f"exit {o['daemon_exit_codes']}",
+}
+
+
 def _evidence(o: dict) -> str:
-    """The counters that show the fault was seen and handled."""
+    """The counters that show the fault was seen and handled (:data:`EVIDENCE`; else the missed cycles)."""
     st = o.get("daemon_status") or {}
     name = o["faults"][0]["name"]
-    feet = st.get("feet") or {}
-    if name == "feet-garbage":
-        return f"{feet.get('bad_crc')} bad foot frames, {feet.get('skipped_bytes')} bytes skipped"
-    if name == "mavlink-corrupt":
-        return f"{(st.get('bad_mavlink') or {}).get('fc')} bad frames at the daemon, {o['fc_bad_frames']} at the FC"
-    if name == "mavlink-loss":
-        return f"{st.get('state_lost')} FC frames lost"
-    if name == "state-nan":
-        return f"{st.get('bad_state')} invalid samples rejected"
-    if name == "cmd-flood":
-        return f"{st.get('bad_commands')} commands ignored, {st.get('messages_not_logged')} log lines suppressed"
-    if name == "forged-command":
-        return f"signing {st.get('signing')}"
-    if name == "sigkill-restart":
-        r = o.get("restart") or {}
-        return (
-            f"exit {o['daemon_exit_codes']}, up in {r.get('state_after_restart')}, "
-            f"unclean stop reported: {r.get('unclean_stop_reported')}, "
-            f"jump {r.get('setpoint_jump_after_restart')} (normal flight {o.get('setpoint_jump_before_fault')})"
-        )
-    if name == "sigterm":
-        return f"exit {o['daemon_exit_codes']}"
+    if name in EVIDENCE:
+        return EVIDENCE[name](o, st)
     return f"missed {o.get('missed_cycle_fraction')}"
 
 

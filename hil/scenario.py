@@ -20,10 +20,11 @@ from typing import Any
 import numpy as np
 import yaml
 
-from align_agent.config import ConfigError, load_mapping, read_yaml, resolve
+from align_agent.config import ConfigError, read_yaml, resolve
 from align_agent.config.model import Config
 from align_agent.config.reader import Node
-from align_agent.config.sections import defaults, key, read_optional, read_section, tables_markdown, write_tables
+from align_agent.config.sections import SAME, defaults, key, read_optional, read_section, tables_markdown, write_tables
+from align_agent.load import load_mapping
 
 from .fc import FIRMWARES
 from .link_budget import LINK_KINDS
@@ -141,7 +142,7 @@ class DisturbanceSpec:
         unit="s",
         doc="sim time the constant torque starts: 0, a model error the free-flight bias learns and cancels on "
         "the released axes; after the tare, a disturbance the push must hold against",
-        value=0.0,
+        value=SAME,
         ge=0.0,
     )
 
@@ -199,7 +200,7 @@ class FcSpec:
         "px4-1.13",
         doc="px4-1.13 (actuator controls) or px4-1.15 (attitude + thrust_body)",
         kind="string",
-        value="px4-1.13",
+        value=SAME,
         choices=FIRMWARES,
     )
     # The byte budget the fake keeps (hil.link_budget); baud and cap: the served SER_TEL2_BAUD, MAV_1_RATE.
@@ -207,7 +208,7 @@ class FcSpec:
         "auto",
         doc="the companion link's budget: auto (serial over a pty, udp over UDP), udp or serial",
         kind="string",
-        value="auto",
+        value=SAME,
         choices=("auto", *LINK_KINDS),
     )
 
@@ -218,7 +219,7 @@ class CompanionSpec:
         "full",
         doc="full: the daemon as a process over MAVLink; core: its objects in the harness's process (hil.stack)",
         kind="string",
-        value="full",
+        value=SAME,
         choices=STACKS,
     )
 

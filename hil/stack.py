@@ -27,8 +27,8 @@ class InProcessDaemon:
     Its log goes to ``stderr_path``, as the process's stderr would."""
 
     def __init__(self, harness, config_path: Path, log_dir: Path, stderr_path: Path):
-        from align_agent.config import load_config
         from align_agent.daemon.loop import FEET, Daemon
+        from align_agent.load import load_config
         from align_agent.wire import COMPONENT
 
         link = harness.links["companion"]

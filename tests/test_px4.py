@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from align_agent.config import load_config, load_mapping, read_yaml, resolve
+from align_agent.config import read_yaml, resolve
+from align_agent.load import load_config, load_mapping
 from align_agent.params import read_params
 from align_agent.px4 import km_of, px4_effectiveness, px4_params, write_params
 from align_agent.vehicle import build, effectiveness

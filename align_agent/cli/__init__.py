@@ -49,15 +49,21 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def run_command(prog: str, parser, argv: list[str] | None, invalid=lambda args: "invalid config") -> int:
+    """Parse ``argv`` with ``parser`` and run the chosen command (``args.func``).
+
+    Exit codes: the command's own; 2 for bad input (a :class:`ConfigError`, reported as
+    ``invalid(args)`` with its key path, a usage or domain error); 130 on Ctrl-C; 0 on a
+    closed pipe; 1 for an internal error, in one line (``ALIGN_AGENT_TRACEBACK=1`` raises it).
+    """
+    args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except ConfigError as e:
-        print(f"align-agent {args.command}: invalid config: {e}", file=sys.stderr)
+        print(f"{prog} {args.command}: {invalid(args)}: {e}", file=sys.stderr)
         return 2
     except (DomainError, UsageError) as e:
-        print(f"align-agent {args.command}: {e}", file=sys.stderr)
+        print(f"{prog} {args.command}: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
@@ -67,11 +73,15 @@ def main(argv: list[str] | None = None) -> int:
         if os.environ.get("ALIGN_AGENT_TRACEBACK"):
             raise
         print(
-            f"align-agent {args.command}: internal error: {type(e).__name__}: {e} "
+            f"{prog} {args.command}: internal error: {type(e).__name__}: {e} "
             "(set ALIGN_AGENT_TRACEBACK=1 for the traceback)",
             file=sys.stderr,
         )
         return 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_command("align-agent", build_parser(), argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

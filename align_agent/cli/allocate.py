@@ -6,7 +6,7 @@ import numpy as np
 
 from .. import vehicle as vehicle_mod
 from ..allocation import make_allocator
-from ..config import load_config
+from ..load import load_config
 from ._output import print_json
 
 

@@ -18,9 +18,9 @@ from .. import conditions
 from .. import vehicle as vehicle_mod
 from ..allocation import make_allocator
 from ..allocation.envelope import config_envelope
-from ..config import load_config
 from ..daemon.interlocks import condition2_torque, tilt_limit
 from ..geometry import GRAVITY_M_S2
+from ..load import load_config
 from ..touchdown import touchdown_figures
 from ._output import fmt, print_json
 from .design import evaluate

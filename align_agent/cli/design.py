@@ -10,8 +10,8 @@ from pathlib import Path
 from .. import conditions as cond
 from .. import vehicle
 from ..allocation.envelope import config_envelope
-from ..config import load_config
 from ..daemon.interlocks import com_lever
+from ..load import load_config
 from ..touchdown import touchdown_figures
 from ._output import fmt, print_json
 

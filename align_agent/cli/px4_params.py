@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from ..config import load_config
+from ..load import load_config
 from ..px4 import VERSIONS, px4_params, write_params
 from .cli_errors import UsageError
 

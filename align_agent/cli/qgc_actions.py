@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import sys
 
-from ..config import load_config
+from ..load import load_config
 from ..wire import COMPONENT, Cmd
 
 QGC_FILE_TYPE = "MavlinkActions"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import sys
 
-from ..config import load_config
+from ..load import load_config
 
 
 def add_parser(sub) -> None:

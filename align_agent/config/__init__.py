@@ -1,8 +1,10 @@
 """Configuration: a YAML file read into typed, immutable objects.
 
-``load_config(path)`` is the single entry point; it raises
-:class:`ConfigError` (with the key path) for anything it will not accept.
-Built-in configurations ship as package data and are found by name.
+:func:`parse` builds a :class:`Config` and raises :class:`ConfigError` (with the key path)
+for anything a section will not accept.  The checks that need the vehicle model sit a layer
+up, in :mod:`align_agent.allocation.checks`; :func:`align_agent.load.load_config` runs both
+and is every command's entry point.  Built-in configurations ship as package data and are
+found by name.
 """
 
 from __future__ import annotations
@@ -12,11 +14,10 @@ from pathlib import Path
 
 import yaml
 
-from .checks import check
 from .model import Config, parse
 from .reader import ConfigError
 
-__all__ = ["Config", "ConfigError", "builtin_names", "builtin_path", "load_config", "load_mapping"]
+__all__ = ["Config", "ConfigError", "builtin_names", "builtin_path", "parse", "read_yaml", "resolve"]
 
 
 def builtin_names() -> list[str]:
@@ -51,16 +52,3 @@ def resolve(path_or_name: str | Path) -> Path:
     if not p.exists() and str(path_or_name) in builtin_names():
         return builtin_path(str(path_or_name))
     return p
-
-
-def load_mapping(raw: object, source: str = "") -> Config:
-    """Validate an already-parsed mapping (as a harness or test builds it)."""
-    cfg = parse(raw, source)
-    check(cfg)
-    return cfg
-
-
-def load_config(path_or_name: str | Path) -> Config:
-    """Read, parse and validate a config file (or built-in name)."""
-    p = resolve(path_or_name)
-    return load_mapping(read_yaml(p), str(p))

@@ -8,16 +8,19 @@ here into the same entries a user would write under ``vehicle.rotors``, and
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..geometry import axis_angle_to_rot
-from .reader import ConfigError, Node
+
+if TYPE_CHECKING:
+    from .model import RotorLayout
 
 LAYOUTS = ("hex_alternating", "tiltable_arms")
 
 
-def expand_layout(node: Node) -> list[dict]:
+def expand_layout(lay: RotorLayout) -> list[dict]:
     """Rotor dicts (``position``, ``axis``, ``spin``, ...) for ``vehicle.rotor_layout``.
 
     ``hex_alternating``: ``count`` arms (even, >= 6) in the B x-y plane, arm i
@@ -27,26 +30,14 @@ def expand_layout(node: Node) -> list[dict]:
     ``tiltable_arms``: same arms, untilted, each thrust axis rotatable about
     its arm (``tilt_axis`` = arm direction) within ``tilt_range_deg``.
     """
-    kind = node.string("type", choices=LAYOUTS)
-    count = node.integer("count", 6, ge=4, le=16)
-    arm = node.number("arm_length", gt=0.0, le=5.0)
-    height = node.number("height", 0.0)
-    first = math.radians(node.number("first_arm_deg", 30.0))
-    spin_first = node.integer("spin_first", 1, ge=-1, le=1)
-    if spin_first == 0:
-        raise ConfigError(node.key_path("spin_first"), "must be +1 or -1")
-    common = {
-        "torque_ratio": node.number("torque_ratio", 0.016, ge=0.0),
-        "thrust_min": node.number("thrust_min", 0.5),
-        "thrust_max": node.number("thrust_max", gt=0.0),
-    }
+    kind, count, arm, height = lay.type, lay.count, lay.arm_length, lay.height
+    first = math.radians(lay.first_arm_deg)
+    spin_first = lay.spin_first
+    common = {"torque_ratio": lay.torque_ratio, "thrust_min": lay.thrust_min, "thrust_max": lay.thrust_max}
     if kind == "hex_alternating":
-        tilt = math.radians(node.number("tilt_deg", gt=0.0, lt=90.0))
-        if count % 2:
-            raise ConfigError(node.key_path("count"), "alternating tilt needs an even rotor count")
+        tilt = math.radians(lay.tilt_deg)
     else:
-        tilt_range = node.number("tilt_range_deg", 180.0, gt=0.0, le=180.0)
-    node.finish()
+        tilt_range = lay.tilt_range_deg
     rotors = []
     up_B = np.array([0.0, 0.0, -1.0])
     for i in range(count):

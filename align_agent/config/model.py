@@ -14,36 +14,131 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..conditions import BETA_DOMAIN_RAD
-from .layouts import expand_layout
+from .layouts import LAYOUTS, expand_layout
 from .reader import REQUIRED, ConfigError, Node
 from .sections import SAME, key, read_section, tables_markdown
 
 Vec3 = tuple[float, float, float]
 
 
+ALLOCATORS = ("fixed_tilt", "tiltable_arm")
+
+
+def _spin(n: Node, k: str) -> int:
+    spin = n.integer(k, ge=-1, le=1)
+    if spin == 0:
+        raise ConfigError(n.key_path(k), "must be +1 or -1")
+    return spin
+
+
+def _unit_or_none(n: Node, k: str) -> Vec3 | None:
+    return None if n.raw_value(k, None) is None else n.vector(k, 3, unit=True)
+
+
 @dataclass(frozen=True)
 class Rotor:
-    """One output channel: a rotor with fixed (or, if ``tilt_axis`` is set, tiltable) thrust axis."""
+    """One output channel (``vehicle.rotors[i]``, i the channel): a rotor with a fixed thrust
+    axis, or, on a tiltable arm, an axis the arm's servo turns about ``tilt_axis``."""
 
-    position: Vec3  # m, B, geometric reference
-    axis: Vec3  # unit thrust direction, B (zero tilt for a tiltable arm)
-    spin: int  # +1: reaction torque along +axis (CW seen from the thrust side), -1 opposite
-    torque_ratio: float  # m: drag torque / thrust
-    thrust_min: float  # N (> 0 idle for unidirectional ESCs, < 0 for reversible)
-    thrust_max: float  # N
-    tilt_axis: Vec3 | None = None  # unit, B; tiltable arms only
-    tilt_range_deg: float = 180.0  # +- range of the tilt servo
+    position: Vec3 = key(unit="m", doc="in the geometric reference, B", kind="vector", n=3)
+    axis: Vec3 = key(
+        doc="unit thrust direction, B (at zero tilt on a tiltable arm)", kind="vector", n=3, unit_vector=True
+    )
+    spin: int = key(
+        doc="+1: the reaction torque points along +axis (CW seen from the thrust side); -1: opposite", kind=_spin
+    )
+    torque_ratio: float = key(unit="m", doc="drag torque / thrust", ge=0.0, le=1.0)
+    thrust_min: float = key(
+        unit="N", doc="> 0: the idle of a unidirectional ESC; < 0: reversible, and then -thrust_max"
+    )
+    thrust_max: float = key(unit="N", doc="the largest thrust", gt=0.0)
+    tilt_axis: Vec3 | None = key(
+        None, doc="unit, B, perpendicular to axis; tiltable arms only (required there)", kind=_unit_or_none, value=None
+    )
+    tilt_range_deg: float = key(
+        180.0, unit="deg", doc="+- range of the tilt servo; tiltable arms only", gt=0.0, le=180.0, value=SAME
+    )
+
+
+@dataclass(frozen=True)
+class RotorLayout:
+    """``vehicle.rotor_layout``: a generator of the rotor list (:mod:`.layouts`), instead of ``rotors``."""
+
+    type: str = key(
+        doc="hex_alternating: tilted axes, alternating; tiltable_arms: one servo per arm",
+        kind="string",
+        choices=LAYOUTS,
+    )
+    count: int = key(6, doc="arms, in the B x-y plane (even for hex_alternating)", kind="integer", ge=4, le=16)
+    arm_length: float = key(unit="m", doc="from the reference to each rotor", gt=0.0, le=5.0)
+    tilt_deg: float | None = key(
+        None,
+        unit="deg",
+        doc="hex_alternating (required there): each axis tilted about its arm, sign alternating",
+        kind="optional",
+        gt=0.0,
+        lt=90.0,
+    )
+    height: float = key(0.0, unit="m", doc="the rotors' z in the reference, B")
+    first_arm_deg: float = key(30.0, unit="deg", doc="azimuth of arm 0 from x_B")
+    spin_first: int = key(
+        1,
+        doc="spin of rotor 0; the rest alternate",
+        kind=lambda n, k: 1 if n.raw_value(k, None) is None else _spin(n, k),
+    )
+    torque_ratio: float = key(0.016, unit="m", doc="drag torque / thrust", ge=0.0)
+    thrust_min: float = key(0.5, unit="N", doc="as in vehicle.rotors[i]")
+    thrust_max: float = key(unit="N", doc="as in vehicle.rotors[i]", gt=0.0)
+    tilt_range_deg: float = key(180.0, unit="deg", doc="tiltable_arms: +- range of each servo", gt=0.0, le=180.0)
+
+
+def _rotors(n: Node, k: str) -> tuple[Rotor, ...]:
+    """``vehicle.rotors``, or the expansion of ``vehicle.rotor_layout``."""
+    tiltable = n.raw_value("allocator", "fixed_tilt") == "tiltable_arm"
+    if n.has("rotors") and n.has("rotor_layout"):
+        raise ConfigError(n.key_path("rotor_layout"), "give either rotors or rotor_layout, not both")
+    if n.has("rotor_layout"):
+        layout = n.section("rotor_layout")
+        entries = expand_layout(_rotor_layout(layout))
+        rotor_nodes = [Node(e, f"{layout.path}(rotor {i})") for i, e in enumerate(entries)]
+        n._read.add(k)
+    else:
+        n._read.add("rotor_layout")
+        rotor_nodes = n.sections(k)
+    rotors = tuple(_rotor(r, tiltable) for r in rotor_nodes)
+    if len(rotors) < (4 if tiltable else 6):
+        raise ConfigError(n.key_path(k), f"{len(rotors)} rotors cannot give a 6-DoF wrench")
+    return rotors
 
 
 @dataclass(frozen=True)
 class VehicleConfig:
-    mass: float  # kg
-    inertia: tuple[Vec3, Vec3, Vec3]  # kg m^2 about the CoM, B
-    com_offset: Vec3  # m, CoM in the geometric reference
-    rotors: tuple[Rotor, ...]
-    thrust_curve_k: float  # PX4 THR_MDL_FAC: T/T_max = (1-k) u + k u^2
-    allocator: str  # "fixed_tilt" | "tiltable_arm"
-    hover_margin: float  # fraction of each rotor's range kept free at hover
+    mass: float = key(unit="kg", doc="the whole vehicle, sensor and feet included", gt=0.0, le=500.0)
+    inertia: tuple[Vec3, Vec3, Vec3] = key(
+        unit="kg m^2",
+        doc="about the CoM, B: three principal moments, or a symmetric 3x3",
+        kind=lambda n, k: _inertia(n),
+    )
+    com_offset: Vec3 = key(
+        [0.0, 0.0, 0.0],
+        unit="m",
+        doc="the CoM in the geometric reference, B (every other position is in that reference)",
+        kind="vector",
+        n=3,
+    )
+    allocator: str = key(
+        "fixed_tilt",
+        doc="fixed_tilt: fixed thrust axes; tiltable_arm: one tilt servo per arm",
+        kind="string",
+        choices=ALLOCATORS,
+    )
+    rotors: tuple[Rotor, ...] = key(
+        doc="one entry per output channel, index = channel (vehicle.rotors[i]); or vehicle.rotor_layout, "
+        "whose expansion check --json prints",
+        kind=_rotors,
+    )
+    thrust_curve_k: float = key(0.0, doc="PX4 THR_MDL_FAC: T/T_max = (1-k) u + k u^2", ge=0.0, le=1.0)
+    hover_margin: float = key(0.2, doc="share of each rotor's range kept free at hover", ge=0.0, lt=1.0)
 
 
 @dataclass(frozen=True)
@@ -340,7 +435,7 @@ class LinksConfig:
         doc="the state stream asked for at control.state_rate_hz: odometry (ODOMETRY, 245 B) or "
         "quaternion_position (ATTITUDE_QUATERNION + LOCAL_POSITION_NED, 100 B, for a serial link's budget)",
         kind="string",
-        value="odometry",
+        value=SAME,
         choices=FC_STATES,
     )
 
@@ -476,6 +571,9 @@ class Config:
 
 
 DECLARED = {
+    "vehicle": VehicleConfig,
+    "vehicle.rotors[i]": Rotor,
+    "vehicle.rotor_layout": RotorLayout,
     "end_effector": EndEffectorConfig,
     "control": ControlConfig,
     "control.motion": MotionGains,
@@ -588,56 +686,37 @@ def _inertia(node: Node) -> tuple[Vec3, Vec3, Vec3]:
 
 
 def _rotor(n: Node, tiltable: bool) -> Rotor:
-    spin = n.integer("spin", ge=-1, le=1)
-    if spin == 0:
-        raise ConfigError(n.key_path("spin"), "must be +1 or -1")
-    r = Rotor(
-        position=n.vector("position", 3),
-        axis=n.vector("axis", 3, unit=True),
-        spin=spin,
-        torque_ratio=n.number("torque_ratio", ge=0.0, le=1.0),
-        thrust_min=n.number("thrust_min"),
-        thrust_max=n.number("thrust_max", gt=0.0),
-        tilt_axis=n.vector("tilt_axis", 3, unit=True) if tiltable else None,
-        tilt_range_deg=n.number("tilt_range_deg", 180.0, gt=0.0, le=180.0) if tiltable else 180.0,
-    )
+    r = read_section(n, Rotor)
+    if tiltable and r.tilt_axis is None:
+        raise ConfigError(n.key_path("tilt_axis"), "required key is missing (vehicle.allocator is tiltable_arm)")
+    for k in ("tilt_axis", "tilt_range_deg"):
+        if not tiltable and n.has(k):
+            raise ConfigError(n.key_path(k), "only for vehicle.allocator tiltable_arm")
     if r.thrust_min >= r.thrust_max:
         raise ConfigError(n.key_path("thrust_min"), f"must be below thrust_max ({r.thrust_max})")
     if r.thrust_min < 0 and abs(r.thrust_min + r.thrust_max) > 1e-9:
         raise ConfigError(n.key_path("thrust_min"), "a reversible rotor must be symmetric (thrust_min = -thrust_max)")
     if tiltable and abs(sum(a * b for a, b in zip(r.axis, r.tilt_axis))) > 1e-3:
         raise ConfigError(n.key_path("tilt_axis"), "must be perpendicular to the rotor axis")
-    n.finish()
     return r
 
 
+def _rotor_layout(n: Node) -> RotorLayout:
+    lay = read_section(n, RotorLayout)
+    only = {"tilt_deg": "hex_alternating", "tilt_range_deg": "tiltable_arms"}
+    for k, kind in only.items():
+        if lay.type != kind and n.has(k):
+            raise ConfigError(n.key_path(k), f"only for rotor_layout.type {kind}")
+    if lay.type == "hex_alternating":
+        if lay.tilt_deg is None:
+            raise ConfigError(n.key_path("tilt_deg"), "required key is missing")
+        if lay.count % 2:
+            raise ConfigError(n.key_path("count"), "alternating tilt needs an even rotor count")
+    return lay
+
+
 def _vehicle(n: Node) -> VehicleConfig:
-    allocator = n.string("allocator", "fixed_tilt", choices=("fixed_tilt", "tiltable_arm"))
-    tiltable = allocator == "tiltable_arm"
-    if n.has("rotors") and n.has("rotor_layout"):
-        raise ConfigError(n.key_path("rotor_layout"), "give either rotors or rotor_layout, not both")
-    if n.has("rotor_layout"):
-        layout = n.section("rotor_layout")
-        entries = expand_layout(layout)
-        rotor_nodes = [Node(e, f"{layout.path}(rotor {i})") for i, e in enumerate(entries)]
-        n._read.add("rotors")
-    else:
-        n._read.add("rotor_layout")
-        rotor_nodes = n.sections("rotors")
-    rotors = tuple(_rotor(r, tiltable) for r in rotor_nodes)
-    if len(rotors) < (4 if tiltable else 6):
-        raise ConfigError(n.key_path("rotors"), f"{len(rotors)} rotors cannot give a 6-DoF wrench")
-    v = VehicleConfig(
-        mass=n.number("mass", gt=0.0, le=500.0),
-        inertia=_inertia(n),
-        com_offset=n.vector("com_offset", 3, (0.0, 0.0, 0.0)),
-        rotors=rotors,
-        thrust_curve_k=n.number("thrust_curve_k", 0.0, ge=0.0, le=1.0),
-        allocator=allocator,
-        hover_margin=n.number("hover_margin", 0.2, ge=0.0, lt=1.0),
-    )
-    n.finish()
-    return v
+    return read_section(n, VehicleConfig)
 
 
 def _end_effector(n: Node) -> EndEffectorConfig:

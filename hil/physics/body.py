@@ -17,9 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from align_agent.geometry import quat_mul
+from align_agent.geometry import GRAVITY_M_S2, quat_mul
+from align_agent.geometry import rot_to_quat as geometry_rot_to_quat
+from align_agent.geometry import unit_quat_to_rot as quat_to_rot
 
-G_W = np.array([0.0, 0.0, 9.80665])
+G_W = np.array([0.0, 0.0, GRAVITY_M_S2])
 
 
 def cross3(a, b) -> np.ndarray:
@@ -29,33 +31,9 @@ def cross3(a, b) -> np.ndarray:
     return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
-def quat_to_rot(q) -> np.ndarray:
-    w, x, y, z = q
-    return np.array(
-        (
-            (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-        )
-    )
-
-
 def rot_to_quat(R: np.ndarray) -> tuple[float, float, float, float]:
-    t = R[0, 0] + R[1, 1] + R[2, 2]
-    if t > 0:
-        s = math.sqrt(t + 1.0) * 2
-        q = (0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s)
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) * 2
-        q = ((R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s)
-    elif R[1, 1] > R[2, 2]:
-        s = math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2]) * 2
-        q = ((R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s)
-    else:
-        s = math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2
-        q = ((R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s)
-    q = tuple(float(c) for c in q)
-    return q if q[0] >= 0 else tuple(-c for c in q)
+    """:func:`align_agent.geometry.rot_to_quat` as a tuple of floats (the body's state)."""
+    return tuple(float(c) for c in geometry_rot_to_quat(R))
 
 
 @dataclass

@@ -6,8 +6,9 @@ import yaml
 
 from align_agent import vehicle
 from align_agent.allocation import Allocator, FixedTiltAllocator, TiltableArmAllocator, make_allocator
-from align_agent.config import builtin_path, load_config, load_mapping
+from align_agent.config import builtin_path
 from align_agent.geometry import GRAVITY_M_S2
+from align_agent.load import load_config, load_mapping
 
 
 def tiltable_cfg():

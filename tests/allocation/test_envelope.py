@@ -7,8 +7,8 @@ import pytest
 
 from align_agent.allocation import make_allocator
 from align_agent.allocation.envelope import PushEnvelope, config_envelope, steady_push_wrench, wrench_reach
-from align_agent.config import load_config
 from align_agent.geometry import euler_to_rot
+from align_agent.load import load_config
 from align_agent.vehicle import build
 
 BUILTIN = ("paper-hex", "wall-hex", "incline-hex")

@@ -9,8 +9,8 @@ from align_agent.allocation import FixedTiltAllocator
 from align_agent.allocation.bvls import bvls
 from align_agent.allocation.priority import weighted_basis
 from align_agent.allocation.thrust_curve import command_to_thrust, thrust_to_command
-from align_agent.config import load_config
 from align_agent.geometry import euler_to_rot
+from align_agent.load import load_config
 
 
 @pytest.fixture(scope="module")

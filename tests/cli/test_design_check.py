@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from align_agent.cli import main
-from align_agent.config import ConfigError, builtin_path, load_config
+from align_agent.config import ConfigError, builtin_path
+from align_agent.load import load_config
 
 PAPER = ["--d-r", "0.0525", "--beta-max-deg", "6", "--tau-d-max", "0.5", "--eta", "0.4"]
 KEYS = {"mu_lim", "min_mu_s", "min_force_n", "min_d_r_m", "condition1_ok", "condition2_ok"}

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from align_agent.cli import main
 from align_agent.cli.qgc_actions import actions
-from align_agent.config import load_config
+from align_agent.load import load_config
 from align_agent.wire import COMPONENT, Cmd
 
 SHIPPED = Path(__file__).resolve().parents[2] / "firmware_params" / "qgc" / "align-actions.json"

@@ -5,7 +5,8 @@ import copy
 import pytest
 import yaml
 
-from align_agent.config import ConfigError, builtin_names, builtin_path, load_config, load_mapping
+from align_agent.config import ConfigError, builtin_names, builtin_path, read_yaml
+from align_agent.load import load_config, load_mapping
 
 
 def base():
@@ -59,6 +60,9 @@ RULES = [
     ("vehicle.rotors.1.thrust_min", -5.0, "vehicle.rotors[1].thrust_min", "symmetric"),
     ("vehicle.rotors.0.position", [0.0, 0.0], "vehicle.rotors[0].position", "list of 3"),
     ("vehicle.rotors.0.colour", "red", "vehicle.rotors[0].colour", "unknown key"),
+    ("vehicle.rotors.0.tilt_axis", [1.0, 0.0, 0.0], "vehicle.rotors[0].tilt_axis", "only for vehicle.allocator"),
+    ("vehicle.rotors.4.tilt_range_deg", 90.0, "vehicle.rotors[4].tilt_range_deg", "only for vehicle.allocator"),
+    ("vehicle.allocator", "tiltable_arm", "vehicle.rotors[0].tilt_axis", "missing"),
     ("vehicle.thrust_curve_k", 1.5, "vehicle.thrust_curve_k", "<= 1"),
     ("vehicle.allocator", "magic", "vehicle.allocator", "one of"),
     ("vehicle.rotor_layout", HEX, "vehicle.rotor_layout", "not both"),
@@ -132,13 +136,26 @@ def test_layout_expands_to_the_explicit_list():
         assert a.spin == b.spin
 
 
-def test_bad_layout_key_is_named():
+@pytest.mark.parametrize(
+    ("change", "key", "words"),
+    [
+        ({"tilt_deg": 0}, "tilt_deg", "> 0"),
+        ({"tilt_deg": None}, "tilt_deg", "missing"),
+        ({"tilt_range_deg": 90.0}, "tilt_range_deg", "only for rotor_layout.type tiltable_arms"),
+        ({"count": 7}, "count", "even"),
+        ({"spin_first": 0}, "spin_first", "+1 or -1"),
+        ({"type": "tiltable_arms"}, "tilt_deg", "only for rotor_layout.type hex_alternating"),
+        ({"arms": 6}, "arms", "unknown key"),
+    ],
+)
+def test_bad_layout_key_is_named(change, key, words):
     raw = base()
     del raw["vehicle"]["rotors"]
-    raw["vehicle"]["rotor_layout"] = dict(HEX, tilt_deg=0)
+    raw["vehicle"]["rotor_layout"] = {k: v for k, v in dict(HEX, **change).items() if v is not None}
     with pytest.raises(ConfigError) as e:
         load_mapping(raw)
-    assert e.value.path == "vehicle.rotor_layout.tilt_deg"
+    assert e.value.path == f"vehicle.rotor_layout.{key}"
+    assert words in e.value.reason
 
 
 def test_yaml_syntax_error_and_missing_file(tmp_path):
@@ -209,12 +226,16 @@ def test_every_declared_key_has_a_meaning_and_its_defaults_load():
     from align_agent.config.reader import Node
     from align_agent.config.sections import read_section
 
+    vehicle = read_yaml(builtin_path("paper-hex"))["vehicle"]
     for name, cls in DECLARED.items():
         for f in dataclasses.fields(cls):
             assert f.metadata.get("doc"), f"{name}.{f.name} has no meaning in its declaration"
         required = {  # the sections' required keys
             "contact": {"mu_s": 0.6, "beta_max_deg": 6.0, "tau_d_max": 0.5},
             "end_effector": {"position": [0.0, 0.0, -0.3], "axis": [0.0, 0.0, -1.0], "d_r": 0.05},
+            "vehicle": vehicle,
+            "vehicle.rotors[i]": vehicle["rotors"][0],
+            "vehicle.rotor_layout": {"type": "tiltable_arms", "arm_length": 0.3, "thrust_max": 22.0},
         }
         raw = required.get(name, {})
         assert isinstance(read_section(Node(raw, name), cls), cls)

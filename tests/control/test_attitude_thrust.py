@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from align_agent.config import ConfigError, load_config
+from align_agent.config import ConfigError
 from align_agent.config.model import default_fc_output
 from align_agent.control.attitude_thrust import TYPE_MASK, AttitudeThrustOutput, attitude_setpoint, swing_twist
 from align_agent.geometry import GRAVITY_M_S2, axis_angle_to_rot, quat_to_rot, rot_to_quat
+from align_agent.load import load_config
 from align_agent.params import read_params
 from align_agent.px4 import px4_effectiveness, px4_params
 from hil.px4_control import SequentialDesaturation
@@ -86,7 +87,8 @@ def test_fc_output_follows_the_parameter_file_unless_set(tmp_path):
 
 
 def test_unknown_fc_output_names_the_key(tmp_path):
-    from align_agent.config import load_mapping, read_yaml, resolve
+    from align_agent.config import read_yaml, resolve
+    from align_agent.load import load_mapping
 
     raw = read_yaml(resolve("paper-hex"))
     raw["links"]["fc_output"] = "rates"

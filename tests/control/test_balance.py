@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from align_agent import vehicle
-from align_agent.config import load_config
 from align_agent.control.balance import TOTAL_SHARE_MAX, FootBalance, HoldQuality, load_figures
+from align_agent.load import load_config
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from align_agent import vehicle
-from align_agent.config import load_config
 from align_agent.control import (
     DeltaWindow,
     FootContactDetector,
@@ -19,6 +18,7 @@ from align_agent.control import (
 )
 from align_agent.control.contact import beta_from_axis
 from align_agent.geometry import euler_to_rot
+from align_agent.load import load_config
 
 CEILING_N_W = np.array([0.0, 0.0, 1.0])  # from the ceiling down towards the vehicle (NED)
 

@@ -4,9 +4,9 @@ foot balance's torque only while the command asks for it."""
 import numpy as np
 import pytest
 
-from align_agent.config import load_config
 from align_agent.control.core import Command, ControlCore
 from align_agent.control.state import MotionReference, VehicleState
+from align_agent.load import load_config
 
 CFG = load_config("paper-hex")
 BIAS = np.array([0.0, 0.0, 0.0, 0.2, -0.1, 0.05])  # N, N m: a CoM offset's torque, as the observer learns it

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from align_agent import vehicle
-from align_agent.config import load_config
 from align_agent.control import (
     ForceController,
     HybridController,
@@ -17,6 +16,7 @@ from align_agent.control import (
     selection_matrix,
 )
 from align_agent.geometry import euler_to_rot, orthonormal_frame
+from align_agent.load import load_config
 
 from .rigid_body import free_step, pivot_step
 
@@ -180,8 +180,8 @@ def test_pivot_fails_when_the_disturbance_wins(cfg, model, force_n, tau_d_nm):
 def test_horizontal_position_integral_fades_out_while_the_passive_axes_are_released():
     # Measured in SITL (docs/margin_sweep.md): a free-flight integral applied at the CoM,
     # a lever arm away from the touching feet, stalled pivots near Condition 2's boundary.
-    from align_agent.config import load_config
     from align_agent.control.core import ControlCore
+    from align_agent.load import load_config
 
     cfg = load_config("paper-hex")
     core = ControlCore(cfg)

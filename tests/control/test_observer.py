@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from align_agent import vehicle
-from align_agent.config import load_config
 from align_agent.control import MomentumObserver, VehicleState, ee_force_on_surface
 from align_agent.control.dynamics import coriolis, gravity
+from align_agent.load import load_config
 
 from .rigid_body import free_step
 

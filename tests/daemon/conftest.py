@@ -136,6 +136,6 @@ class Gcs:
 @pytest.fixture(scope="session")
 def cfg():
     """The paper's platform (built-in ``paper-hex``)."""
-    from align_agent.config import load_config
+    from align_agent.load import load_config
 
     return load_config("paper-hex")

@@ -12,11 +12,12 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from align_agent.config import ConfigError, builtin_path, load_config, load_mapping
+from align_agent.config import ConfigError, builtin_path
 from align_agent.control.core import Indicators
 from align_agent.control.state import VehicleState
 from align_agent.daemon.mavlink_io import StateDecoder
 from align_agent.daemon.state_machine import Inputs, Machine, Request
+from align_agent.load import load_config, load_mapping
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402

@@ -9,7 +9,6 @@ import pytest
 
 from align_agent import conditions as cond
 from align_agent.allocation.envelope import PushEnvelope
-from align_agent.config import load_config
 from align_agent.daemon.interlocks import (
     com_lever,
     condition2_torque,
@@ -18,6 +17,7 @@ from align_agent.daemon.interlocks import (
     push_parameter,
     tilt_limit,
 )
+from align_agent.load import load_config
 from align_agent.vehicle import build
 
 PAPER = load_config("paper-hex")

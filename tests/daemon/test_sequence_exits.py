@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from align_agent import conditions as cond
-from align_agent.config import load_config
 from align_agent.control.core import ControlCore
 from align_agent.control.dynamics import bias_wrench
 from align_agent.control.law import HybridController
@@ -16,6 +15,7 @@ from align_agent.control.state import MotionReference, VehicleState
 from align_agent.daemon.mavlink_io import request_from_command
 from align_agent.daemon.state_machine import BACKOFF_FRACTION, ExitPhase, Request
 from align_agent.geometry import euler_to_rot
+from align_agent.load import load_config
 from align_agent.wire import ACCEPTED, DENIED, Cmd, S
 from tests.daemon.drive import DT, Drive
 

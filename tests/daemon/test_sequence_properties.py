@@ -27,10 +27,10 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from align_agent.config import load_config
 from align_agent.daemon.machine_io import EXITS, INTERACTION, Request
 from align_agent.daemon.state_machine import BACKOFF_FRACTION
 from align_agent.geometry import euler_to_rot
+from align_agent.load import load_config
 from align_agent.wire import S
 from tests.daemon.drive import DT, Drive
 

@@ -147,7 +147,7 @@ def test_push_over_max_force_denied_even_when_unsafe(cfg):
 def test_push_without_rotor_headroom_denied_naming_the_largest_accepted():
     """wall-hex: a 20 N push is inside limits.max_force (21 N) and both conditions, but
     leaves the busiest rotor 3 % of its range."""
-    from align_agent.config import load_config
+    from align_agent.load import load_config
 
     wall = load_config("wall-hex")
     d = Drive(wall)
@@ -164,7 +164,7 @@ def test_push_without_rotor_headroom_denied_naming_the_largest_accepted():
 
 def test_the_envelope_is_taken_at_the_current_attitude():
     """A wall vehicle pitched 3 deg nose-up has less room for the same push than level."""
-    from align_agent.config import load_config
+    from align_agent.load import load_config
 
     wall = load_config("wall-hex")
     d = Drive(wall)

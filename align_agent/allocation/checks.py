@@ -1,12 +1,15 @@
-"""Cross-section checks that need the vehicle model (rank, hover, geometry)."""
+"""The checks of a config that need the vehicle model it describes and its allocator:
+full actuation (rank 6), the tip ahead of every rotor, hover within ``vehicle.hover_margin``
+and the default push reachable from hover (docs/architecture.md, "Layers")."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..config import Config, ConfigError
 from ..geometry import GRAVITY_M_S2
-from .model import Config
-from .reader import ConfigError
+from ..vehicle import build
+from . import make_allocator
 
 
 def _rotor_path(cfg: Config) -> str:
@@ -15,12 +18,9 @@ def _rotor_path(cfg: Config) -> str:
 
 def check(cfg: Config) -> None:
     """Raise :class:`ConfigError` on the first inconsistency between sections."""
-    from .. import vehicle as vehicle_mod
-    from ..allocation import make_allocator
-
     if cfg.force.target > cfg.limits.max_force:
         raise ConfigError("force.target", f"{cfg.force.target} N exceeds limits.max_force ({cfg.limits.max_force} N)")
-    model = vehicle_mod.build(cfg)
+    model = build(cfg)
     alloc = make_allocator(model)
     rank = int(np.linalg.matrix_rank(alloc.A, tol=1e-6 * float(np.abs(alloc.A).max())))
     if rank < 6:
