@@ -86,3 +86,57 @@ class FootMcu:
 
     def close(self) -> None:
         close_fds(self.master, self._slave)
+
+
+class MemoryFootMcu(FootMcu):
+    """The foot MCU of the ``core`` stack (:mod:`hil.stack`): the same frames, bytes for
+    bytes, into a buffer the in-process daemon reads through :meth:`open_port` (its
+    :class:`~align_agent.daemon.feet_link.FeetInput` parses them as it parses a serial
+    port's). Without a pty the feet have no descriptor to select on; the harness tells
+    the daemon when a tick wrote frames."""
+
+    PORT = "memory:feet"
+
+    def __init__(self):
+        self.master = None
+        self.port = self.PORT
+        self.seq = 0
+        self.unplugged = False
+        self.bytes_dropped = 0
+        self.mangle = None
+        self.buffer = bytearray()
+
+    def write(self, data: bytes) -> None:
+        self.buffer += data
+
+    def unread(self) -> int:
+        return len(self.buffer)
+
+    def drain_input(self) -> None:
+        pass
+
+    def open_port(self, port: str, baud: int) -> MemoryFeetPort:
+        """The daemon's end (``Daemon(open_feet=...)``); ``port`` and ``baud`` are the config's."""
+        return MemoryFeetPort(self)
+
+    def close(self) -> None:
+        self.buffer.clear()
+
+
+class MemoryFeetPort:
+    """The daemon's end of a :class:`MemoryFootMcu`, shaped as ``FeetPort``."""
+
+    def __init__(self, mcu: MemoryFootMcu):
+        self.mcu = mcu
+        self.port = mcu.PORT
+
+    def fileno(self) -> None:
+        return None
+
+    def read(self) -> bytes:
+        data = bytes(self.mcu.buffer)
+        self.mcu.buffer.clear()
+        return data
+
+    def close(self) -> None:
+        pass

@@ -29,7 +29,7 @@ from align_agent.px4 import px4_params, write_params
 from align_agent.wire import PX4_OFFBOARD
 
 from .fc import FC_OUTPUT, PX4_MAIN, FakeFlightController
-from .feet_mcu import FootMcu
+from .feet_mcu import FootMcu, MemoryFootMcu
 from .hold import HoldController
 from .link_budget import LinkBudget
 from .links import MemoryLink, PtyLink, UdpServerLink
@@ -93,7 +93,7 @@ class Harness:
         self.pacing = Pacing(realtime, lockstep_timeout)
         self.out_dir = Path(out_dir) if out_dir else None
         self.links = _links(transport, cfg.mavlink.system_id)
-        self.feet = FootMcu()
+        self.feet = MemoryFootMcu() if transport == "memory" else FootMcu()
         self.params_file = self._params_file(scn, out_dir)
         self.fc, self.link_budget = self._flight_controller(transport)
         self.state_sent = False  # a state sample went to the companion this tick
@@ -106,7 +106,8 @@ class Harness:
         for name, link in self.links.items():
             if link.fileno() is not None:  # a memory link is read every service instead
                 self.sel.register(link.fileno(), selectors.EVENT_READ, name)
-        self.sel.register(self.feet.master, selectors.EVENT_READ, "feet")
+        if self.feet.master is not None:
+            self.sel.register(self.feet.master, selectors.EVENT_READ, "feet")
         self.t = 0.0
         self.est = None
         self.ticks = 0

@@ -4,9 +4,12 @@
   the feet on a pty: the stack a vehicle flies.
 - ``core``: the daemon's own :class:`~align_agent.daemon.loop.Daemon` built in the
   harness's process and woken once per state period on what the tick sent. The MAVLink
-  frames are still encoded and parsed and the foot frames still go through the pty and
-  the daemon's parser; the process boundary, the sockets and the scheduling between two
-  processes are gone. Campaigns use it for speed (docs/campaign.md compares the two).
+  frames are still encoded and parsed, and the foot frames still go, byte for byte,
+  through the daemon's parser (from a buffer, :class:`~hil.feet_mcu.MemoryFootMcu`); the
+  process boundary, the sockets, the pty and the scheduling between two processes are
+  gone. The daemon's clock is the simulated time, so a run is the same run whatever the
+  machine's load, and repeats exactly from its seed. Campaigns use it for speed
+  (docs/campaign.md compares the two).
 
 Faults need ``full``: they act on the process, the links and real time.
 """
@@ -40,7 +43,13 @@ class InProcessDaemon:
         self.logger.setLevel(logging.INFO)
         self.logger.propagate = False
         cfg = load_config(str(config_path))
-        self.daemon = Daemon(cfg, str(log_dir), connect=lambda url, sysid: link.connection(sysid, COMPONENT))
+        self.daemon = Daemon(
+            cfg,
+            str(log_dir),
+            connect=lambda url, sysid: link.connection(sysid, COMPONENT),
+            open_feet=harness.feet.open_port,
+            clock=lambda: harness.t,
+        )
         self.daemon.start()
         self._links = list(self.daemon.links)
         self._with_feet = [FEET, *self._links]

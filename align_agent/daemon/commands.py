@@ -38,7 +38,8 @@ class Pending:
 
 
 class CommandGate:
-    def __init__(self, cfg: Config, sysid: int, state_dir: Path):
+    def __init__(self, cfg: Config, sysid: int, state_dir: Path, clock=time.monotonic):
+        self.clock = clock
         self.sysid = sysid
         self.allowed = cfg.mavlink.gcs_system_ids
         self.signing: SignatureCheck | None = None
@@ -81,7 +82,7 @@ class CommandGate:
 
     def _ignore(self, command: int, src: int, why: str) -> None:
         self.ignored += 1
-        if self.log_limit.allow(time.monotonic()):
+        if self.log_limit.allow(self.clock()):
             log.warning("command %d from system %d ignored: %s", command, src, why)
 
     def answer(self, result: int, text: str) -> None:
@@ -91,7 +92,7 @@ class CommandGate:
             return
         self.pending = None
         p.conn.mav.command_ack_send(p.command, result, 0, 0, p.src_system, p.src_component)
-        if text and (result == ACCEPTED or self.log_limit.allow(time.monotonic())):
+        if text and (result == ACCEPTED or self.log_limit.allow(self.clock())):
             log.info(
                 "command %d from %d: result %s: %s", p.command, p.src_system, RESULT_NAMES.get(result, result), text
             )

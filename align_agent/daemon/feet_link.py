@@ -180,7 +180,8 @@ class FeetInput:
     used (port open, tared, no sensor fault, not older than ``stale_after`` s).
     """
 
-    def __init__(self, cfg, register, unregister, log):
+    def __init__(self, cfg, register, unregister, log, open_port=None):
+        self._open_port = open_port or FeetPort
         fc = cfg.feet
         self.port_name, self.baud = cfg.links.feet_port, cfg.links.feet_baud
         self.stale_after = fc.stale_after
@@ -197,8 +198,9 @@ class FeetInput:
 
     def open(self) -> None:
         try:
-            self.port = FeetPort(self.port_name, self.baud)
-            self._register(self.port.fileno())
+            self.port = self._open_port(self.port_name, self.baud)
+            if self.port.fileno() is not None:  # an in-process port is read on every wake-up
+                self._register(self.port.fileno())
             self._log.info("foot sensors on %s", self.port_name)
         except Exception as e:  # a missing adapter is a state, not a crash
             self.port = None
@@ -207,7 +209,8 @@ class FeetInput:
     def close(self, why: str) -> None:
         if self.port is not None:
             try:
-                self._unregister(self.port.fileno())
+                if self.port.fileno() is not None:
+                    self._unregister(self.port.fileno())
             except Exception:
                 pass
             self.port.close()

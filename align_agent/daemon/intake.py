@@ -49,7 +49,8 @@ class StateIntake:
     (``on_command``), ``tlog`` every message in; ``say(severity, text)`` reports.
     """
 
-    def __init__(self, cfg, params, commands, tlog, say):
+    def __init__(self, cfg, params, commands, tlog, say, clock=time.monotonic):
+        self.clock = clock
         self.cfg = cfg
         self.params, self.commands, self.tlog, self.say = params, commands, tlog, say
         self.decoder = StateDecoder()
@@ -108,7 +109,7 @@ class StateIntake:
         bad = self.decoder.bad
         s = self.decoder.decode(msg)
         if self.decoder.bad != bad:
-            self.state_rejected_last = time.monotonic()
+            self.state_rejected_last = self.clock()
         return s
 
     def accept(self, time_usec: int, st, now: float) -> None:

@@ -30,7 +30,7 @@ from ..config.model import Config
 from ..control.core import ControlCore
 from ..wire import SEV_WARNING, TEMPORARILY_REJECTED, S
 from .commands import CommandGate
-from .feet_link import FeetInput
+from .feet_link import FeetInput, FeetPort
 from .housekeeping import Housekeeping
 from .instrument import make_trigger
 from .intake import StateIntake
@@ -59,13 +59,20 @@ class Daemon:
     """The daemon process's loop (:meth:`run`), or one wake-up at a time (:meth:`wake`, as
     the harness's core stack drives it, ``hil/stack.py``).
 
-    ``connect(url, sysid)`` opens a MAVLink link (:class:`.ports.Ports`).
+    ``connect(url, sysid)`` opens a MAVLink link (:class:`.ports.Ports`); ``open_feet(port,
+    baud)`` the foot sensors' port (:class:`.feet_link.FeetPort`); ``clock()`` is the
+    monotonic time in s that staleness, timeouts and housekeeping are judged on (the
+    harness's core stack passes its simulated time, so a run in lockstep sees the clock
+    a vehicle would).
     """
 
     fc_component = FC_COMPONENT
 
-    def __init__(self, cfg: Config, log_dir: str | None = None, connect=open_link):
+    def __init__(
+        self, cfg: Config, log_dir: str | None = None, connect=open_link, open_feet=FeetPort, clock=time.monotonic
+    ):
         self.cfg = cfg
+        self.clock = clock
         self.sysid = cfg.mavlink.system_id
         self.core = ControlCore(cfg)
         self.sm = Machine(cfg, self.core.a_B)
@@ -81,10 +88,10 @@ class Daemon:
             log.info("old tlogs deleted (logging.max_total_mb): %s", ", ".join(self.tlog.pruned))
         self.ports = Ports(cfg, self._log_out, connect)  # every message out goes to the tlog too
         self.telemetry = Telemetry(self.ports.links, self.tlog, self.sysid)
-        self.commands = CommandGate(cfg, self.sysid, self.log_dir)
+        self.commands = CommandGate(cfg, self.sysid, self.log_dir, clock)
         self.params = ParamCheck(cfg)
-        self.intake = StateIntake(cfg, self.params, self.commands, self.tlog, self.say)
-        self.feet_in = FeetInput(cfg, self.ports.register_feet, self.ports.unregister, log)
+        self.intake = StateIntake(cfg, self.params, self.commands, self.tlog, self.say, clock)
+        self.feet_in = FeetInput(cfg, self.ports.register_feet, self.ports.unregister, log, open_feet)
         self.output = make_output(cfg, self.core.a_B)
         self.notifier = Notifier()
         self.timing = LoopTiming(cfg.logging.pause_warn_ms)
@@ -162,7 +169,7 @@ class Daemon:
         """One wake-up on ``sources`` (:data:`.ports.FEET` and the links with data)."""
         self.timing.begin()
         self._handle(sources)
-        self.house.run(time.monotonic())
+        self.house.run(self.clock())
         warn = self.timing.end()
         if warn is not None:
             self.say(SEV_WARNING, warn)
@@ -177,7 +184,7 @@ class Daemon:
                 latest = self.intake.read(src, latest, src is self.ports.fc)
         if latest is not None:
             self._cycle(*latest)
-        elif self.intake.stale(time.monotonic()):
+        elif self.intake.stale(self.clock()):
             self._step_without_state()
         elif self.commands.pending is not None and self.intake.last_state is None:
             self.commands.answer(TEMPORARILY_REJECTED, "rejected: no flight-controller state yet")
@@ -191,7 +198,7 @@ class Daemon:
             self.running = False
 
     def _read_feet(self) -> None:
-        failure = self.feet_in.read(time.monotonic())
+        failure = self.feet_in.read(self.clock())
         if not failure:
             return
         if self.feet_in.calib.calibrated:
@@ -199,14 +206,14 @@ class Daemon:
             return
         # Never calibrated (the start-up tare): without offsets nothing can fly an
         # interaction, so try again rather than wait in BOOT for ever.
-        if self.commands.log_limit.allow(time.monotonic()):
+        if self.commands.log_limit.allow(self.clock()):
             log.warning("start-up tare implausible (%s); taring again", failure)
         self.feet_in.calib.start_tare()
 
     # --------------------------------------------------------------- cycle
     def _cycle(self, time_usec: int, st) -> None:
         """Sense, decide, act: one state sample's cycle (docs/architecture.md)."""
-        now = time.monotonic()
+        now = self.clock()
         self.intake.accept(time_usec, st, now)
         core = self.core
         feet_n = np.array(self.feet_in.forces())
@@ -290,7 +297,7 @@ class Daemon:
             fc_why=AbortReason.FC_STATE_INVALID if self.intake.rejected_since_last() else AbortReason.FC_STALE,
             armed=self.intake.armed,
             offboard=self.intake.offboard,
-            feet_ok=self.feet_in.ok(time.monotonic()),
+            feet_ok=self.feet_in.ok(self.clock()),
             request=self.commands.request,
             sigterm=self.sigterm,
         )

@@ -92,6 +92,25 @@ def test_a_core_run_writes_the_daemons_own_files(core_group2):
     assert "align-agent up" in text and "stopped after" in text
 
 
+@pytest.mark.sitl
+def test_a_core_run_repeats_exactly_from_its_seed(core_group2, tmp_path):
+    """The daemon's clock is the simulated time and the feet come from a buffer, so the
+    machine's load cannot move a core run: the same seed flies the same trajectory, bit for
+    bit, and the daemon takes the same decisions at the same instants."""
+    import numpy as np
+
+    from hil.run import run
+
+    first, first_out = core_group2
+    again = run("paper-group2", GRID_SEED, tmp_path / "again", stack="core")
+    with np.load(first_out / "truth.npz") as a, np.load(tmp_path / "again" / "truth.npz") as b:
+        assert sorted(a.files) == sorted(b.files)
+        for k in a.files:
+            assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k
+    assert again["state_changes"] == first["state_changes"]
+    assert again["control_cycles"] == first["control_cycles"]
+
+
 def test_a_fault_on_the_core_stack_is_refused_by_name(tmp_path):
     argv = [sys.executable, "-m", "hil.cli", "run", "--scenario", "paper-group2", "--stack", "core"]
     r = subprocess.run([*argv, "--fault", "feet-unplug@1", "--out", str(tmp_path)], capture_output=True, text=True)
