@@ -90,8 +90,10 @@ def evaluate(
 
 def hold_figure(cfg, min_force_n: float | None, entries: list | None = None) -> dict:
     """The empirical figure beside Condition 2 for ``cfg``: ``min_force_hold_n`` = the hold
-    margin a design campaign of the same config and ``control.foot_balance`` measured
+    margin design campaigns of the same config and ``control.foot_balance`` measured
     (``hil.hold_margin``) times Condition 2's minimum force, with where it came from.
+    Campaigns on several plants: the most demanding one's (a campaign that found no margin
+    at all before any margin, else the largest), so the figure holds on every plant tried.
     ``entries``: the campaigns' entries (default: the packaged ``hold_margins.json``)."""
     out = {"min_force_hold_n": None, "hold_margin": None}
     if entries is None:
@@ -100,12 +102,13 @@ def hold_figure(cfg, min_force_n: float | None, entries: list | None = None) -> 
         except (OSError, ValueError):
             return out
     name = Path(cfg.source).stem
-    for e in entries:
-        if e.get("config") == name and e.get("foot_balance") == cfg.control.foot_balance:
-            out["hold_margin"] = e
-            if e.get("margin") is not None and min_force_n is not None:
-                out["min_force_hold_n"] = e["margin"] * min_force_n
-            break
+    matches = [e for e in entries if e.get("config") == name and e.get("foot_balance") == cfg.control.foot_balance]
+    if not matches:
+        return out
+    e = max(matches, key=lambda e: math.inf if e.get("margin") is None else e["margin"])
+    out["hold_margin"] = e
+    if e.get("margin") is not None and min_force_n is not None:
+        out["min_force_hold_n"] = e["margin"] * min_force_n
     return out
 
 

@@ -183,6 +183,12 @@ def test_the_empirical_hold_figure_comes_from_the_matching_campaign():
     none = hold_figure(cfg, 19.37, [{**entries[1], "margin": None}])
     assert none["min_force_hold_n"] is None and none["hold_margin"]["campaign"] == "b"
     assert hold_figure(cfg, 19.37, entries[2:]) == {"min_force_hold_n": None, "hold_margin": None}
+    # Two plants: the larger margin; a plant that found none at all is the most demanding.
+    other = {**entries[1], "campaign": "d", "plant": "mujoco", "margin": 1.8}
+    assert hold_figure(cfg, 19.37, [entries[1], other])["hold_margin"]["campaign"] == "d"
+    assert hold_figure(cfg, 19.37, [other, entries[1]])["min_force_hold_n"] == pytest.approx(1.8 * 19.37)
+    found_none = {**other, "margin": None}
+    assert hold_figure(cfg, 19.37, [found_none, entries[1]])["hold_margin"]["campaign"] == "d"
 
 
 def test_hold_margin_is_the_lowest_margin_above_which_nine_in_ten_hold():
