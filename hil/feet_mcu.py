@@ -50,6 +50,9 @@ class FootMcu:
 
     def __init__(self):
         self.master, self._slave, self.port = open_pty()  # the slave stays open: the pty survives reconnects
+        self._start()
+
+    def _start(self) -> None:
         self.seq = 0
         self.unplugged = False
         self.bytes_dropped = 0
@@ -100,11 +103,8 @@ class MemoryFootMcu(FootMcu):
     def __init__(self):
         self.master = None
         self.port = self.PORT
-        self.seq = 0
-        self.unplugged = False
-        self.bytes_dropped = 0
-        self.mangle = None
         self.buffer = bytearray()
+        self._start()
 
     def write(self, data: bytes) -> None:
         self.buffer += data

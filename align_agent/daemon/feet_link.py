@@ -180,8 +180,8 @@ class FeetInput:
     used (port open, tared, no sensor fault, not older than ``stale_after`` s).
     """
 
-    def __init__(self, cfg, register, unregister, log, open_port=None):
-        self._open_port = open_port or FeetPort
+    def __init__(self, cfg, register, unregister, log, open_port=FeetPort):
+        self._open_port = open_port
         fc = cfg.feet
         self.port_name, self.baud = cfg.links.feet_port, cfg.links.feet_baud
         self.stale_after = fc.stale_after
