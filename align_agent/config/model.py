@@ -193,6 +193,14 @@ class ContactConfig:
         "touch by what a foot sheds in the feet's latency; at most aligned_min_n (the gap is the hysteresis)",
         ge=0.0,
     )
+    aligned_exit_lead: float = key(
+        0.008,
+        unit="s",
+        doc="ALIGNED's exit reads each foot's load this far ahead on its falling rate (fitted over the last "
+        "frames): about the feet's sample-to-decision latency; 0: the load as read",
+        ge=0.0,
+        le=0.1,
+    )
 
 
 @dataclass(frozen=True)

@@ -66,6 +66,8 @@ class Indicators:
 
     t: float = 0.0  # s, state timestamp
     feet_n: np.ndarray = field(default_factory=lambda: np.zeros(3))  # N per foot
+    # N per foot, each carried contact.aligned_exit_lead s ahead on its falling rate
+    feet_ahead_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
     touching: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=bool))
     n_contact: int = 0
     f_est: float = 0.0  # N, EE force on the surface along a (observer)
@@ -84,11 +86,13 @@ class Indicators:
 class ControlCore:
     """The control core's contract: once per state sample, ``sense`` then ``act``.
 
-    1. ``sense(state, feet_n)``: ``state`` is a :class:`VehicleState` (s, m, m/s in B,
-       R_W_B, rad/s in B) and ``feet_n`` the three foot forces (N).  It advances the
+    1. ``sense(state, feet_n, feet_rate)``: ``state`` is a :class:`VehicleState` (s, m,
+       m/s in B, R_W_B, rad/s in B), ``feet_n`` the three foot forces (N) and
+       ``feet_rate`` their rates (N/s; None: unknown, taken as steady).  It advances the
        momentum observer with the wrench applied since the previous sample and returns
        :class:`Indicators` (``f_est`` N along a, ``n_contact``, ``beta``/``tilt``/``tilt_away``/``dcc``
-       in rad and m, slip, ``observer_valid``, ``foot_min_share`` and ``cop_mm``).
+       in rad and m, slip, ``observer_valid``, ``foot_min_share``, ``cop_mm`` and
+       ``feet_ahead_n``, N, each foot's load ``contact.aligned_exit_lead`` s ahead).
     2. The caller (the state machine) chooses a :class:`Command` from them.
     3. ``act(state, cmd)`` with the *same* sample: hybrid law (plus the foot-balancing
        torque, N m, faded by ``cmd.balance``), then allocation.  It
@@ -126,6 +130,7 @@ class ControlCore:
             cc.foot_balance_ti,
             cc.foot_balance_kd,
         )
+        self._lead = cfg.contact.aligned_exit_lead
         self.cop_B = (0.0, 0.0, 0.0)  # m, B: the centre of pressure's offset from the tip-circle centre
         self._feet_rows = tuple(tuple(float(v) for v in row) for row in self.r_feet_B)  # read every cycle
         self._cc = tuple(float(v) for v in self.r_cc_B)
@@ -160,8 +165,9 @@ class ControlCore:
         self.delta.reset()
         self.balance.reset()
 
-    def sense(self, state: VehicleState, feet_n: np.ndarray) -> Indicators:
-        """Observer and contact indicators for a new state sample and foot forces (N)."""
+    def sense(self, state: VehicleState, feet_n: np.ndarray, feet_rate=None) -> Indicators:
+        """Observer and contact indicators for a new state sample, foot forces (N) and
+        their rates (N/s)."""
         m = self.model
         self.h = bias_wrench(m.mass, m.J, state.v_B, state.w_B, state.R_W_B)  # shared with act()
         w_e = self.observer.update(state, self.applied, self.h)
@@ -174,6 +180,13 @@ class ControlCore:
         ind.f_est = ee_force_on_surface(w_e, self.a_B)
         f1, f2, f3 = feet_n.tolist()
         ind.f_feet = f1 + f2 + f3
+        if feet_rate is None:
+            ind.feet_ahead_n = (f1, f2, f3)
+        else:
+            # Only a falling load is carried ahead: the exit must not wait for the feet's latency.
+            r1, r2, r3 = feet_rate
+            lead = self._lead
+            ind.feet_ahead_n = (f1 + lead * min(0.0, r1), f2 + lead * min(0.0, r2), f3 + lead * min(0.0, r3))
         share, c = load_figures((f1, f2, f3), self._feet_rows, self._cc, self._a)
         self.cop_B = c
         ind.foot_min_share = share

@@ -18,6 +18,7 @@ import fastcrc
 SYNC = b"\xa5\x5a"
 FRAME_LEN = 24
 READ_MAX = 4096  # bytes per read: 170 frames, far more than arrive between two wake-ups
+SLOPE_FRAMES = 5  # frames a foot's load rate is fitted over: 8 ms at 500 Hz; 1.6 N/s of rate noise per 0.01 N
 VERSION = 1
 _BODY = struct.Struct("<BHIiiiB")
 _crc = fastcrc.crc16.ibm_3740  # CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF
@@ -143,6 +144,59 @@ class FootCalibration:
         return (g[0] * (raw[0] - o[0]), g[1] * (raw[1] - o[1]), g[2] * (raw[2] - o[2]))
 
 
+class LoadSlope:
+    """Each foot's load rate (N/s): the least-squares slope of its last
+    :data:`SLOPE_FRAMES` frames against their MCU times (``t_us`` wraps at 2^32).
+
+    A fit rather than the last difference: white load-cell noise of σ N gives a
+    two-frame rate of σ·√2/Δt, a fit over n frames σ/(Δt·√(n(n²−1)/12)).
+    """
+
+    def __init__(self, gains, frames: int = SLOPE_FRAMES):
+        self.gain = tuple(float(g) for g in gains)
+        self.n = int(frames)
+        self._t: list[int] = []  # µs since the first kept frame
+        self._raw: list[tuple[int, int, int]] = []
+        self._t_last: int | None = None
+
+    def reset(self) -> None:
+        self._t.clear()
+        self._raw.clear()
+        self._t_last = None
+
+    def add(self, t_us: int, raw) -> None:
+        if self._t_last is None:
+            t = 0
+        else:
+            step = (t_us - self._t_last) & 0xFFFFFFFF
+            if step == 0 or step >= 0x80000000:  # a repeated or older time: an MCU reset
+                self.reset()
+                t = 0
+            else:
+                t = self._t[-1] + step
+        self._t_last = t_us
+        self._t.append(t)
+        self._raw.append(tuple(raw))
+        if len(self._t) > self.n:
+            del self._t[0], self._raw[0]
+
+    def rates(self) -> tuple[float, float, float]:
+        """N/s per foot (0 with fewer than two frames)."""
+        ts = self._t
+        k = len(ts)
+        if k < 2:
+            return (0.0, 0.0, 0.0)
+        tm = sum(ts) / k
+        sxx = sum((t - tm) * (t - tm) for t in ts)
+        out = []
+        for j in range(3):
+            col = [r[j] for r in self._raw]
+            ym = sum(col) / k
+            sxy = sum((t - tm) * (y - ym) for t, y in zip(ts, col))
+            out.append(self.gain[j] * 1e6 * sxy / sxx)
+        return (out[0], out[1], out[2])
+
+
 class FeetPort:
     """The serial port (pyserial), opened non-blocking."""
 
@@ -189,6 +243,7 @@ class FeetInput:
         self.parser = FootFrameParser()
         self.calib = FootCalibration(fc.gain_n_per_count, fc.tare_samples, fc.tare_max_spread_n)
         self.calib.start_tare()  # the first tare at start-up, so forces read sensibly at once
+        self.slope = LoadSlope(fc.gain_n_per_count)
         self.port: FeetPort | None = None
         self.last = float("-inf")  # monotonic time of the last good frame
         self.raw = (0, 0, 0)
@@ -215,6 +270,7 @@ class FeetInput:
                 pass
             self.port.close()
             self.port = None
+            self.slope.reset()
             self._log.warning("foot sensor link lost: %s", why)
 
     def maybe_reopen(self, now: float) -> None:
@@ -231,6 +287,7 @@ class FeetInput:
             return ""
         for fr in self.parser.feed(data):
             self.calib.add(fr)
+            self.slope.add(fr.t_us, fr.raw)
             self.raw, self.status = fr.raw, fr.status
             self.last = now
         failure, self.calib.failure = self.calib.failure, ""
@@ -244,3 +301,7 @@ class FeetInput:
     def forces(self) -> list[float]:
         """N per foot from the newest sample."""
         return self.calib.forces(self.raw)
+
+    def rates(self) -> tuple[float, float, float]:
+        """N/s per foot over the newest frames (:class:`LoadSlope`)."""
+        return self.slope.rates()

@@ -217,7 +217,7 @@ class Daemon:
         self.intake.accept(time_usec, st, now)
         core = self.core
         feet_n = np.array(self.feet_in.forces())
-        ind = core.sense(st, feet_n)
+        ind = core.sense(st, feet_n, self.feet_in.rates())
         inp = Inputs(
             t=st.t,
             state=st,

@@ -537,12 +537,13 @@ class Machine:
 
     def _in_aligned(self, out: Output, inp: Inputs) -> None:
         t, ind = inp.t, inp.ind
-        light = min(ind.feet_n) if ind.n_contact == 3 else math.inf
+        light = min(ind.feet_ahead_n) if ind.n_contact == 3 else math.inf
         if 0 < ind.n_contact < 3 or light < max(self.cfg.contact.aligned_exit_n, self.cfg.feet.contact_on_n):
-            # A foot off the surface, or light, is not aligned however briefly: no dwell (that is
-            # for a low share on a loaded foot).  No foot is contact-lost's.
+            # A foot off the surface, or light (or soon to be, on its falling rate), is not aligned
+            # however briefly: no dwell (that is for a low share on a loaded foot).  No foot is
+            # contact-lost's.
             self.timers.uneven = self.timers.even = None
-            why = f"{ind.n_contact} feet touching" if ind.n_contact < 3 else f"a foot at {light:.2f} N"
+            why = f"{ind.n_contact} feet touching" if ind.n_contact < 3 else f"a foot heading to {light:.2f} N"
             self._go(out, S.CONTACT, t, why, SEV_NOTICE)
             return
         held = ind.n_contact == 0 or self.loads_even(ind, 0.5 * self.cfg.contact.aligned_min_share)

@@ -64,10 +64,12 @@ class Drive:
         for k, v in kw.items():
             setattr(self.ind, k, v)
 
-    def loads(self, loads):
-        """The feet's loads (N) and the share figure the core derives from them."""
+    def loads(self, loads, ahead=None):
+        """The feet's loads (N), the share figure the core derives from them, and the loads
+        ahead on their falling rates (N; default: steady, the loads themselves)."""
         f = np.array(loads, dtype=float)
         self.ind.feet_n = f
+        self.ind.feet_ahead_n = tuple(float(x) for x in (f if ahead is None else ahead))
         self.ind.f_feet = float(f.sum())
         self.ind.foot_min_share = float(f.min() * 3.0 / f.sum()) if f.sum() >= 1.0 else float("nan")
 

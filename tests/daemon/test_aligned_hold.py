@@ -78,7 +78,8 @@ def test_a_foot_off_or_light_leaves_aligned_at_once_and_no_foot_is_contact_lost(
     it.  All feet off stays ALIGNED for the contact-lost abort to judge."""
     d = in_contact(cfg)
     on = cfg.feet.contact_on_n
-    for n, loads, why in ((2, None, "2 feet touching"), (3, [0.99 * on, 8.0, 8.0], f"a foot at {0.99 * on:.2f} N")):
+    light = (3, [0.99 * on, 8.0, 8.0], f"a foot heading to {0.99 * on:.2f} N")
+    for n, loads, why in ((2, None, "2 feet touching"), light):
         d.contact(3)
         d.run(cfg.sequence.aligned_dwell - 0.01)
         assert d.state == S.CONTACT  # in only after the dwell of three loaded feet
@@ -138,3 +139,37 @@ def test_the_push_record_carries_the_hold(cfg):
     assert rec.foot_min_share_p5 == pytest.approx(0.005)  # the lowest bin: a foot at 0
     assert rec.delta_mean > 0.3
     assert rec.cop_mm_p95 is None  # the driver gives no CoP
+
+
+def test_a_foot_falling_fast_leaves_aligned_before_its_load_is_light(cfg):
+    """The exit reads each foot's load ``contact.aligned_exit_lead`` s ahead on its
+    falling rate: a foot still at 2 N that the core sees heading under the exit load
+    leaves ALIGNED now; the same load steady or rising stays."""
+    d = in_contact(cfg)
+    d.contact(3)
+    d.run(cfg.sequence.aligned_dwell + 2 * DT)
+    assert d.state == S.ALIGNED
+    d.loads([2.0, 8.0, 8.0])  # steady: stays
+    d.run(0.1)
+    assert d.state == S.ALIGNED
+    d.loads([2.0, 8.0, 8.0], ahead=[0.5, 8.0, 8.0])
+    d.step()
+    assert d.state == S.CONTACT
+    assert any("ALIGNED -> CONTACT: a foot heading to 0.50 N" in e for e in d.events())
+
+
+def test_the_core_carries_only_a_falling_load_ahead(cfg):
+    """``feet_ahead_n`` is the load plus lead x rate for a falling foot, the load itself for
+    a rising or steady one, and the load as read without rates."""
+    import numpy as np
+
+    from align_agent.control.core import ControlCore
+    from align_agent.control.state import VehicleState
+
+    core = ControlCore(cfg)
+    lead = cfg.contact.aligned_exit_lead
+    st = VehicleState(0.0, np.array([0.0, 0.0, -2.0]), np.zeros(3), np.eye(3), np.zeros(3))
+    ind = core.sense(st, np.array([2.0, 5.0, 5.0]), (-150.0, 40.0, 0.0))
+    assert ind.feet_ahead_n == pytest.approx((2.0 - 150.0 * lead, 5.0, 5.0))
+    st = VehicleState(0.002, st.p_W, st.v_B, st.R_W_B, st.w_B)
+    assert core.sense(st, np.array([2.0, 5.0, 5.0])).feet_ahead_n == pytest.approx((2.0, 5.0, 5.0))

@@ -1,11 +1,13 @@
 """Foot-frame parser (pure) and calibration; fuzzed with hypothesis."""
 
+import math
 import struct
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from align_agent.daemon.feet_link import FootCalibration, FootFrame, FootFrameParser
+from align_agent.daemon.feet_link import SLOPE_FRAMES, FootCalibration, FootFrame, FootFrameParser, LoadSlope
 from hil.feet_mcu import encode_frame  # the harness's independent encoder
 
 
@@ -121,3 +123,36 @@ def test_truncated_frames_are_skipped_and_the_next_whole_one_is_read(cuts, chunk
     assert [f.seq for f in out] == [100 + k for k in range(len(cuts))]
     assert all(f.raw == (1, 2, 3) for f in out)
     assert len(p.buf) < 24
+
+
+def test_load_slope_is_the_fitted_rate_and_survives_a_time_wrap():
+    """A ramp of 5 counts per 2 ms frame at 0.01 N/count is 25 N/s on that foot, exactly,
+    across the MCU clock's wrap at 2^32 us; a time running back (an MCU reset) starts
+    the fit again rather than spanning it."""
+    slope = LoadSlope([0.01, 0.01, 0.02])
+    assert slope.rates() == (0.0, 0.0, 0.0)  # nothing to fit yet
+    t0 = 2**32 - 5000
+    for k in range(8):
+        slope.add((t0 + 2000 * k) & 0xFFFFFFFF, (100 + 5 * k, 7, 300 - 2 * k))
+    r1, r2, r3 = slope.rates()
+    assert r1 == pytest.approx(25.0) and r2 == pytest.approx(0.0) and r3 == pytest.approx(-20.0)
+    slope.add(1000, (0, 0, 0))  # back in time: one frame, no rate
+    assert slope.rates() == (0.0, 0.0, 0.0)
+
+
+def test_load_slope_noise_is_as_documented():
+    """White noise of 1 count over SLOPE_FRAMES frames 2 ms apart: the rate's spread is
+    sigma / (dt sqrt(n (n^2 - 1) / 12)), well under the two-frame difference's."""
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    slope = LoadSlope([1.0, 1.0, 1.0], frames=SLOPE_FRAMES)
+    rates = []
+    for k in range(4000):
+        slope.add(2000 * k, tuple(int(v) for v in np.round(1000 + 10.0 * rng.standard_normal(3))))
+        if k >= SLOPE_FRAMES:
+            rates.append(slope.rates()[0])
+    n = SLOPE_FRAMES
+    expected = 10.0 / (0.002 * math.sqrt(n * (n * n - 1) / 12))
+    assert float(np.std(rates)) == pytest.approx(expected, rel=0.1)
+    assert expected < 10.0 * math.sqrt(2) / 0.002 / 2
