@@ -132,24 +132,29 @@ def _list(args) -> int:
 
 def plant_argument(s) -> None:
     """--plant, shared by run, serve, campaign and the validation and sweep modules."""
-    s.add_argument(
+    _scenario_choice(
+        s,
         "--plant",
-        choices=ENGINES,
-        default=None,
-        help="physics engine: python (the harness's own) or mujoco (align-agent[mujoco]); "
-        "default: the scenario's plant.engine",
+        ENGINES,
+        "physics engine: python (the harness's own) or mujoco (align-agent[mujoco]); default: the scenario's "
+        "plant.engine",
     )
 
 
 def stack_argument(s) -> None:
     """--stack, shared by run and campaign."""
-    s.add_argument(
+    _scenario_choice(
+        s,
         "--stack",
-        choices=STACKS,
-        default=None,
-        help="full: the daemon as a process over MAVLink; core: its objects stepped in the harness's "
-        "process (faster, no faults); default: the scenario's companion.stack",
+        STACKS,
+        "full: the daemon as a process over MAVLink; core: its objects stepped in the harness's process "
+        "(faster, no faults); default: the scenario's companion.stack",
     )
+
+
+def _scenario_choice(s, flag: str, choices, help: str) -> None:
+    """A flag overriding a scenario key (default None: the scenario's)."""
+    s.add_argument(flag, choices=choices, default=None, help=help)
 
 
 def _link_arguments(s) -> None:

@@ -343,34 +343,42 @@ def _fref_lines(results: dict) -> list[str]:
     return out
 
 
+def _per_scenario(results: dict, names, line) -> list[str]:
+    """``line(name, runs)`` for each of ``names`` that was flown."""
+    return [line(name, results[name]) for name in names if name in results]
+
+
 def _condition1_lines(results: dict) -> list[str]:
-    out = []
-    for name in ("paper-group1", "paper-group3"):
-        if name in results:
-            runs = results[name]
-            out.append(
-                f"- {name} (Condition 1 broken on purpose): aligned (truth) {_count(runs, 'aligned_truth')}, "
-                f"slipped 5 mm while pivoting or aligned "
-                f"{_count(runs, 'slipped')}, crashed {_count(runs, 'crashed')}, daemon noticed the slip "
-                f"{_count(runs, 'slip_detected')}. The paper saw slip and instability."
-            )
-    return out
+    return _per_scenario(
+        results,
+        ("paper-group1", "paper-group3"),
+        lambda name, runs: (
+            f"- {name} (Condition 1 broken on purpose): aligned (truth) {_count(runs, 'aligned_truth')}, "
+            f"slipped 5 mm while pivoting or aligned {_count(runs, 'slipped')}, crashed "
+            f"{_count(runs, 'crashed')}, daemon noticed the slip {_count(runs, 'slip_detected')}. "
+            "The paper saw slip and instability."
+        ),
+    )
+
+
+# The scenarios whose mu_max is read against mu_lim(beta)/eta, with their beta (deg).
+MU_BETA_DEG = {"paper-group2": 6.0, "paper-group4": 11.0}
+
+
+def _mu_line(name: str, runs: list[dict]) -> str:
+    from align_agent.conditions import mu_lim
+
+    bound = mu_lim(math.radians(MU_BETA_DEG[name])) / 0.4
+    mus = [o["mu_max"] for o in runs if o["mu_max"] is not None]
+    below = sum(1 for m in mus if m < bound)
+    return (
+        f"- {name}: mu_max below mu_lim/eta = {bound:.2f} in {below}/{len(mus)} runs "
+        f"(largest {_fmt(max(mus) if mus else None)}); the paper: always below."
+    )
 
 
 def _mu_lines(results: dict) -> list[str]:
-    from align_agent.conditions import mu_lim
-
-    out = []
-    for name, beta in (("paper-group2", 6.0), ("paper-group4", 11.0)):
-        if name in results:
-            bound = mu_lim(math.radians(beta)) / 0.4
-            mus = [o["mu_max"] for o in results[name] if o["mu_max"] is not None]
-            below = sum(1 for m in mus if m < bound)
-            out.append(
-                f"- {name}: mu_max below mu_lim/eta = {bound:.2f} in {below}/{len(mus)} runs "
-                f"(largest {_fmt(max(mus) if mus else None)}); the paper: always below."
-            )
-    return out
+    return _per_scenario(results, MU_BETA_DEG, _mu_line)
 
 
 def _slip_lines(results: dict) -> list[str]:

@@ -8,16 +8,18 @@ from .. import vehicle as vehicle_mod
 from ..allocation import make_allocator
 from ..load import load_config
 from ._output import print_json
+from ._parser import command
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
+    p = command(
+        sub,
         "allocate",
+        run,
         help="allocate one body wrench to rotor thrusts and commands",
         description="Allocate a body wrench [fx fy fz tx ty tz] (N, N m, FRD, about the CoM). "
         "Use on the bench to check rotor numbering and spin directions.",
     )
-    p.add_argument("--config", required=True, help="config file or built-in name")
     p.add_argument("--wrench", type=float, nargs=6, required=True, metavar=("FX", "FY", "FZ", "TX", "TY", "TZ"))
     p.add_argument(
         "--up",
@@ -28,7 +30,6 @@ def add_parser(sub) -> None:
         help="unit vector against gravity in B (default 0 0 -1: level)",
     )
     p.add_argument("--json", action="store_true")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

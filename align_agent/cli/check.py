@@ -23,6 +23,7 @@ from ..geometry import GRAVITY_M_S2
 from ..load import load_config
 from ..touchdown import touchdown_figures
 from ._output import fmt, print_json
+from ._parser import command
 from .design import evaluate
 
 _FC_OUTPUT_TEXT = {
@@ -32,15 +33,13 @@ _FC_OUTPUT_TEXT = {
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("check", help="validate a config and report the design conditions")
-    p.add_argument("--config", required=True, help="config file or built-in name")
+    p = command(sub, "check", run, help="validate a config and report the design conditions")
     p.add_argument(
         "--params",
         help="a flight controller's exported .params file to compare with "
         "firmware.params_file (as the daemon does over MAVLink at start-up)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run)
 
 
 def report(cfg) -> dict:

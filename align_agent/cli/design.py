@@ -14,16 +14,20 @@ from ..daemon.interlocks import com_lever
 from ..load import load_config
 from ..touchdown import touchdown_figures
 from ._output import fmt, print_json
+from ._parser import command
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
+    p = command(
+        sub,
         "design",
+        run,
         help="design guidelines: mu_lim, minimum mu_S, force and d_r, conditions 1 and 2",
         description="Evaluate the paper's design conditions. Values come from --config "
         "(end_effector.d_r, contact.*, force.target) and are overridden by the flags.",
+        config="config file or built-in name supplying defaults",
+        config_required=False,
     )
-    p.add_argument("--config", help="config file or built-in name supplying defaults")
     p.add_argument("--d-r", type=float, dest="d_r", help="foot-circle radius, m")
     p.add_argument("--beta-max-deg", type=float, help="largest |beta|, deg")
     p.add_argument("--mu-s", type=float, help="static friction coefficient")
@@ -38,7 +42,6 @@ def add_parser(sub) -> None:
     p.add_argument("--lever", type=float, help="the CoM's distance from the tip circle along the EE axis, m")
     p.add_argument("--force", type=float, help="push force |f_B|, N")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run)
 
 
 def evaluate(

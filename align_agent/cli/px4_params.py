@@ -6,21 +6,22 @@ import sys
 
 from ..load import load_config
 from ..px4 import VERSIONS, px4_params, write_params
+from ._parser import command
 from .cli_errors import UsageError
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
+    p = command(
+        sub,
         "px4-params",
+        run,
         help="write a QGroundControl .params file for the vehicle (PX4 1.13 to 1.16)",
         description="PX4 >= 1.14: the control allocator's rotor geometry (CA_*) from the config, "
         "THR_MDL_FAC, the offboard-loss failsafe and the companion link. PX4 1.13: the per-motor "
         "offboard set (SYS_CTRL_ALLOC 0, with firmware_params/mixers/align-hex.main.mix).",
     )
-    p.add_argument("--config", required=True, help="config file or built-in name")
     p.add_argument("--px4", default="1.15", choices=VERSIONS, help="PX4 version (default 1.15)")
     p.add_argument("--out", default=None, help="file to write (default: standard output)")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:

@@ -12,21 +12,23 @@ import sys
 
 from ..load import load_config
 from ..wire import COMPONENT, Cmd
+from ._parser import command
 
 QGC_FILE_TYPE = "MavlinkActions"
 QGC_FILE_VERSION = 1
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser(
+    p = command(
+        sub,
         "qgc-actions",
+        run,
         help="write a QGroundControl custom-actions file (Fly View) for the daemon's commands",
         description="Engage, Disengage, Push at force.target and at a second force within "
         "limits.max_force, Push and measure, Release and Abort, as QGroundControl MavlinkActions.",
+        config="config file or built-in name (the push forces)",
     )
-    p.add_argument("--config", required=True, help="config file or built-in name (the push forces)")
     p.add_argument("--out", default=None, help="file to write (default: standard output)")
-    p.set_defaults(func=run)
 
 
 def actions(cfg) -> dict:

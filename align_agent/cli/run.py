@@ -6,14 +6,13 @@ import logging
 import sys
 
 from ..load import load_config
+from ._parser import command
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("run", help="run the daemon")
-    p.add_argument("--config", required=True, help="config file or built-in name")
+    p = command(sub, "run", run, help="run the daemon")
     p.add_argument("--log-dir", help="overrides logging.dir")
     p.add_argument("--verbose", "-v", action="store_true", help="debug logging")
-    p.set_defaults(func=run)
 
 
 def run(args) -> int:
