@@ -115,3 +115,37 @@ def test_a_fault_on_the_core_stack_is_refused_by_name(tmp_path):
     argv = [sys.executable, "-m", "hil.cli", "run", "--scenario", "paper-group2", "--stack", "core"]
     r = subprocess.run([*argv, "--fault", "feet-unplug@1", "--out", str(tmp_path)], capture_output=True, text=True)
     assert r.returncode == 2 and "--stack full" in r.stderr, r.stderr
+
+
+def test_the_daemons_cycle_reads_each_foot_ahead_on_its_falling_rate(tmp_path):
+    """The cycle hands the feet's fitted rates to the core: frames of foot 1 falling at
+    50 N/s through the daemon's own parser give ``feet_ahead_n`` = load + lead x rate for
+    it and the load itself for the steady feet (the exit's input, docs/architecture.md)."""
+    import numpy as np
+
+    from align_agent.control.state import VehicleState
+    from align_agent.daemon.loop import Daemon
+    from align_agent.load import load_config
+    from hil.feet_mcu import MemoryFootMcu
+
+    cfg = load_config("paper-hex")
+    link, mcu = MemoryLink("companion", 1, 1), MemoryFootMcu()
+    d = Daemon(
+        cfg,
+        str(tmp_path),
+        connect=lambda url, sysid: link.connection(sysid, 191),
+        open_feet=mcu.open_port,
+        clock=lambda: 0.0,
+    )
+    try:
+        gain = cfg.feet.gain_n_per_count[0]
+        for k in range(8):  # 2 ms frames: foot 1 from 5 N down at 50 N/s, feet 2 and 3 at 5 N
+            mcu.send(2000 * k, [round((5.0 - 0.1 * k) / gain), round(5.0 / gain), round(5.0 / gain)])
+        d._read_feet()
+        d._cycle(0, VehicleState(0.0, np.array([0.0, 0.0, -2.0]), np.zeros(3), np.eye(3), np.zeros(3)))
+        lead = cfg.contact.aligned_exit_lead
+        ind = d.core.ind
+        assert ind.feet_ahead_n[0] == pytest.approx(ind.feet_n[0] - 50.0 * lead, abs=1e-6)
+        assert ind.feet_ahead_n[1:] == pytest.approx(tuple(ind.feet_n[1:]))
+    finally:
+        d.close()
