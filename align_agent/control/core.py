@@ -130,7 +130,6 @@ class ControlCore:
             cc.foot_balance_ti,
             cc.foot_balance_kd,
         )
-        self._lead = cfg.contact.aligned_exit_lead
         self.cop_B = (0.0, 0.0, 0.0)  # m, B: the centre of pressure's offset from the tip-circle centre
         self._feet_rows = tuple(tuple(float(v) for v in row) for row in self.r_feet_B)  # read every cycle
         self._cc = tuple(float(v) for v in self.r_cc_B)
@@ -185,7 +184,7 @@ class ControlCore:
         else:
             # Only a falling load is carried ahead: the exit must not wait for the feet's latency.
             r1, r2, r3 = feet_rate
-            lead = self._lead
+            lead = self.cfg.contact.aligned_exit_lead
             ind.feet_ahead_n = (f1 + lead * min(0.0, r1), f2 + lead * min(0.0, r2), f3 + lead * min(0.0, r3))
         share, c = load_figures((f1, f2, f3), self._feet_rows, self._cc, self._a)
         self.cop_B = c

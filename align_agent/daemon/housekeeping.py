@@ -85,7 +85,7 @@ class Housekeeping:
     def params(self, now: float) -> None:
         d = self.d
         for name in d.params.due(now):
-            d.fc.mav.param_request_read_send(d.sysid, d.fc_component, name.encode(), -1)
+            d.fc.mav.param_request_read_send(d.cfg.mavlink.system_id, d.fc_component, name.encode(), -1)
         if d.params.done and not self.params_reported:
             self.params_reported = True
             log.log(logging.INFO if d.params.ok else logging.WARNING, "%s", d.params.note)
@@ -135,7 +135,7 @@ class Housekeeping:
         )
 
     def streams(self, now: float) -> None:
-        self.d.intake.request_streams(now, self.d.fc, self.d.sysid)
+        self.d.intake.request_streams(now, self.d.fc, self.d.cfg.mavlink.system_id)
 
     def feet_port(self, now: float) -> None:
         self.d.feet_in.maybe_reopen(now)

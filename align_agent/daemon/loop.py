@@ -73,7 +73,7 @@ class Daemon:
     ):
         self.cfg = cfg
         self.clock = clock
-        self.sysid = cfg.mavlink.system_id
+        sysid = cfg.mavlink.system_id
         self.core = ControlCore(cfg)
         self.sm = Machine(cfg, self.core.a_B)
         self.log_dir = Path(log_dir or cfg.logging.dir)
@@ -87,8 +87,8 @@ class Daemon:
         if self.tlog.pruned:
             log.info("old tlogs deleted (logging.max_total_mb): %s", ", ".join(self.tlog.pruned))
         self.ports = Ports(cfg, self._log_out, connect)  # every message out goes to the tlog too
-        self.telemetry = Telemetry(self.ports.links, self.tlog, self.sysid)
-        self.commands = CommandGate(cfg, self.sysid, self.log_dir, clock)
+        self.telemetry = Telemetry(self.ports.links, self.tlog, sysid)
+        self.commands = CommandGate(cfg, sysid, self.log_dir, clock)
         self.params = ParamCheck(cfg)
         self.intake = StateIntake(cfg, self.params, self.commands, self.tlog, self.say, clock)
         self.feet_in = FeetInput(cfg, self.ports.register_feet, self.ports.unregister, log, open_feet)
@@ -140,7 +140,8 @@ class Daemon:
 
     def start(self) -> None:
         """Say that it is up (and whether the previous run ended uncleanly): before the first wake-up."""
-        log.info("align-agent up: system %d component %d, fc %s", self.sysid, COMPONENT, self.cfg.links.fc)
+        cfg = self.cfg
+        log.info("align-agent up: system %d component %d, fc %s", cfg.mavlink.system_id, COMPONENT, cfg.links.fc)
         if self.house.previous_unclean is not None:
             log.warning("%s", self.house.unclean_text())
 
@@ -255,7 +256,7 @@ class Daemon:
         return MachineView(sm.state.name, sm.state in PUSHING, sm.state == S.ALIGNED, sm.f_target, end)
 
     def _fc_command(self, command: int, params) -> None:
-        self.ports.fc.mav.command_long_send(self.sysid, FC_COMPONENT, command, 0, *params)
+        self.ports.fc.mav.command_long_send(self.cfg.mavlink.system_id, FC_COMPONENT, command, 0, *params)
 
     def _debug_array(self, time_usec: int, out, feet_n) -> None:
         """Controller internals, one DEBUG_FLOAT_ARRAY "align" per cycle, in the tlog only
