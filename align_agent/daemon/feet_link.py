@@ -158,11 +158,13 @@ class LoadSlope:
         self._t: list[int] = []  # µs since the first kept frame
         self._raw: list[tuple[int, int, int]] = []
         self._t_last: int | None = None
+        self._rates: tuple[float, float, float] | None = None  # the fit of the frames kept
 
     def reset(self) -> None:
         self._t.clear()
         self._raw.clear()
         self._t_last = None
+        self._rates = None
 
     def add(self, t_us: int, raw) -> None:
         if self._t_last is None:
@@ -175,13 +177,19 @@ class LoadSlope:
             else:
                 t = self._t[-1] + step
         self._t_last = t_us
+        self._rates = None
         self._t.append(t)
         self._raw.append(tuple(raw))
         if len(self._t) > self.n:
             del self._t[0], self._raw[0]
 
     def rates(self) -> tuple[float, float, float]:
-        """N/s per foot (0 with fewer than two frames)."""
+        """N/s per foot (0 with fewer than two frames); fitted once per new frame, not per cycle."""
+        if self._rates is None:
+            self._rates = self._fit()
+        return self._rates
+
+    def _fit(self) -> tuple[float, float, float]:
         ts = self._t
         k = len(ts)
         if k < 2:
