@@ -17,12 +17,14 @@ Mapping (docs/mujoco.md):
   the CoM), recomputed every physics step;
 - feet: spheres of ``end_effector.foot_radius`` at the feet's centres; the
   surface: a plane whose +z is the surface normal (towards the vehicle);
-- normal contact: MuJoCo's direct stiffness/damping (``solref`` negative).
-  Its units are per unit of the contact's effective mass, so the plane's
-  ``solref`` follows the number of feet touching, ``n``: normalised by the
-  vehicle's mass over ``max(n, 1)``, each foot meets ``surface.k_n`` (N/m) and
-  the configured restitution when the feet share the vehicle evenly, and the
-  first foot of a touchdown (which carries nearly all of it) does too;
+- normal contact: each foot a linear spring of ``surface.k_n`` (N/m) and a
+  damper, in the static and the dynamic sense alike.  The plane outranks every
+  other geom (``priority``), so its ``solref``/``solimp`` are the contact's, not
+  a mix with the feet's defaults; its impedance is MuJoCo's least (``MIN_IMP``),
+  where the solver's force is ``m (k |r| - b v)`` for the direct ``solref``
+  ``(-k, -b)``, m the body's translational weight (its mass); the damping
+  follows the number of feet touching, ``n``, to give the configured
+  restitution on a foot's share ``m / max(n, 1)`` of the vehicle;
 - friction: elliptic cone, ``condim`` 3, one coefficient ``mu = surface.mu_s``
   (MuJoCo has no kinetic coefficient; a sliding foot is resisted at mu_S, not
   mu_K), ``impratio`` and ``noslip_iterations`` as in ``SOLVER`` (their stick
@@ -50,6 +52,8 @@ BODY_HALF = (0.08, 0.08, 0.04)  # m, the central box
 DISC_HALF_HEIGHT = 0.004  # m, a rotor disc
 FACE_HALF_THICKNESS = 0.002  # m, the EE face disc
 SLIDE_SPEED = 0.002  # m/s: a touching foot moving faster along the surface is sliding
+FRICTION_DAMPING = 1.0  # 1/s, per kg: the main solve's friction, next to nothing (the no-slip pass sticks)
+MIN_IMP = 1.0e-4  # MuJoCo's least impedance (mjMINIMP): the contact force is the spring-damper's (docs/mujoco.md)
 
 
 def _quat_z_to(n) -> tuple[float, float, float, float]:
@@ -86,7 +90,7 @@ class MujocoPlant(Plant):
         self._foot_of = {g: j for j, g in enumerate(self._feet_geoms)}
         mujoco.mj_forward(self.model, self.data)
         self._f6 = np.zeros(6)
-        self._n_touch = 0  # feet touching at the last MuJoCo step (sets the plane's solref)
+        self._n_touch = 0  # feet touching at the last MuJoCo step (sets the plane's damping)
         self._applied_surface = None
         self._sync_surface()
 
@@ -98,8 +102,11 @@ class MujocoPlant(Plant):
         h = 1.0 / (scn.rates.physics_hz * sub)
         geoms = []
         r_foot = max(cfg.end_effector.foot_radius, 1e-3)
-        for j, c in enumerate(self.feet_B - cfg.end_effector.foot_radius * self.a_B):
-            geoms.append(f'<geom name="foot{j}" type="sphere" size="{r_foot:.6g}" pos="{_fmt(c)}" friction="0 0 0"/>')
+        self._foot_c_B, self._foot_r = self.feet_B - cfg.end_effector.foot_radius * self.a_B, r_foot
+        for j, c in enumerate(self._foot_c_B):
+            geoms.append(
+                f'<geom name="foot{j}" type="sphere" size="{r_foot:.6g}" pos="{_fmt(c)}" contype="0" conaffinity="0"/>'
+            )
         geoms.append(f'<geom name="hull_body" type="box" size="{_fmt(BODY_HALF)}" pos="0 0 0"/>')
         pr = scn.plant.prop_radius
         for i, (r, u) in enumerate(zip(self.rotors.r_B, self.rotors.u_B)):
@@ -119,14 +126,22 @@ class MujocoPlant(Plant):
             )
         mast_end = face - 0.003 * self.a_B
         geoms.append(f'<geom name="hull_ee_mast" type="capsule" size="0.008" fromto="0 0 0 {_fmt(mast_end)}"/>')
-        world = ""
+        world, pairs = "", ""
         if self.surface is not None:
             srf = self.surface
             k, b = self._solref(1)
             world = (
                 f'<geom name="surface" type="plane" size="0 0 1" pos="{_fmt(srf.P_W)}" '
                 f'quat="{_fmt(_quat_z_to(srf.n_W))}" friction="{srf.mu_s:.6g} 0 0" condim="3" '
-                f'solref="{-k:.6g} {-b:.6g}" solimp="0.99 0.99 0.001 0.5 2"/>'
+                f'solref="{-k:.6g} {-b:.6g}" priority="1"/>'
+            )
+            # The feet meet the surface only through these pairs: a spring-damper normal
+            # (MIN_IMP) whose friction the no-slip pass holds, not the normal's damping.
+            pairs = "".join(
+                f'<pair geom1="foot{j}" geom2="surface" condim="3" friction="{srf.mu_s:.6g} {srf.mu_s:.6g} 0 0 0" '
+                f'solref="{-k:.6g} {-b:.6g}" solimp="{MIN_IMP} {MIN_IMP} 0.001 0.5 2" '
+                f'solreffriction="-1 {-FRICTION_DAMPING:.6g}"/>'
+                for j in range(3)
             )
         full = f"{J[0, 0]:.9g} {J[1, 1]:.9g} {J[2, 2]:.9g} {J[0, 1]:.9g} {J[0, 2]:.9g} {J[1, 2]:.9g}"
         return f"""
@@ -143,18 +158,21 @@ class MujocoPlant(Plant):
       {" ".join(geoms)}
     </body>
   </worldbody>
+  <contact>{pairs}</contact>
 </mujoco>"""
 
     def _solref(self, n_touch: int) -> tuple[float, float]:
-        """The plane's direct (stiffness, damping), 1/s^2 and 1/s, for ``n_touch`` feet touching."""
+        """The plane's direct (stiffness, damping), 1/s^2 and 1/s, for ``n_touch`` feet touching:
+        ``surface.k_n`` and the damping of its restitution on ``m / max(n_touch, 1)``, per kg."""
         srf = self.surface
-        k = srf.k_n * max(n_touch, 1) / self.mass
-        return k, 2.0 * _damping_ratio(srf.restitution) * math.sqrt(k)
+        share = self.mass / max(n_touch, 1)
+        c = 2.0 * _damping_ratio(srf.restitution) * math.sqrt(srf.k_n * share)
+        return srf.k_n / self.mass, c / self.mass
 
     def _set_touching(self, n_touch: int) -> None:
         if n_touch != self._n_touch and self._plane >= 0:
             k, b = self._solref(n_touch)
-            self.model.geom_solref[self._plane] = (-k, -b)
+            self.model.pair_solref[:, 1] = -b
         self._n_touch = n_touch
 
     def _sync_surface(self) -> None:
@@ -164,6 +182,7 @@ class MujocoPlant(Plant):
         self.model.geom_pos[self._plane] = self.surface.P_W
         self.model.geom_quat[self._plane] = _quat_z_to(self.surface.n_W)
         self.model.geom_friction[self._plane, 0] = self.surface.mu_s
+        self.model.pair_friction[:, :2] = self.surface.mu_s
         self._applied_surface = self.surface
 
     # ---------------------------------------------------------------- step
@@ -192,15 +211,13 @@ class MujocoPlant(Plant):
                 R = d.xmat[self._body].reshape(3, 3)
                 d.xfrc_applied[self._body, :3] = R @ w_rot[:3] + f_d_W
                 d.xfrc_applied[self._body, 3:] = R @ w_rot[3:] + tau_d_W
+                self._set_touching(self._feet_in())
                 mujoco.mj_step(m, d)
                 w_sum += d.qvel[3:6]
                 if d.ncon:
                     fns = self._normal_forces()
                     np.maximum(peak, fns, out=peak)
                     peak_sum = max(peak_sum, float(fns.sum()))
-                    self._set_touching(int((fns > 0.0).sum()))
-                elif self._n_touch:
-                    self._set_touching(0)
         self._contacts(dt * n_steps)
         self.t += dt * n_steps
         self._read_state()
@@ -212,6 +229,15 @@ class MujocoPlant(Plant):
         feet = self.feet.feet if self.feet is not None else None
         f_c = sum((f.force_W for f in feet), np.zeros(3)) if feet else _ZERO3
         return self._truth(f_c, tau_d_W, peak, peak_sum)
+
+    def _feet_in(self) -> int:
+        """How many feet reach into the surface at the present pose: the contacts the next
+        step will solve, so that a touchdown's first step is damped for them."""
+        if self._plane < 0:
+            return 0
+        q = self.data.qpos
+        c_W = q[:3] + self._foot_c_B @ quat_to_rot(q[3:7]).T
+        return int((((c_W - self.surface.P_W) @ self.surface.n_W) < self._foot_r).sum())
 
     def _normal_forces(self) -> np.ndarray:
         """Normal force per foot (N) at the current MuJoCo step."""
