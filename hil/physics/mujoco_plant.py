@@ -52,7 +52,7 @@ BODY_HALF = (0.08, 0.08, 0.04)  # m, the central box
 DISC_HALF_HEIGHT = 0.004  # m, a rotor disc
 FACE_HALF_THICKNESS = 0.002  # m, the EE face disc
 SLIDE_SPEED = 0.002  # m/s: a touching foot moving faster along the surface is sliding
-FRICTION_DAMPING = 1.0  # 1/s, per kg: the main solve's friction, next to nothing (the no-slip pass sticks)
+FRICTION_SETTLE = 0.5  # share of a foot's slip speed the no-slip pass takes out per step (stable under 2)
 MIN_IMP = 1.0e-4  # MuJoCo's least impedance (mjMINIMP): the contact force is the spring-damper's (docs/mujoco.md)
 
 
@@ -136,11 +136,12 @@ class MujocoPlant(Plant):
                 f'solref="{-k:.6g} {-b:.6g}" priority="1"/>'
             )
             # The feet meet the surface only through these pairs: a spring-damper normal
-            # (MIN_IMP) whose friction the no-slip pass holds, not the normal's damping.
+            # (MIN_IMP), and a friction whose reference (solreffriction, B = b / MIN_IMP)
+            # brings a slip to rest at FRICTION_SETTLE per step (docs/mujoco.md).
             pairs = "".join(
                 f'<pair geom1="foot{j}" geom2="surface" condim="3" friction="{srf.mu_s:.6g} {srf.mu_s:.6g} 0 0 0" '
                 f'solref="{-k:.6g} {-b:.6g}" solimp="{MIN_IMP} {MIN_IMP} 0.001 0.5 2" '
-                f'solreffriction="-1 {-FRICTION_DAMPING:.6g}"/>'
+                f'solreffriction="-1 {-FRICTION_SETTLE * MIN_IMP / h:.6g}"/>'
                 for j in range(3)
             )
         full = f"{J[0, 0]:.9g} {J[1, 1]:.9g} {J[2, 2]:.9g} {J[0, 1]:.9g} {J[0, 2]:.9g} {J[1, 2]:.9g}"

@@ -317,6 +317,23 @@ def test_reported_body_rate_is_the_attitude_change_over_the_period(engine):
     assert worst < 2e-4, (worst, vib)
 
 
+@pytest.mark.parametrize("engine", ENGINES)
+def test_each_foot_is_a_spring_of_k_n_under_a_steady_push(engine):
+    """Pushed with 20 N on a level ceiling for 1 s, each foot carries f/3 at a penetration
+    of (f/3) / k_n (within 10 %): the contact is ``surface.k_n`` in the static sense, as in
+    the touchdown's dynamic one.  Must fail: MuJoCo's impedance near 1, whose steady
+    penetration is about (1 - d)/d of the spring's."""
+    scn, plant = quiet(engine)
+    on_surface(scn, plant, np.eye(3))
+    f = 20.0
+    Flyer(scn, plant).hold(1.0, lambda t: np.concatenate((f * plant.a_B, np.zeros(3))))
+    srf = plant.surface
+    centres = plant.feet.c_B @ quat_to_rot(plant.state.q).T + np.array(plant.state.p_W)
+    depth = plant.feet.r - (centres - srf.P_W) @ srf.n_W
+    np.testing.assert_allclose(plant.last.feet_fn, f / 3.0, rtol=0.05)
+    np.testing.assert_allclose(depth, f / 3.0 / scn.surface.k_n, rtol=0.1)
+
+
 # ------------------------------------------------------------------ 7. touchdown
 
 
