@@ -18,17 +18,18 @@ Mapping (docs/mujoco.md):
 - feet: spheres of ``end_effector.foot_radius`` at the feet's centres; the
   surface: a plane whose +z is the surface normal (towards the vehicle);
 - normal contact: each foot a linear spring of ``surface.k_n`` (N/m) and a
-  damper, in the static and the dynamic sense alike.  The plane outranks every
-  other geom (``priority``), so its ``solref``/``solimp`` are the contact's, not
-  a mix with the feet's defaults; its impedance is MuJoCo's least (``MIN_IMP``),
-  where the solver's force is ``m (k |r| - b v)`` for the direct ``solref``
-  ``(-k, -b)``, m the body's translational weight (its mass); the damping
-  follows the number of feet touching, ``n``, to give the configured
-  restitution on a foot's share ``m / max(n, 1)`` of the vehicle;
+  damper, in the static and the dynamic sense alike.  The feet meet the plane
+  only through their own contact pairs, whose parameters are not mixed with
+  the spheres' defaults; their impedance is MuJoCo's least (``MIN_IMP``), where
+  the solver's force for the direct ``solref`` ``(-k, -b)`` is
+  ``m (k depth + b closing speed)``, m the body's translational weight (its
+  mass).  The damping gives the configured restitution on a foot's share
+  ``m / max(n, 1)`` of the vehicle, n the feet reaching into the surface;
 - friction: elliptic cone, ``condim`` 3, one coefficient ``mu = surface.mu_s``
   (MuJoCo has no kinetic coefficient; a sliding foot is resisted at mu_S, not
-  mu_K), ``impratio`` and ``noslip_iterations`` as in ``SOLVER`` (their stick
-  inside the cone is measured by ``tests/hil/test_plants.py``);
+  mu_K), ``impratio`` and ``noslip_iterations`` as in ``SOLVER``, and a
+  friction reference that settles a slip at ``FRICTION_SETTLE`` per step (the
+  stick inside the cone is measured by ``tests/hil/test_plants.py``);
 - crash: any contact of a non-foot geom (arms, rotor discs, body, EE face)
   with the surface, or a tilt beyond 70 deg.
 """

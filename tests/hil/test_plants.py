@@ -187,6 +187,35 @@ def test_breakaway_at_mu_s_times_the_normal_force(engine):
     assert held == pytest.approx(mu_s, rel=0.05)
 
 
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_tip_sticks_under_nine_tenths_of_mu_s(engine):
+    """A lateral force of 0.9 mu_S F_n at the tip centre, against a 20 N push, held for
+    3 s: the tip creeps under 0.1 mm (the Python plant's bristles deflect ~0.002 mm).
+    Must fail: MuJoCo's friction reference stiffer than the step can settle (its slip
+    overshoots each step and the tip walks millimetres), or next to none (a slip that has
+    started is never taken out)."""
+    mu_s, f = 0.3, 20.0
+    scn, plant = quiet(engine, mu_s=mu_s, mu_k=0.8 * mu_s)
+    on_surface(scn, plant, np.eye(3))
+    fl = Flyer(scn, plant)
+    a_B, r_cc = plant.a_B, plant.cc_B
+    F = 0.9 * mu_s * f * plant.E_B[:, 0]
+    fl.hold(0.5, lambda t: np.concatenate((f * a_B, np.zeros(3))))
+
+    def tip():
+        return plant.state.p_W + quat_to_rot(plant.state.q) @ r_cc
+
+    def wrench(t):
+        F_t = min(1.0, t / 0.5) * F
+        return np.concatenate((f * a_B + F_t, np.cross(r_cc, F_t)))
+
+    start = None
+    for t, _p in fl.fly(3.5, wrench, settle_rotors=False):
+        if t >= 0.5 and start is None:
+            start = tip()
+    assert float(np.linalg.norm(tip() - start)) < 1e-4
+
+
 # -------------------------------------------------------------------- 3. pivot
 
 
