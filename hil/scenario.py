@@ -23,7 +23,16 @@ import yaml
 from align_agent.config import ConfigError, read_yaml, resolve
 from align_agent.config.model import Config
 from align_agent.config.reader import Node
-from align_agent.config.sections import SAME, defaults, key, read_optional, read_section, tables_markdown, write_tables
+from align_agent.config.sections import (
+    SAME,
+    choice,
+    defaults,
+    key,
+    read_optional,
+    read_section,
+    tables_markdown,
+    write_tables,
+)
 from align_agent.load import load_mapping
 
 from .fc import FIRMWARES
@@ -63,10 +72,9 @@ class PlantSpec:
         0.0625, doc="gain 1 / (1 - k (R/z)^2); 1/16 is the mirrored ground-effect form", ge=0.0, le=1.0
     )
     prop_radius: float = key(0.165, unit="m", doc="propeller radius (hull for crash detection)", ge=0.0)
-    engine: str = key(
+    engine: str = choice(
         "python",
         doc="the physics that solves the rigid body and the contacts (docs/mujoco.md)",
-        kind="string",
         choices=ENGINES,
     )
     weak_rotor: int = key(
@@ -195,19 +203,17 @@ class FcSpec:
         kind="string",
     )
     param_overrides: tuple[tuple[str, float], ...] = key({}, doc="parameter name: value", kind=_param_overrides)
-    velocity_frame: str = key("body", doc="body or local", kind="string", choices=("body", "local"))
-    firmware: str = key(
+    velocity_frame: str = choice("body", doc="body or local", choices=("body", "local"))
+    firmware: str = choice(
         "px4-1.13",
         doc="px4-1.13 (actuator controls) or px4-1.15 (attitude + thrust_body)",
-        kind="string",
         value=SAME,
         choices=FIRMWARES,
     )
     # The byte budget the fake keeps (hil.link_budget); baud and cap: the served SER_TEL2_BAUD, MAV_1_RATE.
-    link: str = key(
+    link: str = choice(
         "auto",
         doc="the companion link's budget: auto (serial over a pty, udp over UDP), udp or serial",
-        kind="string",
         value=SAME,
         choices=("auto", *LINK_KINDS),
     )
@@ -215,10 +221,9 @@ class FcSpec:
 
 @dataclass(frozen=True)
 class CompanionSpec:
-    stack: str = key(
+    stack: str = choice(
         "full",
         doc="full: the daemon as a process over MAVLink; core: its objects in the harness's process (hil.stack)",
-        kind="string",
         value=SAME,
         choices=STACKS,
     )

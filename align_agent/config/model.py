@@ -16,7 +16,7 @@ from pathlib import Path
 from ..conditions import BETA_DOMAIN_RAD
 from .layouts import LAYOUTS, expand_layout
 from .reader import REQUIRED, ConfigError, Node
-from .sections import SAME, key, read_section, tables_markdown
+from .sections import SAME, choice, key, read_section, tables_markdown
 
 Vec3 = tuple[float, float, float]
 
@@ -64,9 +64,8 @@ class Rotor:
 class RotorLayout:
     """``vehicle.rotor_layout``: a generator of the rotor list (:mod:`.layouts`), instead of ``rotors``."""
 
-    type: str = key(
+    type: str = choice(
         doc="hex_alternating: tilted axes, alternating; tiltable_arms: one servo per arm",
-        kind="string",
         choices=LAYOUTS,
     )
     count: int = key(6, doc="arms, in the B x-y plane (even for hex_alternating)", kind="integer", ge=4, le=16)
@@ -126,10 +125,9 @@ class VehicleConfig:
         kind="vector",
         n=3,
     )
-    allocator: str = key(
+    allocator: str = choice(
         "fixed_tilt",
         doc="fixed_tilt: fixed thrust axes; tiltable_arm: one tilt servo per arm",
-        kind="string",
         choices=ALLOCATORS,
     )
     rotors: tuple[Rotor, ...] = key(
@@ -259,18 +257,16 @@ class ControlConfig:
         doc="the wrench observer (control.observer)",
         kind=lambda node, k: read_section(node.section(k), ObserverConfig),
     )
-    contact_lateral: str = key(
+    contact_lateral: str = choice(
         "follow",
         doc="CONTACT: the lateral reference follows the vehicle, holds the CoM (the paper's law) or holds the "
         "tip-circle centre (docs/margin_sweep.md)",
-        kind="string",
         choices=("follow", "hold", "tip"),
     )
-    foot_balance: str | None = key(
+    foot_balance: str | None = choice(
         None,
         doc="ALIGNED: on drives the centre of pressure to the tip-circle centre; null: on with actuator_controls, "
         "off with attitude_thrust",
-        kind="string",
         choices=FOOT_BALANCE,
         allow_none=True,
     )
@@ -429,20 +425,18 @@ class LinksConfig:
     feet_port: str = key("/dev/ttyUSB0", doc="the foot MCU's serial port", kind="string")
     feet_baud: int = key(460800, unit="baud", doc="its speed", kind="integer", ge=1200)
     fc_stale_after: float = key(0.1, unit="s", doc="without a state sample this long: FAULT", gt=0.0, le=5.0)
-    fc_output: str = key(
+    fc_output: str = choice(
         None,
         doc="what the daemon streams (docs/px4.md): actuator_controls (PX4 <= 1.13) or attitude_thrust "
         "(PX4 >= 1.14); null: attitude_thrust when firmware.params_file is a PX4 >= 1.14 set",
-        kind="string",
         value="actuator_controls",
         choices=FC_OUTPUTS,
         allow_none=True,
     )
-    fc_state: str = key(
+    fc_state: str = choice(
         "odometry",
         doc="the state stream asked for at control.state_rate_hz: odometry (ODOMETRY, 245 B) or "
         "quaternion_position (ATTITUDE_QUATERNION + LOCAL_POSITION_NED, 100 B, for a serial link's budget)",
-        kind="string",
         value=SAME,
         choices=FC_STATES,
     )
@@ -528,17 +522,14 @@ class MeasureConfig:
     settle_timeout: float = key(
         3.0, unit="s", doc="after ALIGNED to settle, else the measurement fails", value=SAME, gt=0.0, le=600.0
     )
-    trigger: str = key(
-        "none", doc="none, command, mavlink or gpio", kind="string", value=SAME, choices=MEASURE_TRIGGERS
-    )
+    trigger: str = choice("none", doc="none, command, mavlink or gpio", value=SAME, choices=MEASURE_TRIGGERS)
     command: tuple[str, ...] = key(
         [], doc="the trigger command: argv, no shell; the record as JSON on stdin", kind=_argv, value=()
     )
     command_timeout: float = key(5.0, unit="s", doc="also bounded by the window", value=SAME, gt=0.0, le=600.0)
-    mavlink: str = key(
+    mavlink: str = choice(
         "digicam",
         doc="digicam (MAV_CMD_DO_DIGICAM_CONTROL) or relay (MAV_CMD_DO_SET_RELAY)",
-        kind="string",
         value=SAME,
         choices=MAVLINK_TRIGGERS,
     )

@@ -7,7 +7,7 @@ their default, unit, bounds and meaning (:func:`key`).
 - :func:`key_table` is the section's table for the documentation, from the same fields.
 
 A field's ``kind`` says how it is read: ``number``, ``integer``, ``boolean``, ``string``
-(``choices``, ``allow_none``), ``vector`` (``n``, ``unit_vector``), ``range`` (a value or
+(``choices``, ``allow_none``; :func:`choice`), ``vector`` (``n``, ``unit_vector``), ``range`` (a value or
 ``[lo, hi]``), ``optional`` (a number or null), or a function ``(node, key) -> value``
 for a shape of its own.  Bounds (``gt``, ``ge``, ``lt``, ``le``) go to the reader.
 """
@@ -38,6 +38,11 @@ def key(
     if value is SAME:
         value = _as_read(default)
     return dataclasses.field(default=value, metadata=md)
+
+
+def choice(default: Any = REQUIRED, *, choices: tuple[str, ...], doc: str, **opts):
+    """A string field that must be one of ``choices``: :func:`key` with ``kind="string"``."""
+    return key(default, doc=doc, kind="string", choices=choices, **opts)
 
 
 def read_range(n: Node, name: str, default: Any = REQUIRED) -> tuple[float, float]:
