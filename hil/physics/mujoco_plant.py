@@ -127,24 +127,7 @@ class MujocoPlant(Plant):
             )
         mast_end = face - 0.003 * self.a_B
         geoms.append(f'<geom name="hull_ee_mast" type="capsule" size="0.008" fromto="0 0 0 {_fmt(mast_end)}"/>')
-        world, pairs = "", ""
-        if self.surface is not None:
-            srf = self.surface
-            k, b = self._solref(1)
-            world = (
-                f'<geom name="surface" type="plane" size="0 0 1" pos="{_fmt(srf.P_W)}" '
-                f'quat="{_fmt(_quat_z_to(srf.n_W))}" friction="{srf.mu_s:.6g} 0 0" condim="3" '
-                f'solref="{-k:.6g} {-b:.6g}" priority="1"/>'
-            )
-            # The feet meet the surface only through these pairs: a spring-damper normal
-            # (MIN_IMP), and a friction whose reference (solreffriction, B = b / MIN_IMP)
-            # brings a slip to rest at FRICTION_SETTLE per step (docs/mujoco.md).
-            pairs = "".join(
-                f'<pair geom1="foot{j}" geom2="surface" condim="3" friction="{srf.mu_s:.6g} {srf.mu_s:.6g} 0 0 0" '
-                f'solref="{-k:.6g} {-b:.6g}" solimp="{MIN_IMP} {MIN_IMP} 0.001 0.5 2" '
-                f'solreffriction="-1 {-FRICTION_SETTLE * MIN_IMP / h:.6g}"/>'
-                for j in range(3)
-            )
+        world, pairs = self._surface_xml(h)
         full = f"{J[0, 0]:.9g} {J[1, 1]:.9g} {J[2, 2]:.9g} {J[0, 1]:.9g} {J[0, 2]:.9g} {J[1, 2]:.9g}"
         return f"""
 <mujoco model="align-vehicle">
@@ -162,6 +145,28 @@ class MujocoPlant(Plant):
   </worldbody>
   <contact>{pairs}</contact>
 </mujoco>"""
+
+    def _surface_xml(self, h: float) -> tuple[str, str]:
+        """The surface plane and the feet's contact pairs with it ("" without a surface)."""
+        if self.surface is None:
+            return "", ""
+        srf = self.surface
+        k, b = self._solref(1)
+        world = (
+            f'<geom name="surface" type="plane" size="0 0 1" pos="{_fmt(srf.P_W)}" '
+            f'quat="{_fmt(_quat_z_to(srf.n_W))}" friction="{srf.mu_s:.6g} 0 0" condim="3" '
+            f'solref="{-k:.6g} {-b:.6g}" priority="1"/>'
+        )
+        # The feet meet the surface only through these pairs: a spring-damper normal
+        # (MIN_IMP), and a friction whose reference (solreffriction, B = b / MIN_IMP)
+        # brings a slip to rest at FRICTION_SETTLE per step (docs/mujoco.md).
+        pairs = "".join(
+            f'<pair geom1="foot{j}" geom2="surface" condim="3" friction="{srf.mu_s:.6g} {srf.mu_s:.6g} 0 0 0" '
+            f'solref="{-k:.6g} {-b:.6g}" solimp="{MIN_IMP} {MIN_IMP} 0.001 0.5 2" '
+            f'solreffriction="-1 {-FRICTION_SETTLE * MIN_IMP / h:.6g}"/>'
+            for j in range(3)
+        )
+        return world, pairs
 
     def _solref(self, n_touch: int) -> tuple[float, float]:
         """The plane's direct (stiffness, damping), 1/s^2 and 1/s, for ``n_touch`` feet touching:
