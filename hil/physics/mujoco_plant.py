@@ -91,7 +91,7 @@ class MujocoPlant(Plant):
         self._foot_of = {g: j for j, g in enumerate(self._feet_geoms)}
         mujoco.mj_forward(self.model, self.data)
         self._f6 = np.zeros(6)
-        self._n_touch = 0  # feet touching at the last MuJoCo step (sets the plane's damping)
+        self._n_touch = 0  # feet reaching into the surface before the step (sets the pairs' damping)
         self._applied_surface = None
         self._sync_surface()
 
@@ -169,7 +169,7 @@ class MujocoPlant(Plant):
         return world, pairs
 
     def _solref(self, n_touch: int) -> tuple[float, float]:
-        """The plane's direct (stiffness, damping), 1/s^2 and 1/s, for ``n_touch`` feet touching:
+        """The contact's direct (stiffness, damping), 1/s^2 and 1/s, for ``n_touch`` feet touching:
         ``surface.k_n`` and the damping of its restitution on ``m / max(n_touch, 1)``, per kg."""
         srf = self.surface
         share = self.mass / max(n_touch, 1)
@@ -178,8 +178,7 @@ class MujocoPlant(Plant):
 
     def _set_touching(self, n_touch: int) -> None:
         if n_touch != self._n_touch and self._plane >= 0:
-            k, b = self._solref(n_touch)
-            self.model.pair_solref[:, 1] = -b
+            self.model.pair_solref[:, 1] = -self._solref(n_touch)[1]
         self._n_touch = n_touch
 
     def _sync_surface(self) -> None:
