@@ -147,6 +147,7 @@ class PtyLink(_Link):
         self.url = f"{self.path},{baud}"
         self._pending = bytearray()
         self.tx_dropped_frames = 0  # frames that did not fit the TX buffer (the reader was late)
+        self.tx_dropped_last = 0  # of them, those after the last frame queued: no later sequence number shows them
 
     def fileno(self) -> int:
         return self.master
@@ -175,7 +176,9 @@ class PtyLink(_Link):
         self.flush()
         if len(self._pending) + len(data) > PTY_TX_BUFFER:
             self.tx_dropped_frames += 1
+            self.tx_dropped_last += 1
             return
+        self.tx_dropped_last = 0
         self._pending += data
         self.flush()
 

@@ -157,7 +157,11 @@ def _run_keys(h: Harness, fig: dict, transport: str, daemon: dict) -> dict:
         "stack": scn.companion.stack,
         "setpoints_received": fig["setpoints_received"],
         "setpoints_ignored": fig["setpoints_ignored"],
-        "link": {**fig["link"], "tx_dropped_frames": fig["tx_dropped_frames"]["companion"]},
+        "link": {
+            **fig["link"],
+            "tx_dropped_frames": fig["tx_dropped_frames"]["companion"],
+            "tx_dropped_last": fig["tx_dropped_last"]["companion"],
+        },
         "sim_time_s": fig["sim_time_s"],
         "wall_time_s": fig["wall_time_s"],
         "realtime_factor": fig["realtime_factor"],

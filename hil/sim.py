@@ -523,6 +523,7 @@ class Harness:
             setpoint_span_s=round(self.fc.sp.sim_t - self.fc.sp.first_t, 4) if self.fc.sp.count else 0.0,
             bad_frames={k: link.bad_frames for k, link in self.links.items()},
             tx_dropped_frames={k: getattr(link, "tx_dropped_frames", 0) for k, link in self.links.items()},
+            tx_dropped_last={k: getattr(link, "tx_dropped_last", 0) for k, link in self.links.items()},
         )
         return out
 

@@ -82,8 +82,9 @@ def test_actuator_controls_reach_nothing_on_px4_115(tmp_path):
 def test_odometry_over_a_serial_link_gets_the_budgets_rate_and_the_daemon_says_so(tmp_path):
     """ODOMETRY asked for at 500 Hz on 921600 baud: PX4's budget (MAV_1_RATE of the served
     file) streams it slower; the daemon controls at that rate, measures it, warns once, and
-    counts as lost exactly the frames the fake's TX buffer dropped (none on a quiet machine;
-    beside a second load the daemon is sometimes away long enough for the buffer to fill)."""
+    counts as lost exactly the frames the fake's TX buffer dropped before a frame that got
+    through (none on a quiet machine; beside a second load the daemon is sometimes away
+    long enough for the buffer to fill, and a run may end before the next frame fits)."""
     import yaml
 
     from align_agent.params import read_params
@@ -107,6 +108,6 @@ def test_odometry_over_a_serial_link_gets_the_budgets_rate_and_the_daemon_says_s
     assert o["link"]["kind"] == "serial" and o["link"]["state_hz"] == pytest.approx(hz, abs=0.5)
     status = json.loads((out / "daemon" / "daemon.json").read_text())
     assert status["state_rate_hz"] == pytest.approx(hz, rel=0.05)
-    assert status["state_lost"] == o["link"]["tx_dropped_frames"]
+    assert status["state_lost"] == o["link"]["tx_dropped_frames"] - o["link"]["tx_dropped_last"]
     assert "state stream at" in (out / "daemon.stderr").read_text()  # said once, when first measured
     assert not o["crashed"]
