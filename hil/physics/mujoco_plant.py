@@ -103,8 +103,7 @@ class MujocoPlant(Plant):
         h = 1.0 / (scn.rates.physics_hz * sub)
         geoms = []
         r_foot = max(cfg.end_effector.foot_radius, 1e-3)
-        self._foot_c_B, self._foot_r = self.feet_B - cfg.end_effector.foot_radius * self.a_B, r_foot
-        for j, c in enumerate(self._foot_c_B):
+        for j, c in enumerate(self.feet_B - cfg.end_effector.foot_radius * self.a_B):
             geoms.append(
                 f'<geom name="foot{j}" type="sphere" size="{r_foot:.6g}" pos="{_fmt(c)}" contype="0" conaffinity="0"/>'
             )
@@ -242,8 +241,8 @@ class MujocoPlant(Plant):
         if self._plane < 0:
             return 0
         q = self.data.qpos
-        c_W = q[:3] + self._foot_c_B @ quat_to_rot(q[3:7]).T
-        return int((((c_W - self.surface.P_W) @ self.surface.n_W) < self._foot_r).sum())
+        c_W = q[:3] + self.feet.c_B @ quat_to_rot(q[3:7]).T
+        return int((((c_W - self.surface.P_W) @ self.surface.n_W) < self.feet.r).sum())
 
     def _normal_forces(self) -> np.ndarray:
         """Normal force per foot (N) at the current MuJoCo step."""

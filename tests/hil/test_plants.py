@@ -190,10 +190,10 @@ def test_breakaway_at_mu_s_times_the_normal_force(engine):
 @pytest.mark.parametrize("engine", ENGINES)
 def test_the_tip_sticks_under_nine_tenths_of_mu_s(engine):
     """A lateral force of 0.9 mu_S F_n at the tip centre, against a 20 N push, held for
-    3 s after its 0.5 s ramp: the tip creeps under 0.1 mm (measured: 0.002 mm on the Python plant, 0.012 mm on MuJoCo).
-    Must fail: MuJoCo's friction reference stiffer than the step can settle (its slip
-    overshoots each step and the tip walks millimetres), or next to none (a slip that has
-    started is never taken out)."""
+    3 s after its 0.5 s ramp: the tip creeps under 0.1 mm (measured: 0.002 mm on the
+    Python plant, 0.012 mm on MuJoCo).  Must fail: MuJoCo's friction reference stiffer
+    than the step can settle (its slip overshoots each step and the tip walks
+    millimetres), or next to none (a slip that has started is never taken out)."""
     mu_s, f = 0.3, 20.0
     scn, plant = quiet(engine, mu_s=mu_s, mu_k=0.8 * mu_s)
     on_surface(scn, plant, np.eye(3))
