@@ -381,15 +381,24 @@ def run_task(task: dict) -> dict:
 
 def run_core_batch(tasks: list[dict]) -> list[dict]:
     """``tasks`` flown one after another in this worker's process on the core stack
-    (:func:`hil.run.run` with ``stack="core"``); one row part per task, as :func:`run_task`.
-    A run that raises is a ``failed`` row; one past its ``timeout`` (s of wall time) is
-    stopped there and is a ``timeout`` row."""
+    (:func:`hil.run.run` with ``stack="core"``, and no tlog or ``truth.npz``: the run's
+    directory is deleted after); one row part per task, as :func:`run_task`. A run that
+    raises is a ``failed`` row; one past its ``timeout`` (s of wall time) is stopped there
+    and is a ``timeout`` row."""
     from .run import run
 
     def fly(task: dict):
         def one(scn: Path, out: Path) -> dict:
             t0 = time.monotonic()
-            o = run(str(scn), task["seed"], out, plant=task.get("plant"), stack="core", wall_limit_s=task["timeout"])
+            o = run(
+                str(scn),
+                task["seed"],
+                out,
+                plant=task.get("plant"),
+                stack="core",
+                wall_limit_s=task["timeout"],
+                keep_logs=False,
+            )
             if time.monotonic() - t0 >= task["timeout"]:
                 return _timed_out(task)
             return {k: o.get(k) for k in OUTCOME_KEYS}

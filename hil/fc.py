@@ -248,7 +248,7 @@ class FakeFlightController:
     def _setpoint(self, msg, t: float) -> None:
         n = self.motor_cmd.shape[0]
         controls = np.array(msg.controls[:n], dtype=float)
-        if not np.all(np.isfinite(controls)):
+        if not np.isfinite(controls).all():
             self._event(t, "setpoint with non-finite controls ignored")
             return
         if msg.group_mlx == 0:
@@ -447,11 +447,13 @@ class FakeFlightController:
         for link_name in links:
             streams = self.streams[link_name]
             mult = self.rate_mult[link_name]
+            heard = self.links[link_name].listening  # streams keep their schedule either way
             for mid, st in streams.items():
                 if st.interval > 0 and t + 1e-9 >= st.next:
                     interval = st.interval / mult
                     st.next = max(st.next + interval, t) if st.next > 0 else t + interval
-                    self._send_one(link_name, mid, t, est)
+                    if heard:
+                        self._send_one(link_name, mid, t, est)
                     if link_name == "companion" and mid in STATE_IDS:
                         states += 1
         return states

@@ -50,6 +50,11 @@ class _Link:
         self.rx_messages += len(out)
         return out
 
+    @property
+    def listening(self) -> bool:
+        """Whether anything sent now reaches a receiver (a UDP link: a peer heard)."""
+        return True
+
     def send(self, msg) -> None:
         self.write(msg.pack(self.mav))
         # One sequence per channel, as PX4 numbers its frames (a receiver counts gaps as loss).
@@ -82,6 +87,10 @@ class UdpServerLink(_Link):
 
     def fileno(self) -> int:
         return self.sock.fileno()
+
+    @property
+    def listening(self) -> bool:
+        return self.peer is not None and self.enabled
 
     def recv(self) -> list:
         out = []
@@ -201,32 +210,56 @@ class PtyLink(_Link):
 
 
 class MemoryLink(_Link):
-    """In-process: MAVLink bytes exchanged with :meth:`connection`, the daemon's end of the
-    link, in the same process (``--stack core``). Frames are still encoded and parsed; only
-    the socket and the process boundary are gone."""
+    """In-process: MAVLink exchanged with :meth:`connection`, the daemon's end of the link,
+    in the same process (``--stack core``).
+
+    The receiver gets the sender's message object, not a parse of its bytes: its fields
+    keep the sender's double precision where the wire has float32. Each message carries
+    the wire's header (sequence number, ids), and with ``frames`` (the default) its frame
+    bytes too, packed as on any link (what the daemon's tlog records); a daemon without a
+    tlog needs none. A link with a ``mangle`` (faults) or bytes written to it
+    (:meth:`forward`, tests) carries bytes, parsed on arrival, in order with the objects."""
 
     def __init__(self, name: str, sysid: int, compid: int):
         super().__init__(name, sysid, compid)
         self.url = f"memory:{name}"
-        self.to_companion = bytearray()
-        self.from_companion = bytearray()
+        self.to_companion: deque = deque()  # messages and byte strings, in order
+        self.from_companion: deque = deque()
+        self.frames = True
 
     def fileno(self) -> None:
         return None  # nothing to select on: the harness reads it every service
 
+    def send(self, msg) -> None:
+        if self.mangle is not None:
+            super().send(msg)
+            return
+        n = len(msg.pack(self.mav)) if self.frames else _header(msg, self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        if self.enabled:
+            self.to_companion.append(msg)
+            self.tx_bytes += n
+
     def recv(self) -> list:
         if not self.from_companion:
             return []
-        data = bytes(self.from_companion)
+        items = list(self.from_companion)
         self.from_companion.clear()
-        if not self.enabled or (self.mangle is not None and (data := self.mangle(data)) is None):
+        if not self.enabled:
             return []
-        return self._parse(data)
+        out = []
+        for item in items:
+            if not isinstance(item, (bytes, bytearray)):
+                out.append(item)
+                self.rx_messages += 1
+            elif self.mangle is None or (item := self.mangle(item)) is not None:
+                out += self._parse(item)
+        return out
 
     def write(self, data: bytes) -> None:
         if not self.enabled or (self.mangle is not None and (data := self.mangle(data)) is None):
             return
-        self.to_companion += data
+        self.to_companion.append(bytes(data))
         self.tx_bytes += len(data)
 
     def connection(self, sysid: int, compid: int) -> MemoryConnection:
@@ -237,12 +270,30 @@ class MemoryLink(_Link):
         self.from_companion.clear()
 
 
-class _Sink:
-    def __init__(self, buf: bytearray):
-        self.buf = buf
+def _header(msg, mav) -> int:
+    """Give ``msg`` the header ``mav`` would send it with, without its frame; returns 0 (bytes)."""
+    msg._header = mavlink2.MAVLink_header(
+        msg._header.msgId, seq=mav.seq, srcSystem=mav.srcSystem, srcComponent=mav.srcComponent
+    )
+    return 0
 
-    def write(self, data: bytes) -> None:
-        self.buf += data
+
+class _ObjectMAVLink(mavlink2.MAVLink):
+    """The companion's encoder on a :class:`MemoryLink`: as ``MAVLink.send``, but the
+    message itself goes to the link (packed only with the link's ``frames``)."""
+
+    def __init__(self, link: MemoryLink, **kw):
+        super().__init__(link.from_companion, **kw)
+        self.frames = link.frames
+
+    def send(self, mavmsg, force_mavlink1: bool = False) -> None:
+        n = len(mavmsg.pack(self, force_mavlink1=force_mavlink1)) if self.frames else _header(mavmsg, self)
+        self.file.append(mavmsg)
+        self.seq = (self.seq + 1) % 256
+        self.total_packets_sent += 1
+        self.total_bytes_sent += n
+        if self.send_callback is not None:
+            self.send_callback(mavmsg, *self.send_callback_args, **self.send_callback_kwargs)
 
 
 class MemoryConnection:
@@ -253,17 +304,21 @@ class MemoryConnection:
 
     def __init__(self, link: MemoryLink, sysid: int, compid: int):
         self.link = link
-        self.mav = mavlink2.MAVLink(_Sink(link.from_companion), srcSystem=sysid, srcComponent=compid)
+        self.mav = _ObjectMAVLink(link, srcSystem=sysid, srcComponent=compid)
         self.mav.robust_parsing = True
         self._queue: deque = deque()
 
     def recv_msg(self):
         if not self._queue:
-            if not self.link.to_companion:
+            incoming = self.link.to_companion
+            if not incoming:
                 return None
-            data = bytes(self.link.to_companion)
-            self.link.to_companion.clear()
-            self._queue.extend(self.mav.parse_buffer(data) or ())
+            while incoming:
+                item = incoming.popleft()
+                if isinstance(item, bytes):
+                    self._queue.extend(self.mav.parse_buffer(item) or ())
+                else:
+                    self._queue.append(item)
             if not self._queue:
                 return None
         return self._queue.popleft()

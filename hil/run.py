@@ -61,6 +61,7 @@ def run(
     plant: str | None = None,
     stack: str | None = None,
     wall_limit_s: float = 600.0,
+    keep_logs: bool = True,
 ) -> dict:
     """One run; returns the outcome (also written to ``out_dir/outcome.json``).
 
@@ -68,8 +69,10 @@ def run(
     (``px4-1.13`` | ``px4-1.15``; None: the scenario's); ``transport``: the companion link
     (``udp`` | ``pty``); ``plant``: the physics engine (``python`` | ``mujoco``; None: the
     scenario's ``plant.engine``); ``stack``: the companion (``full`` | ``core``, :mod:`hil.stack`;
-    None: the scenario's ``companion.stack``); ``wall_limit_s``: the run stops after this long.
-    Raises ValueError for faults on the core stack (they need the daemon's process).
+    None: the scenario's ``companion.stack``); ``wall_limit_s``: the run stops after this long;
+    ``keep_logs`` false: no tlog and no ``truth.npz`` (a campaign deletes a run's files; its
+    figures come from the truth in memory). Raises ValueError for faults on the core stack
+    (they need the daemon's process).
     """
     faults = list(faults or [])
     scn = with_stack(with_plant(with_firmware(load_scenario(scenario, seed), fc), plant), stack)
@@ -84,7 +87,7 @@ def run(
     out_dir.mkdir(parents=True, exist_ok=True)
     h = Harness(scn, transport=transport, realtime=realtime, out_dir=out_dir)
     log_dir = out_dir / "daemon"
-    cfg_path = h.write_daemon_config(out_dir / "daemon.yaml", log_dir=str(log_dir))
+    cfg_path = h.write_daemon_config(out_dir / "daemon.yaml", log_dir=str(log_dir), tlog=keep_logs)
     key = _signed_config(cfg_path, out_dir) if any(f.name == "forged-command" for f in faults) else None
     (out_dir / "daemon.stderr").write_text("")
     dproc = _companion(core, h, cfg_path, log_dir, out_dir / "daemon.stderr")
@@ -94,7 +97,8 @@ def run(
         _fly(h, dproc, mission, injector, progress, wall_limit_s)
     finally:
         dproc.stop()
-        h.save_truth(out_dir / "truth.npz")
+        if keep_logs:
+            h.save_truth(out_dir / "truth.npz")
     if progress:
         progress("\n")
     fig = h.figures()

@@ -84,12 +84,23 @@ class StateEstimate:
         while len(self._buf) > 1 and self._buf[1][0] <= t - self.delay + 1e-12:
             self._buf.popleft()
         _, p, v, q, w = self._buf[0]
-        e = self.rng.standard_normal(12) * self.sigma
-        ex, ey, ez = (0.5 * (e[6:9] + self.att_gm.at(t))).tolist()
-        dq = (1.0, ex, ey, ez)
+        # Python floats per component: a dozen values, cheaper than numpy's per-call cost.
+        e = (self.rng.standard_normal(12) * self.sigma).tolist()
+        ax, ay, az = self.att_gm.at(t).tolist()
+        dq = (1.0, 0.5 * (e[6] + ax), 0.5 * (e[7] + ay), 0.5 * (e[8] + az))
         qn = quat_mul(quat_mul(self.bias_q, dq), q)
         n = math.sqrt(sum(c * c for c in qn))
-        return t, p + e[0:3] + self.pos_gm.at(t), v + e[3:6], tuple(c / n for c in qn), w + e[9:12]
+        gx, gy, gz = self.pos_gm.at(t).tolist()
+        px, py, pz = p.tolist()
+        vx, vy, vz = v.tolist()
+        wx, wy, wz = w.tolist()
+        return (
+            t,
+            np.array((px + e[0] + gx, py + e[1] + gy, pz + e[2] + gz)),
+            np.array((vx + e[3], vy + e[4], vz + e[5])),
+            tuple(c / n for c in qn),
+            np.array((wx + e[9], wy + e[10], wz + e[11])),
+        )
 
 
 class PressureSensors:
@@ -118,33 +129,41 @@ class PressureSensors:
         self.jitter = float(noise.feet_jitter)
         self.rng = rng
         self.fault = 0  # status bits (bit j = sensor j+1 fault)
-        self._play = np.zeros(3)
-        self._drift = np.zeros(3)
+        self._play = [0.0] * 3
+        self._drift = [0.0] * 3
+        self._gain, self._offset = self.gain.tolist(), self.offset.tolist()
+        self._gain_error = self.gain_error.tolist()
         self._t = None
         self._queue: collections.deque = collections.deque()  # (due_t, t_sample, raw, status)
 
     def raw(self, forces_n: np.ndarray, t: float | None = None) -> list[int]:
         """ADC counts for the true axial foot forces ``forces_n`` (N) sampled at ``t`` (s)."""
-        f = (1.0 + self.gain_error) * np.asarray(forces_n, dtype=float)
+        # Python floats per foot: three values, cheaper than numpy's per-call cost.
         h = 0.5 * self.hyst
-        self._play = np.minimum(np.maximum(self._play, f - h), f + h)
+        f = [(1.0 + g) * x for g, x in zip(self._gain_error, np.asarray(forces_n, dtype=float).tolist())]
+        self._play = [min(max(pl, x - h), x + h) for pl, x in zip(self._play, f)]
         if t is not None and self._t is not None and self.drift_rate > 0.0:
-            self._drift += self.drift_rate * math.sqrt(max(0.0, t - self._t)) * self.rng.standard_normal(3)
+            k = self.drift_rate * math.sqrt(max(0.0, t - self._t))
+            self._drift = [d + k * z for d, z in zip(self._drift, self.rng.standard_normal(3).tolist())]
         self._t = t
-        meas = self._play + self._drift + self.rng.standard_normal(3) * self.noise
-        counts = (meas / self.gain + self.offset).tolist()
+        noise = self.rng.standard_normal(3).tolist()
+        counts = [
+            (pl + d + z * self.noise) / g + o
+            for pl, d, z, g, o in zip(self._play, self._drift, noise, self._gain, self._offset)
+        ]
         return [max(-(2**31), min(2**31 - 1, round(c))) for c in counts]
 
     def rng_reset(self, rng: np.random.Generator) -> None:
         """Restart the noise and drift from ``rng``; frames still on the link are dropped."""
         self.rng = rng
-        self._drift = np.zeros(3)
+        self._drift = [0.0] * 3
         self._t = None
         self._queue.clear()
 
     def sample(self, t: float, forces_n: np.ndarray) -> None:
         """Take the MCU's sample at ``t`` and queue its frame on the link."""
-        due = t + self.latency + (self.rng.uniform(0.0, self.jitter) if self.jitter > 0 else 0.0)
+        # jitter x random(): what uniform(0, jitter) computes from the same draw, without its wrapper.
+        due = t + self.latency + (self.jitter * self.rng.random() if self.jitter > 0 else 0.0)
         if self._queue:
             due = max(due, self._queue[-1][0])
         self._queue.append((due, t, self.raw(forces_n, t), self.fault))

@@ -46,6 +46,7 @@ _NAN9 = [math.nan] * 9
 # The MAVLink instance a companion link is on: TELEM2 serial (MAV_1) or Ethernet (MAV_2).
 RATE_PARAM = {"serial": "MAV_1_RATE", "udp": "MAV_2_RATE"}
 LOCKSTEP_STALE_S = 1.0  # s: staleness limits written for the daemon in lockstep runs
+SOCKET_POLL_TICKS = 10  # lockstep: ticks between two polls of the ground station's socket
 
 
 @dataclass
@@ -108,6 +109,8 @@ class Harness:
                 self.sel.register(link.fileno(), selectors.EVENT_READ, name)
         if self.feet.master is not None:
             self.sel.register(self.feet.master, selectors.EVENT_READ, "feet")
+        # Links without a descriptor to select on (the core stack's memory link): read every service.
+        self._unselected = [name for name, link in self.links.items() if link.fileno() is None]
         self.t = 0.0
         self.est = None
         self.ticks = 0
@@ -159,11 +162,6 @@ class Harness:
         """s, one state period."""
         return self.period.dt_state
 
-    @property
-    def unselected(self) -> list[str]:
-        """Links without a descriptor to select on (the core stack's memory link)."""
-        return [name for name, link in self.links.items() if link.fileno() is None]
-
     # ---------------------------------------------------------------- set-up
     @staticmethod
     def _params_file(scn: Scenario, out_dir: Path | None) -> Path:
@@ -183,7 +181,8 @@ class Harness:
     def endpoints(self) -> Endpoints:
         return Endpoints(self.links["companion"].url, self.links["gcs"].url, self.feet.port)
 
-    def write_daemon_config(self, path: Path, log_dir: str | None = None) -> Path:
+    def write_daemon_config(self, path: Path, log_dir: str | None = None, tlog: bool = True) -> Path:
+        """The daemon's config for this run (``tlog`` false: ``logging.tlog`` off)."""
         ep = self.endpoints()
         links = {
             "fc": ep.daemon_url,
@@ -209,26 +208,31 @@ class Harness:
         if cmd and cmd[0] == "python":
             # The scenario's instrument runs with the harness's interpreter (its venv), not a bare "python".
             extra = {**(extra or {}), "measure": {"command": [sys.executable, *cmd[1:]]}}
+        if not tlog:
+            extra = {**(extra or {}), "logging": {"tlog": False}}
         return write_daemon_config(self.scn, Path(path), links, log_dir, params_file=str(self.params_file), extra=extra)
 
     # ------------------------------------------------------------------ loop
-    def service(self, timeout: float = 0.0) -> None:
-        """Handle whatever arrived on the links (waiting up to ``timeout`` s)."""
-        for link in self.links.values():
-            link.flush()
-        for key, _ in self.sel.select(timeout):
-            name = key.data
-            if name == "feet":
-                self.feet.drain_input()
-                continue
-            for msg in self.links[name].recv():
-                self._observe(name, msg)
-                self.fc.handle(name, msg, self.t)
-        for name in self.unselected:  # memory links
-            for msg in self.links[name].recv():
-                self._observe(name, msg)
-                self.fc.handle(name, msg, self.t)
+    def service(self, timeout: float = 0.0, sockets: bool = True) -> None:
+        """Handle whatever arrived on the links (waiting up to ``timeout`` s); with
+        ``sockets`` false only the memory links (the core stack's companion)."""
+        if sockets:
+            for link in self.links.values():
+                link.flush()
+            for key, _ in self.sel.select(timeout):
+                name = key.data
+                if name == "feet":
+                    self.feet.drain_input()
+                    continue
+                self._handle(name, self.links[name].recv())
+        for name in self._unselected:
+            self._handle(name, self.links[name].recv())
         self._note_setpoints()
+
+    def _handle(self, link: str, msgs: list) -> None:
+        for msg in msgs:
+            self._observe(link, msg)
+            self.fc.handle(link, msg, self.t)
 
     def _observe(self, link: str, msg) -> None:
         """What the companion says about itself (:class:`DaemonView`)."""
@@ -308,7 +312,8 @@ class Harness:
         self.feet_sent = sent_feet and self.feet.unread() > 0  # the core stack's "feet port readable"
         if sent_feet and not spaced and self.companion_step is None and self.lockstep:
             self._feet_barrier()
-        self.est = self.sensing.estimator.sample(self.t, *plant.reference_pose())
+        pose = plant.reference_pose()
+        self.est = self.sensing.estimator.sample(self.t, *pose)
         fc.check_failsafe(self.t)
         # The companion's state first: the rest overlaps with its computation.
         send_state = self.pacing.may_send_state(spaced, tk.dt_state)
@@ -322,54 +327,74 @@ class Harness:
             self.state_sent = False
         fc.emit(self.t, self.est, ("gcs",))
         fc.heartbeat(self.t)
-        self._record(armed)
+        self._record(armed, pose)
         self.ticks += 1
 
-    def _record(self, armed: bool) -> None:
+    def _record(self, armed: bool, pose) -> None:
+        """One row of ground truth (:data:`hil.truth.COLUMNS`); ``pose``: the plant's
+        ``reference_pose()`` this tick."""
         pl = self.plant
         s = pl.state
-        R = quat_to_rot(s.q)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = pl.R_W_B.tolist()
         tr = pl.last
-        axis_W = R @ pl.a_B
+        ax, ay, az = pl.a_B.tolist()
+        axis = (r00 * ax + r01 * ay + r02 * az, r10 * ax + r11 * ay + r12 * az, r20 * ax + r21 * ay + r22 * az)
         beta = dcc = gap = math.nan
         cps = _NAN9
         pen = 0.0
         if pl.surface is not None:
-            n = pl.surface.n_W
-            beta = math.acos(max(-1.0, min(1.0, -float(axis_W @ n))))
-            gap = float((s.p_W + R @ pl.cc_B - pl.surface.P_W) @ n)  # tip-circle centre above the surface
+            # Python floats: a handful of 3-vectors, cheaper than numpy's per-call cost.
+            nx, ny, nz = pl.surface.n_W.tolist()
+            Px, Py, Pz = pl.surface.P_W.tolist()
+            px, py, pz = s.p_W.tolist()
+            beta = math.acos(max(-1.0, min(1.0, -(axis[0] * nx + axis[1] * ny + axis[2] * nz))))
+            h0 = (px - Px) * nx + (py - Py) * ny + (pz - Pz) * nz  # the CoM above the surface
+            n_B = (r00 * nx + r10 * ny + r20 * nz, r01 * nx + r11 * ny + r21 * nz, r02 * nx + r12 * ny + r22 * nz)
+            cx, cy, cz = pl.cc_B.tolist()
+            gap = h0 + cx * n_B[0] + cy * n_B[1] + cz * n_B[2]  # tip-circle centre above the surface
             # Each foot's contact point on the plane and its penetration (geometry, not the force model).
-            centres = pl.feet.c_B @ R.T + s.p_W
-            depth = pl.feet.r - (centres - pl.surface.P_W) @ n
-            pen = max(0.0, float(depth.max()))
-            cps = (centres - pl.feet.r * n).ravel().tolist()
-            touching = tr.feet_fn > 0
-            if touching.any():
-                n_B = R.T @ n
-                dcc = float(np.mean(np.abs((pl.cc_B - pl.feet_B[touching]) @ n_B)))
-        p, v, _, w = pl.reference_pose()
+            r = pl.feet.r
+            cps = []
+            for fx, fy, fz in pl.feet.c_B.tolist():
+                pen = max(pen, r - (h0 + fx * n_B[0] + fy * n_B[1] + fz * n_B[2]))
+                cps += (
+                    px + r00 * fx + r01 * fy + r02 * fz - r * nx,
+                    py + r10 * fx + r11 * fy + r12 * fz - r * ny,
+                    pz + r20 * fx + r21 * fy + r22 * fz - r * nz,
+                )
+            rows = [
+                abs((cx - fx) * n_B[0] + (cy - fy) * n_B[1] + (cz - fz) * n_B[2])
+                for (fx, fy, fz), fn in zip(pl.feet_B.tolist(), tr.feet_fn.tolist())
+                if fn > 0
+            ]
+            if rows:
+                dcc = sum(rows) / len(rows)
+        p, v, _, w = pose
         fa = pl.foot_axis_forces()
-        fax = -float(tr.contact_force_W @ axis_W)
+        fcx, fcy, fcz = tr.contact_force_W.tolist()
+        fax = -(fcx * axis[0] + fcy * axis[1] + fcz * axis[2])
         self.truth.add(
             [
                 self.t,
-                *p,
-                *v,
+                *p.tolist(),
+                *v.tolist(),
                 *s.q,
-                *w,
-                *tr.feet_fn,
-                *fa,
-                *tr.contact_force_W,
+                *w.tolist(),
+                *tr.feet_fn.tolist(),
+                *fa.tolist(),
+                fcx,
+                fcy,
+                fcz,
                 fax,
-                *tr.tau_d_W,
-                *tr.feet_sliding,
-                *tr.feet_slip_m,
+                *tr.tau_d_W.tolist(),
+                *tr.feet_sliding.tolist(),
+                *tr.feet_slip_m.tolist(),
                 beta,
                 dcc,
                 gap,
                 *cps,
                 pen,
-                *tr.feet_fn_peak,
+                *tr.feet_fn_peak.tolist(),
                 tr.fn_sum_peak,
                 float(armed),
                 float(self.fc.offboard),
@@ -431,7 +456,7 @@ class Harness:
         wall_t0, sim_t0 = self.pacing.wall_start, self.t
         while not stop() and (duration is None or self.t < duration - 1e-9):
             lockstep = self.lockstep
-            if not lockstep or self.ticks % 10 == 0:
+            if not lockstep or self.ticks % SOCKET_POLL_TICKS == 0:
                 self.service(0.0)  # ground station, feet input; lockstep polls the companion itself
             if self.autostart:
                 self._autostart()
@@ -462,7 +487,8 @@ class Harness:
             if on_tick is not None:
                 on_tick(self)
             self.companion_step()
-            self.service(0.0)
+            # The ground station's socket as often as the full stack's lockstep polls it.
+            self.service(0.0, sockets=self.ticks % SOCKET_POLL_TICKS == 0)
             if not self.state_sent:
                 continue
             answered = self.fc.sp.time_usec >= int(round(self.t * 1e6)) - 999

@@ -163,7 +163,7 @@ class CommandSteps:
 
     def applied(self, t: float, command) -> None:
         if self.prev is not None:
-            self.steps.append((t, float(np.max(np.abs(command - self.prev)))))
+            self.steps.append((t, float(np.abs(command - self.prev).max())))
         self.prev = np.array(command, dtype=float)
 
     def idle(self) -> None:

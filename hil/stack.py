@@ -3,11 +3,12 @@
 - ``full``: the daemon as a process (``align-agent run``), MAVLink over UDP or a pty,
   the feet on a pty: the stack a vehicle flies.
 - ``core``: the daemon's own :class:`~align_agent.daemon.loop.Daemon` built in the
-  harness's process and woken once per state period on what the tick sent. The MAVLink
-  frames are still encoded and parsed, and the foot frames still go, byte for byte,
+  harness's process and woken once per state period on what the tick sent. MAVLink
+  messages are handed over as objects with the wire's headers (:class:`~hil.links.MemoryLink`;
+  packed too when the daemon keeps a tlog), and the foot frames still go, byte for byte,
   through the daemon's parser (from a buffer, :class:`~hil.feet_mcu.MemoryFootMcu`); the
-  process boundary, the sockets, the pty and the scheduling between two processes are
-  gone. The daemon's clock is the simulated time, so a run is the same run whatever the
+  process boundary, the sockets, the pty, the MAVLink parsing and the scheduling between
+  two processes are gone. The daemon's clock is the simulated time, so a run is the same run whatever the
   machine's load, and repeats exactly from its seed. Campaigns use it for speed
   (docs/campaign.md compares the two).
 
@@ -43,6 +44,7 @@ class InProcessDaemon:
         self.logger.setLevel(logging.INFO)
         self.logger.propagate = False
         cfg = load_config(str(config_path))
+        link.frames = cfg.logging.tlog  # frame bytes only for the daemon's tlog
         self.daemon = Daemon(
             cfg,
             str(log_dir),

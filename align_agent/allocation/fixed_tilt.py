@@ -48,7 +48,7 @@ class FixedTiltAllocator:
         T = self.A_pinv @ w_B
         lo, hi = self.lo, self.hi
         if all(a <= t <= b for t, (a, b) in zip(T.tolist(), self._box)):
-            np.clip(T, lo, hi, out=T)
+            np.minimum(np.maximum(T, lo, out=T), hi, out=T)  # np.clip, without its wrapper
             self._warm = None
             achieved = self.A @ T
             saturated = False

@@ -466,6 +466,7 @@ class LoggingConfig:
     pause_warn_ms: float = key(
         5.0, unit="ms", doc="a loop wake-up busier than this is reported (STATUSTEXT, rate-limited)", gt=0.0
     )
+    tlog: bool = key(True, doc="write the tlog; off only where the run's files are thrown away", kind="boolean")
 
 
 @dataclass(frozen=True)

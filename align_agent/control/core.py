@@ -175,7 +175,7 @@ class ControlCore:
         ind.feet_n = feet_n
         touching = self.feet.update(feet_n)
         ind.touching = touching
-        n = ind.n_contact = int(touching.sum())
+        n = ind.n_contact = int(np.count_nonzero(touching))
         ind.f_est = ee_force_on_surface(w_e, self.a_B)
         f1, f2, f3 = feet_n.tolist()
         ind.f_feet = f1 + f2 + f3

@@ -65,6 +65,7 @@ class MotionController:
         self.Kp = np.array(gains.kp_pos + gains.kp_att, dtype=float)
         self.Dv = np.array(gains.kd_pos + gains.kd_att, dtype=float)
         self.Ki = np.array(gains.ki_pos, dtype=float)
+        self._integrates = bool(self.Ki.any())
         self.i_limit = float(gains.integral_limit)
         self.i_zone2 = float(gains.integral_zone) ** 2
         self.integral = np.zeros(3)  # N: Ki * \int e_p (linear, B)
@@ -84,11 +85,12 @@ class MotionController:
         the integral itself is kept, not reset."""
         e_p, e_v = pose_errors(state, ref)
         # Conditional integration: not during large transients (no wind-up on steps).
-        if dt > 0.0 and self.Ki.any() and float(e_p[:3] @ e_p[:3]) < self.i_zone2:
+        if dt > 0.0 and self._integrates and float(e_p[:3] @ e_p[:3]) < self.i_zone2:
             step = self.Ki * e_p[:3] * dt
             if integrate_mask is not None:
                 step = integrate_mask @ step
-            np.clip(self.integral + step, -self.i_limit, self.i_limit, out=self.integral)
+            # np.minimum/np.maximum: np.clip without its Python-level wrapper (per cycle).
+            np.minimum(np.maximum(self.integral + step, -self.i_limit), self.i_limit, out=self.integral)
         w = -self.Kp * e_p - self.Dv * e_v
         if horizontal_scale < 1.0:
             # Python floats: three components are too few for numpy to pay off (per cycle).
@@ -266,7 +268,7 @@ class HybridController:
         # support (mass and thrust mismatch) and stays: without it a wall push sags and tips.
         w_mot = self.motion.wrench(state, ref, dt, lin_mask, horizontal_scale=1.0 - s_ang)
         if self._w_lo is not None:
-            np.clip(w_mot, self._w_lo, self._w_hi, out=w_mot)
+            np.minimum(np.maximum(w_mot, self._w_lo, out=w_mot), self._w_hi, out=w_mot)
         f = self._axial_force(state, dt, s_lin, f_ref, f_est, in_contact, approach_speed, approach_gain, f_ff, f_valid)
         w_a = L @ w_mot
         w_a[:3] += f * self.a_B

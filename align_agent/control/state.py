@@ -53,7 +53,7 @@ class MotionReference:
 
     def __post_init__(self) -> None:
         # References are replaced, not mutated, so this is computed once.
-        self.moving = bool(self.v_W.any() or self.a_W.any() or self.w_B.any() or self.dw_B.any())
+        self.moving = any(self.v_W.tolist() + self.a_W.tolist() + self.w_B.tolist() + self.dw_B.tolist())
 
     @classmethod
     def hold(cls, state: VehicleState) -> MotionReference:

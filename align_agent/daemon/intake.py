@@ -10,9 +10,8 @@ measured on).  What cannot be used is counted and skipped.
 from __future__ import annotations
 
 import math
+import statistics
 import time
-
-import numpy as np
 
 from ..wire import SEV_WARNING
 from .mavlink_io import FC_COMPONENT, M, StateDecoder, fc_mode
@@ -82,7 +81,8 @@ class StateIntake:
             if typ == "BAD_DATA":
                 self.bad_mavlink["fc" if from_fc else "gcs"] += 1
                 continue
-            self.tlog.write(bytes(msg.get_msgbuf()))
+            if self.tlog.enabled:
+                self.tlog.write(bytes(msg.get_msgbuf()))
             if from_fc and msg.get_srcComponent() == FC_COMPONENT:
                 s = self._from_fc(typ, msg)
                 if s is not None:
@@ -135,11 +135,12 @@ class StateIntake:
             self._dts.append(dt_us)
         if len(self._dts) < PERIOD_WINDOW:
             return
-        dts = np.array(self._dts, dtype=float)
+        dts = list(self._dts)  # whole microseconds: the sums below are exact
         self._dts.clear()
-        med = float(np.median(dts))
+        med = statistics.median(dts)
         # the mean of the intervals short of a loss: a budget-thinned stream alternates ticks (2 and 4 ms)
-        self.state_period_us = float(dts[dts < 3.0 * med].mean())
+        kept = [d for d in dts if d < 3.0 * med]
+        self.state_period_us = sum(kept) / len(kept)
         hz = 1e6 / self.state_period_us
         want = self.cfg.control.state_rate_hz
         if hz < SLOW_STREAM * want and not self._slow_reported:

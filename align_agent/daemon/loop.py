@@ -47,7 +47,7 @@ from .reasons import AbortReason
 from .state_machine import Machine
 from .telemetry import Telemetry
 from .timing import LoopTiming
-from .tlog import TlogWriter
+from .tlog import NullTlog, TlogWriter
 
 log = logging.getLogger("align_agent")
 
@@ -79,14 +79,19 @@ class Daemon:
         self.log_dir = Path(log_dir or cfg.logging.dir)
         self.io = IoWorker()  # every file the loop writes is written on this thread
         self.pushes = PushLog(self.log_dir, self.io.submit)
-        self.tlog = TlogWriter(
-            self.log_dir / time.strftime("flight-%Y%m%d-%H%M%S.tlog"),
-            keep_bytes=int(cfg.logging.max_total_mb * 2**20),
-            io=self.io,
+        self.tlog = (
+            TlogWriter(
+                self.log_dir / time.strftime("flight-%Y%m%d-%H%M%S.tlog"),
+                keep_bytes=int(cfg.logging.max_total_mb * 2**20),
+                io=self.io,
+            )
+            if cfg.logging.tlog
+            else NullTlog()
         )
         if self.tlog.pruned:
             log.info("old tlogs deleted (logging.max_total_mb): %s", ", ".join(self.tlog.pruned))
-        self.ports = Ports(cfg, self._log_out, connect)  # every message out goes to the tlog too
+        # Every message out goes to the tlog too.
+        self.ports = Ports(cfg, self._log_out if self.tlog.enabled else None, connect)
         self.telemetry = Telemetry(self.ports.links, self.tlog, sysid)
         self.commands = CommandGate(cfg, sysid, self.log_dir, clock)
         self.params = ParamCheck(cfg)
@@ -248,7 +253,8 @@ class Daemon:
         self.timing.what.append("cycle")
         self.cycles += 1
         self._after_step(out)
-        self._debug_array(time_usec, out, feet_n)
+        if self.tlog.enabled:
+            self._debug_array(time_usec, out, feet_n)
 
     def _machine_view(self) -> MachineView:
         sm = self.sm
@@ -366,7 +372,7 @@ class Daemon:
             "bad_mavlink": dict(i.bad_mavlink),
             "messages_not_logged": self.commands.log_limit.suppressed,
             "previous_unclean": self.house.previous_unclean,
-            "tlog": str(self.tlog.path),
+            "tlog": str(self.tlog.path) if self.tlog.enabled else None,
             "tlog_messages": self.tlog.messages,
             "tlog_errors": self.tlog.errors,
             "io_errors": self.io.errors,

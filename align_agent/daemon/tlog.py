@@ -65,7 +65,37 @@ ALIGN_LAYOUT = (
 )
 
 
+class NullTlog:
+    """No tlog (``logging.tlog: false``): :class:`TlogWriter`'s interface, writing nothing."""
+
+    enabled = False
+    path = None
+    messages = errors = synced = 0
+    last_error = ""
+    pruned: list[str] = []
+
+    def write(self, raw: bytes, t_wall: float | None = None) -> None:
+        pass
+
+    def maybe_flush(self, now: float) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+    def sync(self) -> None:
+        pass
+
+    def drain(self, timeout: float = 5.0) -> bool:
+        return True
+
+    def close(self) -> None:
+        pass
+
+
 class TlogWriter:
+    enabled = True
+
     def __init__(
         self,
         path: str | Path,

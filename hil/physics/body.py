@@ -22,6 +22,12 @@ from align_agent.geometry import rot_to_quat as geometry_rot_to_quat
 from align_agent.geometry import unit_quat_to_rot as quat_to_rot
 
 G_W = np.array([0.0, 0.0, GRAVITY_M_S2])
+_G = float(GRAVITY_M_S2)
+
+
+def _floats(v) -> tuple[float, float, float]:
+    """A 3-vector (array or sequence) as three Python floats."""
+    return v.tolist() if isinstance(v, np.ndarray) else v
 
 
 def cross3(a, b) -> np.ndarray:
@@ -64,34 +70,61 @@ class RigidBody:
         """Advance ``s`` in place by ``dt`` under world force ``f_W`` (gravity
         excluded, N), stiff (contact) force ``f_stiff_W`` (N, W) and body torque
         ``tau_B`` (N m)."""
-        # Python floats: for 3-vectors several times cheaper than numpy calls.
-        fx, fy, fz = f_W.tolist()
+        p, v, s.q, w = self.step_floats(
+            s.p_W.tolist(),
+            s.v_W.tolist(),
+            s.q,
+            s.w_B.tolist(),
+            _floats(f_W),
+            _floats(tau_B),
+            dt,
+            None if f_stiff_W is None else _floats(f_stiff_W),
+        )
+        s.p_W, s.v_W, s.w_B = np.array(p), np.array(v), np.array(w)
+
+    def step_floats(self, p, v, q, w, f_W, tau_B, dt: float, f_stiff_W=None) -> tuple:
+        """:meth:`step` on a state of Python floats (``p``, ``v``, ``w`` 3-sequences, ``q``
+        a 4-tuple); returns the new ``(p, v, q, w)`` as tuples. For 3-vectors several
+        times cheaper than numpy calls (the plant's sub-steps)."""
+        fx, fy, fz = f_W
         k = dt / self.m
-        vx, vy, vz = s.v_W.tolist()
-        ux, uy, uz = vx + k * fx, vy + k * fy, vz + k * (fz + self.m * G_W[2])
-        px, py, pz = s.p_W.tolist()
+        vx, vy, vz = v
+        ux, uy, uz = vx + k * fx, vy + k * fy, vz + k * (fz + self.m * _G)
+        px, py, pz = p
         h = 0.5 * dt
         if f_stiff_W is not None:
-            cx, cy, cz = (k * f_stiff_W).tolist()
+            sx, sy, sz = f_stiff_W
+            cx, cy, cz = k * sx, k * sy, k * sz
             ux, uy, uz = ux + cx, uy + cy, uz + cz
             # mean velocity for the smooth part, new velocity for the stiff part
             px, py, pz = px + h * cx, py + h * cy, pz + h * cz
-        s.v_W = np.array((ux, uy, uz))
-        s.p_W = np.array((px + h * (vx + ux), py + h * (vy + uy), pz + h * (vz + uz)))
-        w0, w1, w2 = s.w_B.tolist()
+        v_new = (ux, uy, uz)
+        p_new = (px + h * (vx + ux), py + h * (vy + uy), pz + h * (vz + uz))
+        w0, w1, w2 = w
         (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = self._J
         j0, j1, j2 = a00 * w0 + a01 * w1 + a02 * w2, a10 * w0 + a11 * w1 + a12 * w2, a20 * w0 + a21 * w1 + a22 * w2
-        t0, t1, t2 = tau_B.tolist()
+        t0, t1, t2 = tau_B
         e0, e1, e2 = t0 - (w1 * j2 - w2 * j1), t1 - (w2 * j0 - w0 * j2), t2 - (w0 * j1 - w1 * j0)
         (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = self._J_inv
         wx = w0 + dt * (b00 * e0 + b01 * e1 + b02 * e2)
         wy = w1 + dt * (b10 * e0 + b11 * e1 + b12 * e2)
         wz = w2 + dt * (b20 * e0 + b21 * e1 + b22 * e2)
-        s.w_B = np.array((wx, wy, wz))
         n = math.sqrt(wx * wx + wy * wy + wz * wz)
         if n > 1e-12:
             half = 0.5 * n * dt
             c = math.sin(half) / n
-            q = quat_mul(s.q, (math.cos(half), wx * c, wy * c, wz * c))
+            q = quat_mul(q, (math.cos(half), wx * c, wy * c, wz * c))
             norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-            s.q = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
+            q = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
+        return p_new, v_new, q, (wx, wy, wz)
+
+
+def rot_floats(q) -> tuple:
+    """:func:`quat_to_rot` of a unit quaternion as three row tuples of floats (the same
+    arithmetic, without the array)."""
+    w, x, y, z = q
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )

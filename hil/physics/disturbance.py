@@ -37,16 +37,23 @@ class TorqueDisturbance:
             self.window_end = t + 1.0 / self.bw
             self.opposing = self.rng.random() < self.frac
         a = math.exp(-2.0 * math.pi * self.bw * dt)
-        # Unit-variance stationary process per axis.
-        self.x = a * self.x + math.sqrt(1.0 - a * a) * self.rng.standard_normal(3)
+        # Unit-variance stationary process per axis, in Python floats (three values).
+        c = math.sqrt(1.0 - a * a)
+        x0, x1, x2 = self.x.tolist()
+        z0, z1, z2 = self.rng.standard_normal(3).tolist()
+        x0, x1, x2 = a * x0 + c * z0, a * x1 + c * z1, a * x2 + c * z2
+        self.x = np.array((x0, x1, x2))
         if self.opposing:
             k = cross3(axis_W, -n_W)  # rotating about k turns the axis towards -n
-            nk = float(np.linalg.norm(k))
+            nk = math.hypot(*k.tolist())
             if nk > 1e-6:
                 return -self.A * k / nk
-        v = self.x / 3.0  # |x| rarely exceeds 3 sigma; the clip below bounds it anyway
-        m = float(np.linalg.norm(v))
-        return self.A * (v if m <= 1.0 else v / m)
+        v0, v1, v2 = x0 / 3.0, x1 / 3.0, x2 / 3.0  # |x| rarely exceeds 3 sigma; the clip below bounds it anyway
+        m = math.hypot(v0, v1, v2)
+        A = self.A
+        if m <= 1.0:
+            return np.array((A * v0, A * v1, A * v2))
+        return np.array((A * (v0 / m), A * (v1 / m), A * (v2 / m)))
 
 
 class ForceDisturbance:
@@ -80,6 +87,7 @@ class Loads:
         self.torque = TorqueDisturbance(spec.torque_amplitude, spec.bandwidth_hz, spec.oppose_fraction, rng)
         self.const_B = np.asarray(spec.constant_torque_body, dtype=float)  # N m, B
         self.const_t0 = float(spec.constant_torque_start_s)  # s
+        self._const = bool(self.const_B.any())
         self.force = ForceDisturbance(spec.force_amplitude, spec.bandwidth_hz, rng)
 
     def sample(
@@ -88,6 +96,6 @@ class Loads:
         """The torque (N m) and force (N), both in W, for the ``period`` s from ``t``, at
         attitude ``R`` with the EE axis ``axis_W`` and the surface normal ``n_W``."""
         tau_W = self.torque.sample(t, period, axis_W, n_W)
-        if self.const_B.any() and t >= self.const_t0:
+        if self._const and t >= self.const_t0:
             tau_W = tau_W + R @ self.const_B
         return tau_W, self.force.sample(t, period)

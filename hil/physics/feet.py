@@ -129,17 +129,23 @@ class FeetContact:
         self.feet = [FootState(slip_m=s) for s in slips]
 
     def wrench(self, p_W, v_W, R_W_B, w_B) -> tuple[np.ndarray, np.ndarray]:
-        """Total contact force (W, N) and torque about the CoM (B, N m); updates foot states.
+        """Total contact force (W, N) and torque about the CoM (B, N m); updates foot states."""
+        f, tau = self.wrench_floats(p_W.tolist(), v_W.tolist(), R_W_B.tolist(), w_B.tolist())
+        return np.array(f), np.array(tau)
+
+    def wrench_floats(self, p_W, v_W, R_W_B, w_B) -> tuple[tuple, tuple]:
+        """:meth:`wrench` on Python floats (3-sequences, ``R_W_B`` as rows), its results as
+        tuples of floats.
 
         Written out in Python floats: for three 3-vectors per call, several times cheaper
         than numpy's per-call overhead (this is the harness's innermost loop in contact)."""
         s = self.s
         nx, ny, nz = s.n_W.tolist()
         Px, Py, Pz = s.P_W.tolist()
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_W_B.tolist()
-        px, py, pz = p_W.tolist()
-        vx, vy, vz = v_W.tolist()
-        wx, wy, wz = w_B.tolist()
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_W_B
+        px, py, pz = p_W
+        vx, vy, vz = v_W
+        wx, wy, wz = w_B
         nbx, nby, nbz = r00 * nx + r10 * ny + r20 * nz, r01 * nx + r11 * ny + r21 * nz, r02 * nx + r12 * ny + r22 * nz
         rad, k_n, lam = self.r, s.k_n, s.lam
         fx = fy = fz = tx = ty = tz = 0.0
@@ -177,7 +183,7 @@ class FeetContact:
             tx, ty, tz = tx + by * gz - bz * gy, ty + bz * gx - bx * gz, tz + bx * gy - by * gx
         if fn_sum > self.peak_sum:
             self.peak_sum = fn_sum
-        return np.array((fx, fy, fz)), np.array((tx, ty, tz))
+        return (fx, fy, fz), (tx, ty, tz)
 
     @property
     def touching(self) -> list[bool]:

@@ -205,7 +205,7 @@ class MujocoPlant(Plant):
     def step(self, dt: float, command: np.ndarray, armed: bool, n_steps: int = 1) -> StepTruth:
         target = self.rotors.target_thrust(command, armed)
         d, m = self.data, self.model
-        tau_d_W, f_d_W = self._loads(dt * n_steps, quat_to_rot(self.state.q))
+        tau_d_W, f_d_W = self._loads(dt * n_steps, self.R_W_B)
         sub = max(1, int(round(dt / m.opt.timestep)))
         w_sum = np.zeros(3)
         peak, peak_sum = np.zeros(3), 0.0
@@ -228,9 +228,9 @@ class MujocoPlant(Plant):
         self._read_state()
         self.w_mean_B = w_sum / (n_steps * sub)
         if self.facets and not any(f.f_n > 0.0 for f in self.feet.feet):
-            self._select_facet(self.state.p_W + quat_to_rot(self.state.q) @ self.cc_B)
+            self._select_facet(self.state.p_W + self.R_W_B @ self.cc_B)
             self._sync_surface()
-        self._check_crash(quat_to_rot(self.state.q))
+        self._check_crash(self.R_W_B)
         feet = self.feet.feet if self.feet is not None else None
         f_c = sum((f.force_W for f in feet), np.zeros(3)) if feet else _ZERO3
         return self._truth(f_c, tau_d_W, peak, peak_sum)
@@ -314,7 +314,7 @@ class MujocoPlant(Plant):
     def foot_axis_forces(self) -> np.ndarray:
         if self.feet is None:
             return _ZERO3
-        axis_W = quat_to_rot(self.state.q) @ self.a_B
+        axis_W = self.R_W_B @ self.a_B
         return np.array([max(0.0, -float(f.force_W @ axis_W)) for f in self.feet.feet])
 
 

@@ -17,7 +17,7 @@ import numpy as np
 from align_agent.config.model import Config
 
 from ..scenario import draw
-from .body import BodyState, RigidBody, cross3, quat_to_rot, rot_to_quat
+from .body import BodyState, RigidBody, cross3, quat_to_rot, rot_floats, rot_to_quat
 from .disturbance import Loads
 from .feet import FeetContact, Surface
 from .rotors import RotorBank
@@ -26,6 +26,7 @@ _ZERO3 = np.zeros(3)
 _ZERO3.setflags(write=False)
 _NO3 = np.zeros(3, dtype=bool)
 _DOWN = np.array([0.0, 0.0, 1.0])
+NEAR_M = 0.02  # m: a foot this close to the surface steps the contact's sub-steps
 
 
 def _unit(v) -> np.ndarray:
@@ -122,14 +123,16 @@ class Hull:
     def hits(self, R: np.ndarray, p_W: np.ndarray, surface, E_B: np.ndarray) -> bool:
         """A hull point or the face beyond ``surface`` with the body at ``p_W``, ``R``."""
         n = surface.n_W
-        if float(((self.points_B @ R.T + p_W - surface.P_W) @ n).min()) < 0.0:
+        n_B = R.T @ n  # heights above the surface are h0 + x_B . n_B
+        h0 = float((p_W - surface.P_W) @ n)
+        if float((self.points_B @ n_B).min()) + h0 < 0.0:
             return True
         if not self.face_radius:
             return False
         # The face disc's nearest point to the plane lies on its rim, where the rim
         # leans most towards the plane: centre height less radius x |n across the disc|.
-        e1, e2 = n @ (R @ E_B[:, 0]), n @ (R @ E_B[:, 1])
-        return float((R @ self.face_B + p_W - surface.P_W) @ n - self.face_radius * math.hypot(e1, e2)) < 0.0
+        e1, e2 = (n_B @ E_B[:, :2]).tolist()
+        return float(self.face_B @ n_B) + h0 - self.face_radius * math.hypot(e1, e2) < 0.0
 
 
 class Facets:
@@ -201,6 +204,7 @@ class Plant:
         self.t = 0.0
         self.crashed = False
         self.crash_reason = ""
+        self._R_q, self._R = None, None  # R_W_B's memo
         self.last = StepTruth(0.0, np.zeros(3), np.zeros(3), np.zeros(3, bool), np.zeros(3), np.zeros(3), False)
 
     def _draw_rotor_spread(self, pl, rng: np.random.Generator) -> None:
@@ -220,12 +224,17 @@ class Plant:
         """Thrust gain per rotor near the surface: ``1 / (1 - k (R_p / z)^2)`` for a rotor
         whose thrust axis points at the surface from ``z`` along that axis, capped at 2."""
         n = self.surface.n_W
-        hubs = self.rotors.r_B @ R.T + self.state.p_W
-        dist = (hubs - self.surface.P_W) @ n
-        cos = -(self.rotors.u_B @ R.T) @ n  # thrust axis towards the surface
-        z = np.where(cos > 0.3, dist / np.maximum(cos, 1e-6), np.inf)
-        ratio = np.where(z > 0.0, self.prop_radius / np.maximum(z, 1e-6), 0.0)
-        return 1.0 / np.maximum(0.5, 1.0 - self.ceiling_k * ratio * ratio)
+        n_B = R.T @ n
+        h0 = float((self.state.p_W - self.surface.P_W) @ n)
+        dist = (self.rotors.r_B @ n_B).tolist()  # hub heights above the surface, less h0
+        cos = (self.rotors.u_B @ n_B).tolist()  # less: thrust axis towards the surface
+        k, rp = self.ceiling_k, self.prop_radius
+        gains = []
+        for d, c in zip(dist, cos):
+            z = (d + h0) / max(-c, 1e-6) if -c > 0.3 else math.inf
+            ratio = rp / max(z, 1e-6) if z > 0.0 else 0.0
+            gains.append(1.0 / max(0.5, 1.0 - k * ratio * ratio))
+        return np.array(gains)
 
     def _make_facets(self, s) -> list[tuple[np.ndarray, object, float]]:
         """Planes of a faceted surface: through the nominal surface's height at each centre,
@@ -309,38 +318,60 @@ class Plant:
         """
         target = self.rotors.target_thrust(command, armed)
         s = self.state
-        R = quat_to_rot(s.q)
-        n_W = self.surface.n_W if self.surface else _DOWN
+        R = self.R_W_B
         tau_d_W, f_d_W = self._loads(dt * n_steps, R)
-        near = self.surface is not None and float(((self.feet.c_B @ R.T + s.p_W - self.surface.P_W) @ n_W).min()) < 0.02
+        near = self.surface is not None and self._lowest_foot(R) < NEAR_M
         k = self.substeps if near else 1
         h = dt / k
-        f_c = _ZERO3
-        w_sum = np.zeros(3)
+        fdx, fdy, fdz = f_d_W.tolist()
+        tdx, tdy, tdz = tau_d_W.tolist()
+        f_c = (0.0, 0.0, 0.0)
+        sx = sy = sz = 0.0
         if near:
             self.feet.reset_peaks()
-        for step in range(n_steps):
+        # The state in Python floats through the sub-steps (a few 3-vectors each, cheaper
+        # than numpy's per-call cost), written back as arrays after the period.
+        body, feet = self.body, self.feet
+        p, v, q, w = s.p_W.tolist(), s.v_W.tolist(), s.q, s.w_B.tolist()
+        for _ in range(n_steps):
             self.rotors.step(target, dt)
-            w_rot = self.rotors.wrench_B()
-            for i in range(k):
-                if step or i:
-                    R = quat_to_rot(s.q)
+            w0, w1, w2, w3, w4, w5 = self.rotors.wrench_B().tolist()
+            for _ in range(k):
+                Rl = rot_floats(q)
+                (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = Rl
+                f_W = (
+                    r00 * w0 + r01 * w1 + r02 * w2 + fdx,
+                    r10 * w0 + r11 * w1 + r12 * w2 + fdy,
+                    r20 * w0 + r21 * w1 + r22 * w2 + fdz,
+                )
+                tx = w3 + r00 * tdx + r10 * tdy + r20 * tdz  # rotors' torque + R^T tau_d
+                ty = w4 + r01 * tdx + r11 * tdy + r21 * tdz
+                tz = w5 + r02 * tdx + r12 * tdy + r22 * tdz
                 if near:
-                    f_c, tau_c = self.feet.wrench(s.p_W, s.v_W, R, s.w_B)
-                    self.body.step(s, R @ w_rot[:3] + f_d_W, w_rot[3:] + tau_c + R.T @ tau_d_W, h, f_c)
+                    f_c, (cx, cy, cz) = feet.wrench_floats(p, v, Rl, w)
+                    p, v, q, w = body.step_floats(p, v, q, w, f_W, (tx + cx, ty + cy, tz + cz), h, f_c)
                 else:
-                    self.body.step(s, R @ w_rot[:3] + f_d_W, w_rot[3:] + R.T @ tau_d_W, h)
-                w_sum += s.w_B
-        self.w_mean_B = w_sum / (n_steps * k)
+                    p, v, q, w = body.step_floats(p, v, q, w, f_W, (tx, ty, tz), h)
+                sx, sy, sz = sx + w[0], sy + w[1], sz + w[2]
+        s.p_W, s.v_W, s.q, s.w_B = np.array(p), np.array(v), q, np.array(w)
+        m = n_steps * k
+        self.w_mean_B = np.array((sx / m, sy / m, sz / m))
         self.t += dt * n_steps
         if self.feet is not None and not near:
             self.feet.reset()
             if self.facets:  # no foot can touch: the plane under the tip may change
-                self._select_facet(s.p_W + quat_to_rot(s.q) @ self.cc_B)
-        self._check_crash(quat_to_rot(s.q))
+                self._select_facet(s.p_W + self.R_W_B @ self.cc_B)
+        self._check_crash(self.R_W_B)
+        f_c = np.array(f_c)
         if near:
             return self._truth(f_c, tau_d_W, np.array(self.feet.peak_fn), self.feet.peak_sum)
         return self._truth(f_c, tau_d_W)
+
+    def _lowest_foot(self, R: np.ndarray) -> float:
+        """Height (m) above the surface of the lowest foot sphere's centre."""
+        n = self.surface.n_W
+        h0 = float((self.state.p_W - self.surface.P_W) @ n)  # the CoM's; a point x_B is h0 + x_B . R^T n
+        return float((self.feet.c_B @ (R.T @ n)).min()) + h0
 
     def _loads(self, period: float, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The disturbance torque and force (W) for the next ``period`` s, and the rotors'
@@ -384,11 +415,20 @@ class Plant:
             self.crashed, self.crash_reason = True, "capsized (tilt beyond 70 deg)"
 
     # Ground-truth views -------------------------------------------------
+    @property
+    def R_W_B(self) -> np.ndarray:
+        """The true attitude now (B to W), converted once per attitude: a memo on the
+        quaternion object, which every integration step replaces."""
+        q = self.state.q
+        if q is not self._R_q:
+            self._R_q, self._R = q, quat_to_rot(q)
+        return self._R
+
     def foot_axis_forces(self) -> np.ndarray:
         """Per-foot force along the EE axis (what each foot's load cell measures), N."""
         if self.feet is None or not any(f.f_n > 0.0 for f in self.feet.feet):
             return _ZERO3
-        axis_W = quat_to_rot(self.state.q) @ self.a_B
+        axis_W = self.R_W_B @ self.a_B
         return np.array([max(0.0, -float(f.force_W @ axis_W)) for f in self.feet.feet])
 
     def reference_pose(self):
@@ -398,7 +438,7 @@ class Plant:
         delta angle gives it: the stiff contact's vibration is far above the state rate,
         and an instantaneous sample of it aliases into a steady false rate."""
         s = self.state
-        R = quat_to_rot(s.q)
+        R = self.R_W_B
         p = s.p_W - R @ self.com_error_B
         v = s.v_W - R @ cross3(s.w_B, self.com_error_B)
         return p, v, s.q, self.w_mean_B.copy()

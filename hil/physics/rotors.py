@@ -25,6 +25,7 @@ class RotorBank:
         self.t_min = np.array(t_min, dtype=float)
         self.t_max = np.array(t_max, dtype=float)
         self.t_cap = self.t_max.copy()  # what each ESC and motor really reach (a weak rotor: less)
+        self._u_min = -1.0 if self.t_min.min() < 0 else 0.0  # reversible rotors take -1
         self.k = float(curve_k)
         self.tau = float(tau_s)
         self.tau_down = float(tau_s if tau_down_s is None else tau_down_s)
@@ -44,10 +45,11 @@ class RotorBank:
         """Thrust (N) the ESCs settle to for normalised ``command``."""
         if not armed:
             return np.zeros(self.n)
-        u = np.clip(command, -1.0 if self.t_min.min() < 0 else 0.0, 1.0)
+        # np.minimum/np.maximum: what np.clip computes, without its Python-level wrapper.
+        u = np.minimum(np.maximum(command, self._u_min), 1.0)
         mag = np.abs(u)
         t = np.copysign(self.t_max * ((1.0 - self.k) * mag + self.k * mag * mag), u)
-        return np.clip(t, self.t_min, self.t_cap) * self.scale
+        return np.minimum(np.maximum(t, self.t_min), self.t_cap) * self.scale
 
     def _alpha(self, dt: float) -> tuple[float, float]:
         a = self._a.get(dt)

@@ -1,8 +1,8 @@
 """The core stack (``hil.stack``): the daemon's own objects stepped in the harness's process.
 
-Its in-memory link carries real MAVLink both ways; a core run of the grid's paper-group2
-ends as the grid's full-stack run of the same seed does, by ground truth; a fault asks for
-the full stack by name."""
+Its in-memory link carries MAVLink messages both ways, with the wire's headers; a core run
+of the grid's paper-group2 ends as the grid's full-stack run of the same seed does, by
+ground truth, and the same without logs; a fault asks for the full stack by name."""
 
 import json
 import subprocess
@@ -36,10 +36,43 @@ def test_the_memory_link_carries_mavlink_both_ways_and_a_cut_drops_both(enabled)
 def test_garbage_on_the_memory_link_is_counted_and_skipped():
     link = MemoryLink("companion", 1, 1)
     conn = link.connection(1, 191)
-    link.from_companion += b"garbage that is no frame"
+    link.from_companion.append(b"garbage that is no frame")
     conn.mav.heartbeat_send(18, 8, 0, 0, 0)
     msgs = link.recv()
     assert [m.get_type() for m in msgs] == ["HEARTBEAT"] and link.bad_frames >= 1
+
+
+def test_the_memory_link_hands_over_the_message_with_its_wire_frame():
+    """The receiver gets the sender's message object: its fields at the sender's double
+    precision, its frame bytes (what the daemon's tlog records) those of the wire."""
+    link = MemoryLink("companion", 1, 1)
+    conn = link.connection(1, 191)
+    for _ in range(2):
+        link.send(link.mav.local_position_ned_encode(7, 0.1, 0.2, -1.0, 0.0, 0.0, 0.0))
+    got = [conn.recv_msg(), conn.recv_msg()]
+    assert [m.get_seq() for m in got] == [0, 1] and got[0].x == 0.1
+    (parsed,) = mav.MAVLink(None).parse_buffer(bytes(got[1].get_msgbuf()))
+    assert parsed.get_type() == "LOCAL_POSITION_NED" and parsed.get_seq() == 1 and parsed.x != 0.1  # float32
+
+
+def test_a_memory_link_without_frames_keeps_the_wire_header():
+    """Without frames (a daemon without a tlog) each message still carries its sequence
+    number and ids, by which the daemon counts lost frames; the daemon's send callback
+    still sees what it sends."""
+    link = MemoryLink("companion", 1, 1)
+    link.frames = False
+    conn = link.connection(1, 191)
+    for _ in range(3):
+        link.send(link.mav.heartbeat_encode(mav.MAV_TYPE_HEXAROTOR, mav.MAV_AUTOPILOT_PX4, 0, 0, 0))
+    got = [conn.recv_msg() for _ in range(3)]
+    assert [m.get_seq() for m in got] == [0, 1, 2]
+    assert all(m.get_srcSystem() == 1 and m.get_srcComponent() == 1 for m in got)
+    sent = []
+    conn.mav.set_send_callback(sent.append)
+    conn.mav.heartbeat_send(18, 8, 0, 0, 0)
+    conn.mav.heartbeat_send(18, 8, 0, 0, 0)
+    back = link.recv()
+    assert [m.get_seq() for m in back] == [0, 1] and back[1].get_srcComponent() == 191 and sent == back
 
 
 @pytest.fixture(scope="module")
@@ -48,6 +81,33 @@ def core_group2(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("core") / "paper-group2"
     return run("paper-group2", GRID_SEED, out, stack="core"), out
+
+
+@pytest.mark.sitl
+def test_a_core_run_without_logs_flies_the_same_run(core_group2, tmp_path):
+    """A campaign's core run keeps no tlog and no ``truth.npz`` (its directory is deleted
+    after): the run is the same, figure for figure, and neither file is written."""
+    from hil.run import run
+
+    core, out = core_group2
+    bare = run("paper-group2", GRID_SEED, tmp_path / "bare", stack="core", keep_logs=False)
+    same = (
+        "final_state",
+        "aligned",
+        "aborted",
+        "abort_reason",
+        "pivot_s",
+        "delta",
+        "mu_max",
+        "gap_at_free_flight_m",
+        "max_tilt_deg",
+        "sim_time_s",
+        "control_cycles",
+    )
+    assert {k: bare[k] for k in same} == {k: core[k] for k in same}
+    assert list((out / "daemon").glob("*.tlog")) and (out / "truth.npz").exists()
+    assert not list((tmp_path / "bare" / "daemon").glob("*.tlog"))
+    assert not (tmp_path / "bare" / "truth.npz").exists()
 
 
 @pytest.mark.sitl
