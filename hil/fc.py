@@ -445,15 +445,15 @@ class FakeFlightController:
             self.pending_once.clear()
         states = 0
         for link_name in links:
+            if not self.links[link_name].listening:
+                continue  # nobody to send to: due streams go out once when someone is heard
             streams = self.streams[link_name]
             mult = self.rate_mult[link_name]
-            heard = self.links[link_name].listening  # streams keep their schedule either way
             for mid, st in streams.items():
                 if st.interval > 0 and t + 1e-9 >= st.next:
                     interval = st.interval / mult
                     st.next = max(st.next + interval, t) if st.next > 0 else t + interval
-                    if heard:
-                        self._send_one(link_name, mid, t, est)
+                    self._send_one(link_name, mid, t, est)
                     if link_name == "companion" and mid in STATE_IDS:
                         states += 1
         return states

@@ -20,6 +20,7 @@ class GaussMarkov:
 
     def __init__(self, sigma, tau: float, rng: np.random.Generator):
         self.sigma = np.asarray(sigma, dtype=float)
+        self._sigma = self.sigma.ravel().tolist()
         self.tau = float(tau)
         self.rng = rng
         self.restart(rng)
@@ -33,7 +34,10 @@ class GaussMarkov:
     def at(self, t: float) -> np.ndarray:
         if self.t is not None and t > self.t and self.tau > 0.0:
             a = math.exp(-(t - self.t) / self.tau)
-            self.x = a * self.x + math.sqrt(1.0 - a * a) * self.sigma * self.rng.standard_normal(self.sigma.shape)
+            c = math.sqrt(1.0 - a * a)
+            z = self.rng.standard_normal(self.sigma.shape).tolist()
+            # Python floats per axis (a few values): a x + (c sigma) z, as numpy would.
+            self.x = np.array([a * x + (c * s) * zz for x, s, zz in zip(self.x.tolist(), self._sigma, z)])
         self.t = t
         return self.x
 

@@ -205,6 +205,7 @@ class Plant:
         self.crashed = False
         self.crash_reason = ""
         self._R_q, self._R = None, None  # R_W_B's memo
+        self._fa_of, self._fa = None, _ZERO3  # foot_axis_forces' memo
         self.last = StepTruth(0.0, np.zeros(3), np.zeros(3), np.zeros(3, bool), np.zeros(3), np.zeros(3), False)
 
     def _draw_rotor_spread(self, pl, rng: np.random.Generator) -> None:
@@ -425,11 +426,19 @@ class Plant:
         return self._R
 
     def foot_axis_forces(self) -> np.ndarray:
-        """Per-foot force along the EE axis (what each foot's load cell measures), N."""
+        """Per-foot force along the EE axis (what each foot's load cell measures), N; one
+        computation per step (a memo on its ground truth, ``last``)."""
+        if self._fa_of is not self.last:
+            self._fa_of, self._fa = self.last, self._axis_forces()
+        return self._fa
+
+    def _axis_forces(self) -> np.ndarray:
         if self.feet is None or not any(f.f_n > 0.0 for f in self.feet.feet):
             return _ZERO3
-        axis_W = self.R_W_B @ self.a_B
-        return np.array([max(0.0, -float(f.force_W @ axis_W)) for f in self.feet.feet])
+        ax, ay, az = (self.R_W_B @ self.a_B).tolist()
+        return np.array(
+            [max(0.0, -(fx * ax + fy * ay + fz * az)) for fx, fy, fz in (f.force_W.tolist() for f in self.feet.feet)]
+        )
 
     def reference_pose(self):
         """Pose and velocity of the config's CoM point (what mocap tracks): p_W, v_W, q, w_B.
