@@ -7,10 +7,11 @@ second, and where one run's time goes. Prints one JSON line.
 ``stacks``: one campaign per stack (``full``: each run two processes over MAVLink;
 ``core``: the daemon's objects in the worker's process, :mod:`hil.stack`), the same
 draws, and the core one once per ``--batches`` entry (runs per Dask task).
-``split``: one core run of the spec's first draw (on the harness's own plant), timed in process: the plant's
-steps, the daemon's wake-ups, and the harness's own share (sensors, fake flight
-controller, links, ground truth) - the full stack does the same work plus the
-transport and the two processes' turns, ``full_over_core`` times as much CPU.
+``split``: one core run of the spec's first draw (on the harness's own plant, without
+logs, as a campaign flies it), timed in process: the plant's steps, the daemon's
+wake-ups, and the harness's own share (sensors, fake flight controller, links, ground
+truth) - the full stack does the same work plus the transport, the MAVLink parsing, the
+tlog and the two processes' turns, ``full_over_core`` times as much CPU.
 """
 
 from __future__ import annotations
@@ -85,7 +86,7 @@ def _split(spec) -> dict:
     timers = {"plant": _Timer(Plant, "step"), "daemon": _Timer(Daemon, "wake")}
     try:
         c0, t0 = _cpu(), time.perf_counter()
-        o = run(str(scn), spec.seed * 100_000, work / "core", stack="core")
+        o = run(str(scn), spec.seed * 100_000, work / "core", stack="core", keep_logs=False)  # as a campaign's
         core_cpu, core_wall = _cpu() - c0, time.perf_counter() - t0
     finally:
         for t in timers.values():

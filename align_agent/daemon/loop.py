@@ -90,6 +90,8 @@ class Daemon:
         )
         if self.tlog.pruned:
             log.info("old tlogs deleted (logging.max_total_mb): %s", ", ".join(self.tlog.pruned))
+        if not self.tlog.enabled:
+            log.warning("no tlog: logging.tlog is false (this flight leaves no MAVLink log)")
         # Every message out goes to the tlog too.
         self.ports = Ports(cfg, self._log_out if self.tlog.enabled else None, connect)
         self.telemetry = Telemetry(self.ports.links, self.tlog, sysid)

@@ -86,7 +86,8 @@ def core_group2(tmp_path_factory):
 @pytest.mark.sitl
 def test_a_core_run_without_logs_flies_the_same_run(core_group2, tmp_path):
     """A campaign's core run keeps no tlog and no ``truth.npz`` (its directory is deleted
-    after): the run is the same, figure for figure, and neither file is written."""
+    after): the run is the same, figure for figure, neither file is written, and the
+    daemon says at start that it keeps no log."""
     from hil.run import run
 
     core, out = core_group2
@@ -108,6 +109,7 @@ def test_a_core_run_without_logs_flies_the_same_run(core_group2, tmp_path):
     assert list((out / "daemon").glob("*.tlog")) and (out / "truth.npz").exists()
     assert not list((tmp_path / "bare" / "daemon").glob("*.tlog"))
     assert not (tmp_path / "bare" / "truth.npz").exists()
+    assert "no tlog" in (tmp_path / "bare" / "daemon.stderr").read_text()  # said where it starts
 
 
 @pytest.mark.sitl
