@@ -247,10 +247,11 @@ class FakeFlightController:
 
     def _setpoint(self, msg, t: float) -> None:
         n = self.motor_cmd.shape[0]
-        controls = np.array(msg.controls[:n], dtype=float)
-        if not np.isfinite(controls).all():
+        values = [float(c) for c in msg.controls[:n]]
+        if not all(map(math.isfinite, values)):
             self._event(t, "setpoint with non-finite controls ignored")
             return
+        controls = np.array(values)
         if msg.group_mlx == 0:
             self.motor_cmd = controls
             self._accepted(msg.time_usec, t)
@@ -473,20 +474,21 @@ class FakeFlightController:
 # Stream encoders: (fc, mav, t s, p_W m, v_W m/s, q, w_B rad/s) -> a message, or None (not sent).
 def _odometry(fc, m, t, p, v, q, w):
     vel = quat_to_rot(q).T @ v if fc.velocity_frame == mav.MAV_FRAME_BODY_FRD else v
+    (x, y, z), (vx, vy, vz), (wx, wy, wz) = _floats(p), _floats(vel), _floats(w)
     return m.odometry_encode(
         int(round(t * 1e6)),
         mav.MAV_FRAME_LOCAL_NED,
         fc.velocity_frame,
-        p[0],
-        p[1],
-        p[2],
+        x,
+        y,
+        z,
         q,
-        vel[0],
-        vel[1],
-        vel[2],
-        w[0],
-        w[1],
-        w[2],
+        vx,
+        vy,
+        vz,
+        wx,
+        wy,
+        wz,
         NAN21,
         NAN21,
         0,
@@ -495,12 +497,17 @@ def _odometry(fc, m, t, p, v, q, w):
     )
 
 
+def _floats(x) -> list:
+    """A vector as Python floats: on the core stack the message carries them as given."""
+    return x.tolist() if isinstance(x, np.ndarray) else [float(c) for c in x]
+
+
 def _attitude_quaternion(fc, m, t, p, v, q, w):
-    return m.attitude_quaternion_encode(_ms(t), q[0], q[1], q[2], q[3], w[0], w[1], w[2], [0.0] * 4)
+    return m.attitude_quaternion_encode(_ms(t), *q, *_floats(w), [0.0] * 4)
 
 
 def _local_position(fc, m, t, p, v, q, w):
-    return m.local_position_ned_encode(_ms(t), p[0], p[1], p[2], v[0], v[1], v[2])
+    return m.local_position_ned_encode(_ms(t), *_floats(p), *_floats(v))
 
 
 def _attitude(fc, m, t, p, v, q, w):

@@ -7,6 +7,7 @@ bytes 2..21.  This encoder is written independently of the daemon's parser.
 
 from __future__ import annotations
 
+import binascii
 import fcntl
 import os
 import struct
@@ -19,25 +20,10 @@ VERSION = 1
 _BODY = struct.Struct("<BHIiiiB")
 
 
-def _table() -> list[int]:
-    out = []
-    for i in range(256):
-        crc = i << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
-        out.append(crc)
-    return out
-
-
-_TABLE = _table()
-
-
 def crc16_ccitt_false(data: bytes) -> int:
-    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no xor-out)."""
-    crc = 0xFFFF
-    for byte in data:
-        crc = ((crc << 8) & 0xFFFF) ^ _TABLE[((crc >> 8) ^ byte) & 0xFF]
-    return crc
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no xor-out): the
+    standard library's ``crc_hqx`` from 0xFFFF (another implementation than the daemon's)."""
+    return binascii.crc_hqx(data, 0xFFFF)
 
 
 def encode_frame(seq: int, t_us: int, raw: list[int], status: int = 0) -> bytes:

@@ -237,7 +237,7 @@ class MemoryLink(_Link):
         n = len(msg.pack(self.mav)) if self.frames else _header(msg, self.mav)
         self.mav.seq = (self.mav.seq + 1) % 256
         if self.enabled:
-            self.to_companion.append(msg)
+            self.to_companion.append(_detached(msg))
             self.tx_bytes += n
 
     def recv(self) -> list:
@@ -270,6 +270,26 @@ class MemoryLink(_Link):
         self.from_companion.clear()
 
 
+_ARRAY_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
+def _detached(msg):
+    """``msg`` with its array fields copied: the receiver holds what was sent, even if the
+    sender reuses the buffer it passed (as a frame would have carried it)."""
+    names = _ARRAY_FIELDS.get(type(msg))
+    if names is None:
+        names = _ARRAY_FIELDS[type(msg)] = tuple(
+            name for name, n in zip(msg.ordered_fieldnames, msg.array_lengths) if n
+        )
+    for name in names:
+        v = getattr(msg, name)
+        if isinstance(v, list):
+            setattr(msg, name, list(v))
+        elif hasattr(v, "tolist"):
+            setattr(msg, name, v.tolist())
+    return msg
+
+
 def _header(msg, mav) -> int:
     """Give ``msg`` the header ``mav`` would send it with, without its frame; returns 0 (bytes)."""
     msg._header = mavlink2.MAVLink_header(
@@ -288,7 +308,7 @@ class _ObjectMAVLink(mavlink2.MAVLink):
 
     def send(self, mavmsg, force_mavlink1: bool = False) -> None:
         n = len(mavmsg.pack(self, force_mavlink1=force_mavlink1)) if self.frames else _header(mavmsg, self)
-        self.file.append(mavmsg)
+        self.file.append(_detached(mavmsg))
         self.seq = (self.seq + 1) % 256
         self.total_packets_sent += 1
         self.total_bytes_sent += n

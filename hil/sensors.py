@@ -92,8 +92,8 @@ class StateEstimate:
         e = (self.rng.standard_normal(12) * self.sigma).tolist()
         ax, ay, az = self.att_gm.at(t).tolist()
         dq = (1.0, 0.5 * (e[6] + ax), 0.5 * (e[7] + ay), 0.5 * (e[8] + az))
-        qn = quat_mul(quat_mul(self.bias_q, dq), q)
-        n = math.sqrt(sum(c * c for c in qn))
+        q0, q1, q2, q3 = quat_mul(quat_mul(self.bias_q, dq), q)
+        n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
         gx, gy, gz = self.pos_gm.at(t).tolist()
         px, py, pz = p.tolist()
         vx, vy, vz = v.tolist()
@@ -102,7 +102,7 @@ class StateEstimate:
             t,
             np.array((px + e[0] + gx, py + e[1] + gy, pz + e[2] + gz)),
             np.array((vx + e[3], vy + e[4], vz + e[5])),
-            tuple(c / n for c in qn),
+            (q0 / n, q1 / n, q2 / n, q3 / n),
             np.array((wx + e[9], wy + e[10], wz + e[11])),
         )
 

@@ -125,7 +125,7 @@ class Hull:
         n = surface.n_W
         n_B = R.T @ n  # heights above the surface are h0 + x_B . n_B
         h0 = float((p_W - surface.P_W) @ n)
-        if float((self.points_B @ n_B).min()) + h0 < 0.0:
+        if min((self.points_B @ n_B).tolist()) + h0 < 0.0:
             return True
         if not self.face_radius:
             return False
@@ -372,7 +372,7 @@ class Plant:
         """Height (m) above the surface of the lowest foot sphere's centre."""
         n = self.surface.n_W
         h0 = float((self.state.p_W - self.surface.P_W) @ n)  # the CoM's; a point x_B is h0 + x_B . R^T n
-        return float((self.feet.c_B @ (R.T @ n)).min()) + h0
+        return min((self.feet.c_B @ (R.T @ n)).tolist()) + h0
 
     def _loads(self, period: float, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The disturbance torque and force (W) for the next ``period`` s, and the rotors'

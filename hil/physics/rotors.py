@@ -59,8 +59,10 @@ class RotorBank:
 
     def step(self, target: np.ndarray, dt: float) -> None:
         up, down = self._alpha(dt)
-        err = target - self.thrust
-        self.thrust += np.where(err > 0.0, up, down) * err
+        # Python floats per rotor (a handful): t + alpha (target - t), alpha by direction.
+        self.thrust = np.array(
+            [t + (up if g - t > 0.0 else down) * (g - t) for t, g in zip(self.thrust.tolist(), target.tolist())]
+        )
 
     def wrench_B(self) -> np.ndarray:
         return self.A @ (self.gain * self.thrust)

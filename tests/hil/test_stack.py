@@ -75,6 +75,18 @@ def test_a_memory_link_without_frames_keeps_the_wire_header():
     assert [m.get_seq() for m in back] == [0, 1] and back[1].get_srcComponent() == 191 and sent == back
 
 
+def test_a_message_on_the_memory_link_keeps_what_was_sent_when_the_sender_reuses_its_buffer():
+    """The daemon fills one controls buffer every cycle: the setpoint the flight controller
+    got still holds the values sent, as a frame on a wire would."""
+    link = MemoryLink("companion", 1, 1)
+    conn = link.connection(1, 191)
+    controls = [0.1] * 8
+    conn.mav.set_actuator_control_target_send(1, 0, 1, 1, controls)
+    controls[:] = [0.9] * 8
+    (got,) = link.recv()
+    assert got.controls == [0.1] * 8
+
+
 @pytest.fixture(scope="module")
 def core_group2(tmp_path_factory):
     from hil.run import run
