@@ -109,8 +109,6 @@ class Harness:
                 self.sel.register(link.fileno(), selectors.EVENT_READ, name)
         if self.feet.master is not None:
             self.sel.register(self.feet.master, selectors.EVENT_READ, "feet")
-        # Links without a descriptor to select on (the core stack's memory link): read every service.
-        self._unselected = [name for name, link in self.links.items() if link.fileno() is None]
         self.t = 0.0
         self.est = None
         self.ticks = 0
@@ -152,6 +150,11 @@ class Harness:
     @property
     def cfg(self):
         return self.scn.config
+
+    @property
+    def unselected(self) -> list[str]:
+        """Links without a descriptor to select on (the core stack's memory link): read every service."""
+        return [name for name, link in self.links.items() if link.fileno() is None]
 
     @property
     def state_hz(self) -> float:
@@ -225,7 +228,7 @@ class Harness:
                     self.feet.drain_input()
                     continue
                 self._handle(name, self.links[name].recv())
-        for name in self._unselected:
+        for name in self.unselected:
             self._handle(name, self.links[name].recv())
         self._note_setpoints()
 
@@ -335,40 +338,12 @@ class Harness:
         ``reference_pose()`` this tick."""
         pl = self.plant
         s = pl.state
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = pl.R_W_B.tolist()
+        R = pl.R_W_B.tolist()
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
         tr = pl.last
         ax, ay, az = pl.a_B.tolist()
         axis = (r00 * ax + r01 * ay + r02 * az, r10 * ax + r11 * ay + r12 * az, r20 * ax + r21 * ay + r22 * az)
-        beta = dcc = gap = math.nan
-        cps = _NAN9
-        pen = 0.0
-        if pl.surface is not None:
-            # Python floats: a handful of 3-vectors, cheaper than numpy's per-call cost.
-            nx, ny, nz = pl.surface.n_W.tolist()
-            Px, Py, Pz = pl.surface.P_W.tolist()
-            px, py, pz = s.p_W.tolist()
-            beta = math.acos(max(-1.0, min(1.0, -(axis[0] * nx + axis[1] * ny + axis[2] * nz))))
-            h0 = (px - Px) * nx + (py - Py) * ny + (pz - Pz) * nz  # the CoM above the surface
-            n_B = (r00 * nx + r10 * ny + r20 * nz, r01 * nx + r11 * ny + r21 * nz, r02 * nx + r12 * ny + r22 * nz)
-            cx, cy, cz = pl.cc_B.tolist()
-            gap = h0 + cx * n_B[0] + cy * n_B[1] + cz * n_B[2]  # tip-circle centre above the surface
-            # Each foot's contact point on the plane and its penetration (geometry, not the force model).
-            r = pl.feet.r
-            cps = []
-            for fx, fy, fz in pl.feet.c_B.tolist():
-                pen = max(pen, r - (h0 + fx * n_B[0] + fy * n_B[1] + fz * n_B[2]))
-                cps += (
-                    px + r00 * fx + r01 * fy + r02 * fz - r * nx,
-                    py + r10 * fx + r11 * fy + r12 * fz - r * ny,
-                    pz + r20 * fx + r21 * fy + r22 * fz - r * nz,
-                )
-            rows = [
-                abs((cx - fx) * n_B[0] + (cy - fy) * n_B[1] + (cz - fz) * n_B[2])
-                for (fx, fy, fz), fn in zip(pl.feet_B.tolist(), tr.feet_fn.tolist())
-                if fn > 0
-            ]
-            if rows:
-                dcc = sum(rows) / len(rows)
+        beta, gap, cps, pen, dcc = _surface_figures(pl, R, axis) if pl.surface is not None else _NO_SURFACE
         p, v, _, w = pose
         fa = pl.foot_axis_forces()
         fcx, fcy, fcz = tr.contact_force_W.tolist()
@@ -574,6 +549,41 @@ class Harness:
         for link in self.links.values():
             link.close()
         self.feet.close()
+
+
+_NO_SURFACE = (math.nan, math.nan, _NAN9, 0.0, math.nan)
+
+
+def _surface_figures(pl, R: list, axis: tuple) -> tuple:
+    """Ground truth against the plant's surface, from its state, ``R`` (rows) and the EE axis
+    in W: the tilt ``beta`` (rad), the tip circle's ``gap`` (m), each foot's contact point on
+    the plane (9 values, m), the deepest penetration (m) and ``dcc`` over the touching feet
+    (m; NaN with none).  Python floats: a handful of 3-vectors, cheaper than numpy calls."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+    nx, ny, nz = pl.surface.n_W.tolist()
+    Px, Py, Pz = pl.surface.P_W.tolist()
+    px, py, pz = pl.state.p_W.tolist()
+    beta = math.acos(max(-1.0, min(1.0, -(axis[0] * nx + axis[1] * ny + axis[2] * nz))))
+    h0 = (px - Px) * nx + (py - Py) * ny + (pz - Pz) * nz  # the CoM above the surface
+    n_B = (r00 * nx + r10 * ny + r20 * nz, r01 * nx + r11 * ny + r21 * nz, r02 * nx + r12 * ny + r22 * nz)
+    cx, cy, cz = pl.cc_B.tolist()
+    gap = h0 + cx * n_B[0] + cy * n_B[1] + cz * n_B[2]  # tip-circle centre above the surface
+    # Each foot's contact point on the plane and its penetration (geometry, not the force model).
+    r = pl.feet.r
+    cps, pen = [], 0.0
+    for fx, fy, fz in pl.feet.c_B.tolist():
+        pen = max(pen, r - (h0 + fx * n_B[0] + fy * n_B[1] + fz * n_B[2]))
+        cps += (
+            px + r00 * fx + r01 * fy + r02 * fz - r * nx,
+            py + r10 * fx + r11 * fy + r12 * fz - r * ny,
+            pz + r20 * fx + r21 * fy + r22 * fz - r * nz,
+        )
+    rows = [
+        abs((cx - fx) * n_B[0] + (cy - fy) * n_B[1] + (cz - fz) * n_B[2])
+        for (fx, fy, fz), fn in zip(pl.feet_B.tolist(), pl.last.feet_fn.tolist())
+        if fn > 0
+    ]
+    return beta, gap, cps, pen, (sum(rows) / len(rows) if rows else math.nan)
 
 
 def mode_name(fc: FakeFlightController) -> str:

@@ -135,6 +135,39 @@ class Hull:
         return float(self.face_B @ n_B) + h0 - self.face_radius * math.hypot(e1, e2) < 0.0
 
 
+@dataclass(frozen=True)
+class Ceiling:
+    """The ceiling effect: a rotor whose thrust axis points at the surface from ``z`` along
+    that axis has its thrust times ``1 / (1 - k (R_p / z)^2)``, capped at 2 (``k`` 0: none)."""
+
+    k: float
+    prop_radius: float  # R_p, m
+
+    def gains(self, rotors: RotorBank, R: np.ndarray, p_W: np.ndarray, surface) -> np.ndarray:
+        """Thrust gain per rotor with the body at ``p_W``, ``R`` near ``surface``."""
+        n = surface.n_W
+        n_B = R.T @ n
+        h0 = float((p_W - surface.P_W) @ n)
+        dist = (rotors.r_B @ n_B).tolist()  # hub heights above the surface, less h0
+        cos = (rotors.u_B @ n_B).tolist()  # less: thrust axis towards the surface
+        k, rp = self.k, self.prop_radius
+        gains = []
+        for d, c in zip(dist, cos):
+            z = (d + h0) / max(-c, 1e-6) if -c > 0.3 else math.inf
+            ratio = rp / max(z, 1e-6) if z > 0.0 else 0.0
+            gains.append(1.0 / max(0.5, 1.0 - k * ratio * ratio))
+        return np.array(gains)
+
+
+class _Views:
+    """The plant's memos: ``R`` for the quaternion ``q`` it was converted from, the axial
+    foot forces ``fa`` for the step truth ``of`` they were computed on."""
+
+    def __init__(self):
+        self.q = self.R = self.of = None
+        self.fa = _ZERO3
+
+
 class Facets:
     """A faceted surface: its ``planes`` (centre, surface, tilt rad), the one in use
     (``current``) and ``log``, ``(t, index)`` each time the plane in use changed."""
@@ -198,14 +231,12 @@ class Plant:
         self._draw_rotor_spread(pl, rng)
         if pl.weak_rotor >= 0:  # (load_scenario checked the index)
             self.rotors.t_cap[pl.weak_rotor] *= pl.weak_rotor_max_scale
-        self.ceiling_k = pl.ceiling_k if pl.ceiling_effect and self.surface is not None else 0.0
-        self.prop_radius = pl.prop_radius
+        self.ceiling = Ceiling(pl.ceiling_k if pl.ceiling_effect and self.surface is not None else 0.0, pl.prop_radius)
         self.substeps = scn.rates.contact_substeps
         self.t = 0.0
         self.crashed = False
         self.crash_reason = ""
-        self._R_q, self._R = None, None  # R_W_B's memo
-        self._fa_of, self._fa = None, _ZERO3  # foot_axis_forces' memo
+        self._views = _Views()
         self.last = StepTruth(0.0, np.zeros(3), np.zeros(3), np.zeros(3, bool), np.zeros(3), np.zeros(3), False)
 
     def _draw_rotor_spread(self, pl, rng: np.random.Generator) -> None:
@@ -220,22 +251,6 @@ class Plant:
                 perp = _unit(np.cross(u, rng.normal(size=3)))
                 axes.append(_rot_about(perp, math.radians(rng.uniform(0.0, pl.axis_spread_deg))) @ u)
             self.rotors.set_axes(axes)
-
-    def _ceiling_gain(self, R: np.ndarray) -> np.ndarray:
-        """Thrust gain per rotor near the surface: ``1 / (1 - k (R_p / z)^2)`` for a rotor
-        whose thrust axis points at the surface from ``z`` along that axis, capped at 2."""
-        n = self.surface.n_W
-        n_B = R.T @ n
-        h0 = float((self.state.p_W - self.surface.P_W) @ n)
-        dist = (self.rotors.r_B @ n_B).tolist()  # hub heights above the surface, less h0
-        cos = (self.rotors.u_B @ n_B).tolist()  # less: thrust axis towards the surface
-        k, rp = self.ceiling_k, self.prop_radius
-        gains = []
-        for d, c in zip(dist, cos):
-            z = (d + h0) / max(-c, 1e-6) if -c > 0.3 else math.inf
-            ratio = rp / max(z, 1e-6) if z > 0.0 else 0.0
-            gains.append(1.0 / max(0.5, 1.0 - k * ratio * ratio))
-        return np.array(gains)
 
     def _make_facets(self, s) -> list[tuple[np.ndarray, object, float]]:
         """Planes of a faceted surface: through the nominal surface's height at each centre,
@@ -379,8 +394,8 @@ class Plant:
         ceiling-effect gain at attitude ``R``: what acts on the body besides rotors and contacts."""
         n_W = self.surface.n_W if self.surface else _DOWN
         tau_d_W, f_d_W = self.loads.sample(self.t, period, R, R @ self.a_B, n_W)
-        if self.ceiling_k > 0.0:
-            self.rotors.gain = self._ceiling_gain(R)
+        if self.ceiling.k > 0.0:
+            self.rotors.gain = self.ceiling.gains(self.rotors, R, self.state.p_W, self.surface)
         return tau_d_W, f_d_W
 
     def _truth(
@@ -420,17 +435,18 @@ class Plant:
     def R_W_B(self) -> np.ndarray:
         """The true attitude now (B to W), converted once per attitude: a memo on the
         quaternion object, which every integration step replaces."""
-        q = self.state.q
-        if q is not self._R_q:
-            self._R_q, self._R = q, quat_to_rot(q)
-        return self._R
+        q, v = self.state.q, self._views
+        if q is not v.q:
+            v.q, v.R = q, quat_to_rot(q)
+        return v.R
 
     def foot_axis_forces(self) -> np.ndarray:
         """Per-foot force along the EE axis (what each foot's load cell measures), N; one
         computation per step (a memo on its ground truth, ``last``)."""
-        if self._fa_of is not self.last:
-            self._fa_of, self._fa = self.last, self._axis_forces()
-        return self._fa
+        v = self._views
+        if v.of is not self.last:
+            v.of, v.fa = self.last, self._axis_forces()
+        return v.fa
 
     def _axis_forces(self) -> np.ndarray:
         if self.feet is None or not any(f.f_n > 0.0 for f in self.feet.feet):
