@@ -62,13 +62,17 @@ def quat_to_rot(q) -> np.ndarray:
 def unit_quat_to_rot(q) -> np.ndarray:
     """:func:`quat_to_rot` of a quaternion already of unit norm (not checked: the plant's
     integrator keeps its own at unit norm, and calls this every step)."""
+    return np.array(unit_quat_to_rows(q))
+
+
+def unit_quat_to_rows(q) -> tuple:
+    """:func:`unit_quat_to_rot` as three row tuples of Python floats (no array: for loops
+    that work on floats)."""
     w, x, y, z = q
-    return np.array(
-        (
-            (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-        )
+    return (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
     )
 
 

@@ -40,7 +40,7 @@ from align_agent.wire import FC_COMPONENT, PX4_OFFBOARD
 
 from .links import mavlink2 as mav
 from .params import INT32, Param
-from .physics.body import quat_to_rot
+from .physics.body import as_floats, quat_to_rot
 from .px4_control import Px4Multicopter
 
 PX4_MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": PX4_OFFBOARD, "STABILIZED": 7}
@@ -474,7 +474,8 @@ class FakeFlightController:
 # Stream encoders: (fc, mav, t s, p_W m, v_W m/s, q, w_B rad/s) -> a message, or None (not sent).
 def _odometry(fc, m, t, p, v, q, w):
     vel = quat_to_rot(q).T @ v if fc.velocity_frame == mav.MAV_FRAME_BODY_FRD else v
-    (x, y, z), (vx, vy, vz), (wx, wy, wz) = _floats(p), _floats(vel), _floats(w)
+    # Python floats: on the core stack the daemon gets the message's values as given.
+    (x, y, z), (vx, vy, vz), (wx, wy, wz) = as_floats(p), as_floats(vel), as_floats(w)
     return m.odometry_encode(
         int(round(t * 1e6)),
         mav.MAV_FRAME_LOCAL_NED,
@@ -497,17 +498,12 @@ def _odometry(fc, m, t, p, v, q, w):
     )
 
 
-def _floats(x) -> list:
-    """A vector as Python floats: on the core stack the message carries them as given."""
-    return x.tolist() if isinstance(x, np.ndarray) else [float(c) for c in x]
-
-
 def _attitude_quaternion(fc, m, t, p, v, q, w):
-    return m.attitude_quaternion_encode(_ms(t), *q, *_floats(w), [0.0] * 4)
+    return m.attitude_quaternion_encode(_ms(t), *q, *as_floats(w), [0.0] * 4)
 
 
 def _local_position(fc, m, t, p, v, q, w):
-    return m.local_position_ned_encode(_ms(t), *_floats(p), *_floats(v))
+    return m.local_position_ned_encode(_ms(t), *as_floats(p), *as_floats(v))
 
 
 def _attitude(fc, m, t, p, v, q, w):

@@ -249,7 +249,7 @@ class MemoryLink(_Link):
             return []
         out = []
         for item in items:
-            if not isinstance(item, (bytes, bytearray)):
+            if not isinstance(item, bytes):
                 out.append(item)
                 self.rx_messages += 1
             elif self.mangle is None or (item := self.mangle(item)) is not None:
@@ -300,15 +300,21 @@ def _header(msg, mav) -> int:
 
 class _ObjectMAVLink(mavlink2.MAVLink):
     """The companion's encoder on a :class:`MemoryLink`: as ``MAVLink.send``, but the
-    message itself goes to the link (packed only with the link's ``frames``)."""
+    message itself goes to the link (packed only with the link's ``frames``), or its frame
+    when the link has a ``mangle``."""
 
     def __init__(self, link: MemoryLink, **kw):
         super().__init__(link.from_companion, **kw)
-        self.frames = link.frames
+        self.link = link
 
     def send(self, mavmsg, force_mavlink1: bool = False) -> None:
-        n = len(mavmsg.pack(self, force_mavlink1=force_mavlink1)) if self.frames else _header(mavmsg, self)
-        self.file.append(_detached(mavmsg))
+        if self.link.mangle is not None:
+            buf = mavmsg.pack(self, force_mavlink1=force_mavlink1)
+            n = len(buf)
+            self.file.append(buf)  # mangled and parsed as it arrives
+        else:
+            n = len(mavmsg.pack(self, force_mavlink1=force_mavlink1)) if self.link.frames else _header(mavmsg, self)
+            self.file.append(_detached(mavmsg))
         self.seq = (self.seq + 1) % 256
         self.total_packets_sent += 1
         self.total_bytes_sent += n

@@ -25,9 +25,9 @@ G_W = np.array([0.0, 0.0, GRAVITY_M_S2])
 _G = float(GRAVITY_M_S2)
 
 
-def _floats(v) -> tuple[float, float, float]:
-    """A 3-vector (array or sequence) as three Python floats."""
-    return v.tolist() if isinstance(v, np.ndarray) else v
+def as_floats(v) -> list:
+    """A vector (array or sequence) as a list of Python floats."""
+    return v.tolist() if isinstance(v, np.ndarray) else [float(c) for c in v]
 
 
 def cross3(a, b) -> np.ndarray:
@@ -75,10 +75,10 @@ class RigidBody:
             s.v_W.tolist(),
             s.q,
             s.w_B.tolist(),
-            _floats(f_W),
-            _floats(tau_B),
+            as_floats(f_W),
+            as_floats(tau_B),
             dt,
-            None if f_stiff_W is None else _floats(f_stiff_W),
+            None if f_stiff_W is None else as_floats(f_stiff_W),
         )
         s.p_W, s.v_W, s.w_B = np.array(p), np.array(v), np.array(w)
 
@@ -117,14 +117,3 @@ class RigidBody:
             norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
             q = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
         return p_new, v_new, q, (wx, wy, wz)
-
-
-def rot_floats(q) -> tuple:
-    """:func:`quat_to_rot` of a unit quaternion as three row tuples of floats (the same
-    arithmetic, without the array)."""
-    w, x, y, z = q
-    return (
-        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-    )

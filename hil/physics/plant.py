@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from align_agent.config.model import Config
+from align_agent.geometry import unit_quat_to_rows
 
 from ..scenario import draw
-from .body import BodyState, RigidBody, cross3, quat_to_rot, rot_floats, rot_to_quat
+from .body import BodyState, RigidBody, cross3, quat_to_rot, rot_to_quat
 from .disturbance import Loads
 from .feet import FeetContact, Surface
 from .rotors import RotorBank
@@ -100,6 +101,13 @@ def _rotor_bank(v, pl, com_true: np.ndarray) -> RotorBank:
     )
 
 
+def heights(R: np.ndarray, p_W: np.ndarray, surface) -> tuple[np.ndarray, float]:
+    """``surface``'s normal in B and the CoM's height above it (m) with the body at
+    ``p_W``, ``R``: a body point ``x_B`` stands ``h0 + x_B . n_B`` above the surface."""
+    n = surface.n_W
+    return R.T @ n, float((p_W - surface.P_W) @ n)
+
+
 def _rotor_hull(rotors: RotorBank, prop_radius: float) -> np.ndarray:
     """Rotor hubs and four prop tips each (m, B): the points of the hull a crash checks."""
     hull = []
@@ -122,9 +130,7 @@ class Hull:
 
     def hits(self, R: np.ndarray, p_W: np.ndarray, surface, E_B: np.ndarray) -> bool:
         """A hull point or the face beyond ``surface`` with the body at ``p_W``, ``R``."""
-        n = surface.n_W
-        n_B = R.T @ n  # heights above the surface are h0 + x_B . n_B
-        h0 = float((p_W - surface.P_W) @ n)
+        n_B, h0 = heights(R, p_W, surface)
         if min((self.points_B @ n_B).tolist()) + h0 < 0.0:
             return True
         if not self.face_radius:
@@ -145,9 +151,7 @@ class Ceiling:
 
     def gains(self, rotors: RotorBank, R: np.ndarray, p_W: np.ndarray, surface) -> np.ndarray:
         """Thrust gain per rotor with the body at ``p_W``, ``R`` near ``surface``."""
-        n = surface.n_W
-        n_B = R.T @ n
-        h0 = float((p_W - surface.P_W) @ n)
+        n_B, h0 = heights(R, p_W, surface)
         dist = (rotors.r_B @ n_B).tolist()  # hub heights above the surface, less h0
         cos = (rotors.u_B @ n_B).tolist()  # less: thrust axis towards the surface
         k, rp = self.k, self.prop_radius
@@ -353,7 +357,7 @@ class Plant:
             self.rotors.step(target, dt)
             w0, w1, w2, w3, w4, w5 = self.rotors.wrench_B().tolist()
             for _ in range(k):
-                Rl = rot_floats(q)
+                Rl = unit_quat_to_rows(q)
                 (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = Rl
                 f_W = (
                     r00 * w0 + r01 * w1 + r02 * w2 + fdx,
@@ -385,9 +389,8 @@ class Plant:
 
     def _lowest_foot(self, R: np.ndarray) -> float:
         """Height (m) above the surface of the lowest foot sphere's centre."""
-        n = self.surface.n_W
-        h0 = float((self.state.p_W - self.surface.P_W) @ n)  # the CoM's; a point x_B is h0 + x_B . R^T n
-        return min((self.feet.c_B @ (R.T @ n)).tolist()) + h0
+        n_B, h0 = heights(R, self.state.p_W, self.surface)
+        return min((self.feet.c_B @ n_B).tolist()) + h0
 
     def _loads(self, period: float, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The disturbance torque and force (W) for the next ``period`` s, and the rotors'

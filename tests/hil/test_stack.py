@@ -75,6 +75,22 @@ def test_a_memory_link_without_frames_keeps_the_wire_header():
     assert [m.get_seq() for m in back] == [0, 1] and back[1].get_srcComponent() == 191 and sent == back
 
 
+def test_a_mangle_on_the_memory_link_acts_both_ways():
+    """A link's ``mangle`` sees every frame, the daemon's included: one that drops them all
+    leaves nothing to read at either end, and one that keeps them delivers them."""
+    link = MemoryLink("companion", 1, 1)
+    conn = link.connection(1, 191)
+    seen = []
+    link.mangle = lambda data: seen.append(data) and None  # record, then drop
+    link.send(link.mav.heartbeat_encode(mav.MAV_TYPE_HEXAROTOR, mav.MAV_AUTOPILOT_PX4, 0, 0, 0))
+    conn.mav.heartbeat_send(18, 8, 0, 0, 0)
+    assert conn.recv_msg() is None and link.recv() == [] and len(seen) == 2
+    link.mangle = lambda data: data
+    conn.mav.heartbeat_send(18, 8, 0, 0, 0)
+    (back,) = link.recv()
+    assert back.get_type() == "HEARTBEAT" and back.get_srcComponent() == 191
+
+
 def test_a_message_on_the_memory_link_keeps_what_was_sent_when_the_sender_reuses_its_buffer():
     """The daemon fills one controls buffer every cycle: the setpoint the flight controller
     got still holds the values sent, as a frame on a wire would."""
