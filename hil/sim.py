@@ -92,6 +92,9 @@ class Harness:
         )
         self.period = StatePeriod(scn.rates)
         self.pacing = Pacing(realtime, lockstep_timeout)
+        # The daemon times a measurement window on the state's clock, its instrument process
+        # answers in wall time: a lockstep run with one must not outrun the wall clock.
+        self.pacing.wall_paced = cfg.measure.trigger == "command"
         self.out_dir = Path(out_dir) if out_dir else None
         self.links = _links(transport, cfg.mavlink.system_id)
         self.feet = MemoryFootMcu() if transport == "memory" else FootMcu()
@@ -442,6 +445,8 @@ class Harness:
                 self.pacing.ticks += 1
                 if not self.wait_for_setpoint():
                     self.pacing.misses += 1
+                while (lag := self.pacing.wall_lag(self.t)) > 0.0:
+                    self.service(lag)
                 wall_t0, sim_t0 = time.monotonic(), self.t  # re-anchor real-time pacing
             else:
                 # Real-time pacing: service the links until the wall clock catches up.
@@ -464,6 +469,8 @@ class Harness:
             self.companion_step()
             # The ground station's socket as often as the full stack's lockstep polls it.
             self.service(0.0, sockets=self.ticks % SOCKET_POLL_TICKS == 0)
+            while (lag := self.pacing.wall_lag(self.t)) > 0.0:
+                self.service(lag)
             if not self.state_sent:
                 continue
             answered = self.fc.sp.time_usec >= int(round(self.t * 1e6)) - 999

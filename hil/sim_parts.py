@@ -70,6 +70,10 @@ class Pacing:
         self.states_skipped_late = 0  # real time: companion states not sent, the harness being late
         self.last_state_wall = -math.inf
         self.wall_start: float | None = None  # monotonic time the run loop started
+        # Lockstep no faster than the wall clock (an instrument that is a process answers in
+        # wall time); the (wall, sim) times it counts from.
+        self.wall_paced = False
+        self._anchor: tuple[float, float] | None = None
 
     @property
     def lockstep(self) -> bool:
@@ -82,6 +86,18 @@ class Pacing:
         self.sp_count_seen = count
         self.last_sp_wall = time.monotonic()
         return True
+
+    def wall_lag(self, sim_t: float) -> float:
+        """With ``wall_paced``: s by which sim time ``sim_t`` runs ahead of the wall clock
+        since the first call (0 when it does not, or without ``wall_paced``)."""
+        if not self.wall_paced:
+            return 0.0
+        now = time.monotonic()
+        if self._anchor is None:
+            self._anchor = (now, sim_t)
+            return 0.0
+        wall0, sim0 = self._anchor
+        return max(0.0, (sim_t - sim0) - (now - wall0))
 
     def may_send_state(self, spaced: bool, dt_state: float) -> bool:
         """Real time (``spaced``): not within half a period of the previous state (counted)."""
