@@ -98,24 +98,17 @@ def _run(args) -> int:
     return 0
 
 
+_CAMPAIGN_OPTIONS = ("runs", "seed", "workers", "scheduler", "resume", "plant", "stack", "batch")
+"""The ``campaign`` flags that go to :func:`hil.campaign.run_campaign` under their own names."""
+
+
 def _campaign(args) -> int:
     from .campaign import SchedulerUnreachableError, load_spec, run_campaign
 
     spec = load_spec(args.spec)
     out = Path(args.out) if args.out else Path(f"campaign-{spec.name}")
     try:
-        summary = run_campaign(
-            spec,
-            out,
-            runs=args.runs,
-            seed=args.seed,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            resume=args.resume,
-            plant=args.plant,
-            stack=args.stack,
-            batch=args.batch,
-        )
+        summary = run_campaign(spec, out, **{k: getattr(args, k) for k in _CAMPAIGN_OPTIONS})
     except SchedulerUnreachableError as e:
         print(f"align-hil campaign: {e}", file=sys.stderr)
         return 2

@@ -39,6 +39,7 @@ from .fc import FIRMWARES
 from .link_budget import LINK_KINDS
 from .stack import STACKS
 
+COMPANION_LINKS = ("auto", *LINK_KINDS)  # fc.link: the companion link
 ENGINES = ("python", "mujoco")  # plant.engine: the physics that solves the rigid body and the contacts
 
 Range = tuple[float, float]  # [lo, hi], drawn uniformly per seed; (x, x) for a fixed value
@@ -50,7 +51,7 @@ class RatesSpec:
     physics_hz: float = key(1000.0, unit="Hz", doc="rigid body and rotors", gt=0.0)
     state_hz: float = key(500.0, unit="Hz", doc="ODOMETRY to the companion", gt=0.0)
     feet_hz: float = key(500.0, unit="Hz", doc="foot MCU frames", gt=0.0)
-    contact_substeps: int = key(2, doc="physics sub-steps near the surface", kind="integer", ge=1, le=100)
+    contact_substeps: int = key(2, doc="physics sub-steps near the surface", ge=1, le=100)
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,7 @@ class PlantSpec:
 
     mass_scale: float = key(1.0, doc="true mass over the config's", gt=0.0)
     inertia_scale: float = key(1.0, doc="true inertia over the config's", gt=0.0)
-    com_error: Vec3 = key([0.0, 0.0, 0.0], unit="m, B", doc="true CoM minus the configured one", kind="vector", n=3)
+    com_error: Vec3 = key([0.0, 0.0, 0.0], unit="m, B", doc="true CoM minus the configured one")
     thrust_scale: float = key(1.0, doc="all rotors' thrust over the config's", gt=0.0)
     motor_tau: float = key(0.03, unit="s", doc="first-order rotor lag spinning up", gt=0.0)
     motor_tau_down: float = key(0.05, unit="s", doc="spinning down (slower: only drag brakes a propeller)", gt=0.0)
@@ -67,19 +68,15 @@ class PlantSpec:
     axis_spread_deg: float = key(
         1.0, unit="deg", doc="per-rotor axis error, drawn per seed up to this angle", ge=0.0, le=20.0
     )
-    ceiling_effect: bool = key(False, doc="thrust gain of rotors whose inflow faces the surface", kind="boolean")
+    ceiling_effect: bool = key(False, doc="thrust gain of rotors whose inflow faces the surface")
     ceiling_k: float = key(
         0.0625, doc="gain 1 / (1 - k (R/z)^2); 1/16 is the mirrored ground-effect form", ge=0.0, le=1.0
     )
     prop_radius: float = key(0.165, unit="m", doc="propeller radius (hull for crash detection)", ge=0.0)
     engine: str = choice(
-        "python",
-        doc="the physics that solves the rigid body and the contacts (docs/mujoco.md)",
-        choices=ENGINES,
+        "python", doc="the physics that solves the rigid body and the contacts (docs/mujoco.md)", choices=ENGINES
     )
-    weak_rotor: int = key(
-        -1, doc="a rotor (index from 0) that gives less than the config says; -1: none", kind="integer", ge=-1
-    )
+    weak_rotor: int = key(-1, doc="a rotor (index from 0) that gives less than the config says; -1: none", ge=-1)
     weak_rotor_max_scale: float = key(
         1.0, doc="that rotor's maximum thrust, a share of its thrust_max (the daemon does not know)", gt=0.0, le=1.0
     )
@@ -100,31 +97,21 @@ def _facets(su: Node, name: str) -> tuple:
 
 @dataclass(frozen=True)
 class SurfaceSpec:
-    present: bool = key(True, doc="false: nothing to push (free flight only)", kind="boolean")
+    present: bool = key(True, doc="false: nothing to push (free flight only)")
     gap: float = key(0.12, unit="m", doc="from the initial EE tip along the EE axis", gt=0.0)
     normal: Vec3 | None = key(
-        None,
-        doc="unit, W, towards the vehicle; null: facing the initial EE axis",
-        kind="vector",
-        n=3,
-        unit_vector=True,
+        None, doc="unit, W, towards the vehicle; null: facing the initial EE axis", unit_vector=True
     )
-    tilt_deg: Range = key(0.0, unit="deg", doc="about an axis in the nominal plane: a value or [lo, hi]", kind="range")
-    tilt_azimuth_deg: float | None = key(
-        None, unit="deg", doc="that axis's azimuth; null: drawn per seed", kind="optional"
-    )
+    tilt_deg: Range = key(0.0, unit="deg", doc="about an axis in the nominal plane: a value or [lo, hi]")
+    tilt_azimuth_deg: float | None = key(None, unit="deg", doc="that axis's azimuth; null: drawn per seed")
     mu_s: float = key(0.6, doc="static friction", gt=0.0)
-    mu_k: float | None = key(None, doc="kinetic friction; null: 0.8 mu_s", kind="optional", gt=0.0)
+    mu_k: float | None = key(None, doc="kinetic friction; null: 0.8 mu_s", gt=0.0)
     k_n: float = key(1.0e5, unit="N/m", doc="normal stiffness per foot", gt=0.0)
     restitution: float = key(0.2, doc="coefficient of restitution at v_ref (Hunt-Crossley damping)", gt=0.0, le=1.0)
     v_ref: float = key(0.15, unit="m/s", doc="impact speed of that restitution", gt=0.0)
     k_t: float = key(1.0e5, unit="N/m", doc="tangential bristle per foot", gt=0.0)
     c_t: float | None = key(
-        None,
-        unit="N s/m",
-        doc="its damping per foot; null: critical on a third of the vehicle's mass",
-        kind="optional",
-        ge=0.0,
+        None, unit="N s/m", doc="its damping per foot; null: critical on a third of the vehicle's mass", ge=0.0
     )
     # The facet under the EE tip is the plane the feet meet (chosen while none touches).
     facets: tuple[tuple[float, float, float, float], ...] = key(
@@ -138,11 +125,7 @@ class DisturbanceSpec:
     bandwidth_hz: float = key(0.5, unit="Hz", doc="its bandwidth (and the force's)", gt=0.0)
     oppose_fraction: float = key(0.0, doc="share of windows in which the torque opposes alignment", ge=0.0, le=1.0)
     constant_torque_body: Vec3 = key(
-        [0.0, 0.0, 0.0],
-        unit="N m, B",
-        doc="a torque fixed in the body (a CoM offset, a steady moment)",
-        kind="vector",
-        n=3,
+        [0.0, 0.0, 0.0], unit="N m, B", doc="a torque fixed in the body (a CoM offset, a steady moment)"
     )
     force_amplitude: float = key(0.0, unit="N", doc="bounded band-limited force in W", ge=0.0)
     constant_torque_start_s: float = key(
@@ -163,17 +146,14 @@ class NoiseSpec:
     rate: float = key(0.002, unit="rad/s", doc="white", ge=0.0)
     delay: float = key(0.0, unit="s", doc="estimate latency", ge=0.0)
     attitude_bias_deg: Range = key(
-        0.0,
-        unit="deg",
-        doc="constant over a run, random roll/pitch direction per seed; a value or [lo, hi]",
-        kind="range",
+        0.0, unit="deg", doc="constant over a run, random roll/pitch direction per seed; a value or [lo, hi]"
     )
     attitude_gm_deg: float = key(0.5, unit="deg", doc="Gauss-Markov roll/pitch error, stationary sigma", ge=0.0)
     attitude_gm_tau: float = key(5.0, unit="s", doc="its correlation time", gt=0.0)
     position_gm: float = key(0.001, unit="m", doc="Gauss-Markov position error sigma per axis", ge=0.0)
     position_gm_tau: float = key(2.0, unit="s", doc="its correlation time", gt=0.0)
     feet_noise_n: float = key(0.03, unit="N", doc="per load cell, white", ge=0.0)
-    feet_offset_counts: Range = key([-2000, 2000], unit="counts", doc="ADC offsets drawn per foot", kind="range")
+    feet_offset_counts: Range = key([-2000, 2000], unit="counts", doc="ADC offsets drawn per foot")
     feet_gain_error: float = key(0.02, doc="per-foot gain error drawn in +- this share", ge=0.0, lt=0.5)
     feet_hysteresis_n: float = key(0.05, unit="N", doc="width of the play", ge=0.0)
     feet_drift_n_per_s: float = key(0.002, unit="N/sqrt(s)", doc="random-walk drift", ge=0.0)
@@ -183,8 +163,8 @@ class NoiseSpec:
 
 @dataclass(frozen=True)
 class InitialSpec:
-    position: Vec3 = key([0.0, 0.0, -2.0], unit="m, NED", doc="the config's CoM", kind="vector", n=3)
-    yaw_deg: Range = key(0.0, unit="deg", doc="a value or [lo, hi], drawn per seed", kind="range")
+    position: Vec3 = key([0.0, 0.0, -2.0], unit="m, NED", doc="the config's CoM")
+    yaw_deg: Range = key(0.0, unit="deg", doc="a value or [lo, hi], drawn per seed")
 
 
 def _param_overrides(f: Node, name: str) -> tuple[tuple[str, float], ...]:
@@ -200,7 +180,6 @@ class FcSpec:
     params_file: str = key(
         "px4-v1.13-fixed-tilt-hex.params",
         doc="in firmware_params/ (px4-1.15: a file without CA_* is replaced by one generated)",
-        kind="string",
     )
     param_overrides: tuple[tuple[str, float], ...] = key({}, doc="parameter name: value", kind=_param_overrides)
     velocity_frame: str = choice("body", doc="body or local", choices=("body", "local"))
@@ -215,7 +194,7 @@ class FcSpec:
         "auto",
         doc="the companion link's budget: auto (serial over a pty, udp over UDP), udp or serial",
         value=SAME,
-        choices=("auto", *LINK_KINDS),
+        choices=COMPANION_LINKS,
     )
 
 

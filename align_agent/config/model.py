@@ -16,7 +16,7 @@ from pathlib import Path
 from ..conditions import BETA_DOMAIN_RAD
 from .layouts import LAYOUTS, expand_layout
 from .reader import REQUIRED, ConfigError, Node
-from .sections import SAME, choice, key, read_section, tables_markdown
+from .sections import SAME, choice, key, read_section, subsection, tables_markdown
 
 Vec3 = tuple[float, float, float]
 
@@ -40,10 +40,8 @@ class Rotor:
     """One output channel (``vehicle.rotors[i]``, i the channel): a rotor with a fixed thrust
     axis, or, on a tiltable arm, an axis the arm's servo turns about ``tilt_axis``."""
 
-    position: Vec3 = key(unit="m", doc="in the geometric reference, B", kind="vector", n=3)
-    axis: Vec3 = key(
-        doc="unit thrust direction, B (at zero tilt on a tiltable arm)", kind="vector", n=3, unit_vector=True
-    )
+    position: Vec3 = key(unit="m", doc="in the geometric reference, B")
+    axis: Vec3 = key(doc="unit thrust direction, B (at zero tilt on a tiltable arm)", unit_vector=True)
     spin: int = key(
         doc="+1: the reaction torque points along +axis (CW seen from the thrust side); -1: opposite", kind=_spin
     )
@@ -65,16 +63,14 @@ class RotorLayout:
     """``vehicle.rotor_layout``: a generator of the rotor list (:mod:`.layouts`), instead of ``rotors``."""
 
     type: str = choice(
-        doc="hex_alternating: tilted axes, alternating; tiltable_arms: one servo per arm",
-        choices=LAYOUTS,
+        doc="hex_alternating: tilted axes, alternating; tiltable_arms: one servo per arm", choices=LAYOUTS
     )
-    count: int = key(6, doc="arms, in the B x-y plane (even for hex_alternating)", kind="integer", ge=4, le=16)
+    count: int = key(6, doc="arms, in the B x-y plane (even for hex_alternating)", ge=4, le=16)
     arm_length: float = key(unit="m", doc="from the reference to each rotor", gt=0.0, le=5.0)
     tilt_deg: float | None = key(
         None,
         unit="deg",
         doc="hex_alternating (required there): each axis tilted about its arm, sign alternating",
-        kind="optional",
         gt=0.0,
         lt=90.0,
     )
@@ -110,25 +106,42 @@ def _rotors(n: Node, k: str) -> tuple[Rotor, ...]:
     return rotors
 
 
+def _inertia(node: Node, k: str) -> tuple[Vec3, Vec3, Vec3]:
+    raw = node.raw_value(k, REQUIRED)
+    p = node.key_path(k)
+    if isinstance(raw, list) and len(raw) == 3 and all(isinstance(r, list) for r in raw):
+        rows = tuple(Node({"r": r}, p).vector("r", 3) for r in raw)
+        for i in range(3):
+            for j in range(3):
+                if abs(rows[i][j] - rows[j][i]) > 1e-9 * max(1.0, abs(rows[i][j])):
+                    raise ConfigError(p, "3x3 inertia must be symmetric")
+    else:
+        d = Node({k: raw}, node.path).vector(k, 3)
+        rows = ((d[0], 0.0, 0.0), (0.0, d[1], 0.0), (0.0, 0.0, d[2]))
+    import numpy as np
+
+    eig = np.linalg.eigvalsh(np.array(rows))
+    if eig.min() <= 0:
+        raise ConfigError(p, f"must be positive definite (smallest eigenvalue {eig.min():.4g})")
+    a, b, c = sorted(eig)
+    if a + b < c * (1 - 1e-9):
+        raise ConfigError(p, "violates the triangle inequality of a rigid body's principal moments")
+    return rows  # type: ignore[return-value]
+
+
 @dataclass(frozen=True)
 class VehicleConfig:
     mass: float = key(unit="kg", doc="the whole vehicle, sensor and feet included", gt=0.0, le=500.0)
     inertia: tuple[Vec3, Vec3, Vec3] = key(
-        unit="kg m^2",
-        doc="about the CoM, B: three principal moments, or a symmetric 3x3",
-        kind=lambda n, k: _inertia(n),
+        unit="kg m^2", doc="about the CoM, B: three principal moments, or a symmetric 3x3", kind=_inertia
     )
     com_offset: Vec3 = key(
         [0.0, 0.0, 0.0],
         unit="m",
         doc="the CoM in the geometric reference, B (every other position is in that reference)",
-        kind="vector",
-        n=3,
     )
     allocator: str = choice(
-        "fixed_tilt",
-        doc="fixed_tilt: fixed thrust axes; tiltable_arm: one tilt servo per arm",
-        choices=ALLOCATORS,
+        "fixed_tilt", doc="fixed_tilt: fixed thrust axes; tiltable_arm: one tilt servo per arm", choices=ALLOCATORS
     )
     rotors: tuple[Rotor, ...] = key(
         doc="one entry per output channel, index = channel (vehicle.rotors[i]); or vehicle.rotor_layout, "
@@ -141,19 +154,14 @@ class VehicleConfig:
 
 @dataclass(frozen=True)
 class EndEffectorConfig:
-    position: Vec3 = key(unit="m", doc="tip-circle centre CC in the geometric reference, B", kind="vector", n=3)
-    axis: Vec3 = key(doc="a_B: unit, from the vehicle towards the surface", kind="vector", n=3, unit_vector=True)
-    x_axis: Vec3 | None = key(None, doc="hint for x_E; null: the body axis least aligned with a_B", kind="vector", n=3)
+    position: Vec3 = key(unit="m", doc="tip-circle centre CC in the geometric reference, B")
+    axis: Vec3 = key(doc="a_B: unit, from the vehicle towards the surface", unit_vector=True)
+    x_axis: Vec3 | None = key(None, doc="hint for x_E; null: the body axis least aligned with a_B")
     d_r: float = key(unit="m", doc="radius of the foot circle", gt=0.0, le=1.0)
     first_foot_deg: float = key(0.0, unit="deg", doc="azimuth of foot 1 from x_E about z_E")
     foot_radius: float = key(0.0, unit="m", doc="radius of each spherical foot", ge=0.0)
     face_radius: float | None = key(
-        None,
-        unit="m",
-        doc="the EE face's disc behind the feet; null: nothing wider than the feet",
-        kind="optional",
-        gt=0.0,
-        le=1.0,
+        None, unit="m", doc="the EE face's disc behind the feet; null: nothing wider than the feet", gt=0.0, le=1.0
     )
     foot_protrusion: float = key(0.015, unit="m", doc="the foot tips ahead of that face", gt=0.0, le=0.5)
 
@@ -174,8 +182,6 @@ class ContactConfig:
     surface_normal: Vec3 | None = key(
         None,
         doc="unit, W, from the surface towards the vehicle; null: learned at the first full contact",
-        kind="vector",
-        n=3,
         unit_vector=True,
     )
     aligned_min_share: float = key(
@@ -211,22 +217,17 @@ class ForceConfig:
     max_ramp: float = key(200.0, unit="N/s", doc="the largest ramp a PUSH may ask for", gt=0.0)
 
 
-def _gains(default: list[float]):
-    """A reader of three per-axis gains (B), none negative, ``default`` when absent."""
-    return lambda node, k: node.vector(k, 3, tuple(default), ge=0.0)
-
-
 @dataclass(frozen=True)
 class MotionGains:
-    kp_pos: Vec3 = key([36.0, 36.0, 36.0], unit="N/m", doc="position gains, B", kind=_gains([36.0, 36.0, 36.0]))
-    kd_pos: Vec3 = key([24.0, 24.0, 24.0], unit="N s/m", doc="velocity gains, B", kind=_gains([24.0, 24.0, 24.0]))
-    ki_pos: Vec3 = key([10.0, 10.0, 10.0], unit="N/(m s)", doc="position integral gains", kind=_gains([10.0] * 3))
+    kp_pos: Vec3 = key([36.0, 36.0, 36.0], unit="N/m", doc="position gains, B", ge=0.0)
+    kd_pos: Vec3 = key([24.0, 24.0, 24.0], unit="N s/m", doc="velocity gains, B", ge=0.0)
+    ki_pos: Vec3 = key([10.0, 10.0, 10.0], unit="N/(m s)", doc="position integral gains", ge=0.0)
     integral_limit: float = key(3.0, unit="N", doc="clamp on the integral term per axis", ge=0.0)
     integral_zone: float = key(
         0.25, unit="m", doc="the integral only runs while the position error is below this", gt=0.0
     )
-    kp_att: Vec3 = key([8.0, 8.0, 6.0], unit="N m/rad", doc="attitude gains, B", kind=_gains([8.0, 8.0, 6.0]))
-    kd_att: Vec3 = key([1.2, 1.2, 1.0], unit="N m s/rad", doc="body-rate gains, B", kind=_gains([1.2, 1.2, 1.0]))
+    kp_att: Vec3 = key([8.0, 8.0, 6.0], unit="N m/rad", doc="attitude gains, B", ge=0.0)
+    kd_att: Vec3 = key([1.2, 1.2, 1.0], unit="N m s/rad", doc="body-rate gains, B", ge=0.0)
 
 
 @dataclass(frozen=True)
@@ -235,7 +236,9 @@ class ObserverConfig:
         [25.0] * 6,
         unit="1/s",
         doc="per wrench channel [fx fy fz tx ty tz]; K dt in (0, 2) at state_rate_hz",
-        kind=lambda node, k: node.vector(k, 6, (25.0,) * 6, gt=0.0),
+        kind="vector",
+        n=6,
+        gt=0.0,
     )
     max_gap: float = key(0.05, unit="s", doc="a longer gap between samples re-anchors the observer", gt=0.0)
     bias_time: float = key(
@@ -244,31 +247,25 @@ class ObserverConfig:
 
 
 FOOT_BALANCE = ("off", "on")
+CONTACT_LATERAL = ("follow", "hold", "tip")
 
 
 @dataclass(frozen=True)
 class ControlConfig:
     state_rate_hz: float = key(500.0, unit="Hz", doc="the flight controller's state stream", ge=50.0, le=2000.0)
-    motion: MotionGains = key(
-        {}, doc="the motion gains (control.motion)", kind=lambda node, k: read_section(node.section(k), MotionGains)
-    )
-    observer: ObserverConfig = key(
-        {},
-        doc="the wrench observer (control.observer)",
-        kind=lambda node, k: read_section(node.section(k), ObserverConfig),
-    )
+    motion: MotionGains = key({}, doc="the motion gains (control.motion)", kind=subsection(MotionGains))
+    observer: ObserverConfig = key({}, doc="the wrench observer (control.observer)", kind=subsection(ObserverConfig))
     contact_lateral: str = choice(
         "follow",
         doc="CONTACT: the lateral reference follows the vehicle, holds the CoM (the paper's law) or holds the "
         "tip-circle centre (docs/margin_sweep.md)",
-        choices=("follow", "hold", "tip"),
+        choices=CONTACT_LATERAL,
     )
     foot_balance: str | None = choice(
         None,
         doc="ALIGNED: on drives the centre of pressure to the tip-circle centre; null: on with actuator_controls, "
         "off with attitude_thrust",
         choices=FOOT_BALANCE,
-        allow_none=True,
     )
     foot_balance_max: float = key(
         0.5, doc="the balance PI's torque bound, a share of f d_r / 2 (the three-foot tip-over torque)", gt=0.0, le=1.0
@@ -312,14 +309,12 @@ class ApproachConfig:
 
 @dataclass(frozen=True)
 class FeetConfig:
-    gain_n_per_count: Vec3 = key([0.01, 0.01, 0.01], unit="N/count", doc="per foot, none zero", kind="vector", n=3)
+    gain_n_per_count: Vec3 = key([0.01, 0.01, 0.01], unit="N/count", doc="per foot, none zero")
     contact_on_n: float = key(0.6, unit="N", doc="a foot touches above this", gt=0.0)
     contact_off_n: float = key(0.3, unit="N", doc="and leaves below this (under contact_on_n)", gt=0.0)
-    contact_samples: int = key(
-        3, doc="consecutive samples needed to change a foot's state", kind="integer", ge=1, le=100
-    )
+    contact_samples: int = key(3, doc="consecutive samples needed to change a foot's state", ge=1, le=100)
     stale_after: float = key(0.05, unit="s", doc="no valid foot frame this long: stale (feet-stale)", gt=0.0)
-    tare_samples: int = key(100, doc="samples of a tare", kind="integer", ge=1)
+    tare_samples: int = key(100, doc="samples of a tare", ge=1)
     tare_max_spread_n: float = key(0.5, unit="N", doc="plausibility of a tare: the spread of its samples", gt=0.0)
     max_force_n: float = key(
         100.0, unit="N", doc="per foot: the sensor's range; a push aborts (foot-overload) beyond it", gt=0.0
@@ -420,10 +415,10 @@ FC_STATES = ("odometry", "quaternion_position")
 
 @dataclass(frozen=True)
 class LinksConfig:
-    fc: str = key("udpout:127.0.0.1:14540", doc="the flight controller's pymavlink URL", kind="string")
-    gcs: str | None = key(None, doc="the ground station's pymavlink URL; null: none", kind="string", allow_none=True)
-    feet_port: str = key("/dev/ttyUSB0", doc="the foot MCU's serial port", kind="string")
-    feet_baud: int = key(460800, unit="baud", doc="its speed", kind="integer", ge=1200)
+    fc: str = key("udpout:127.0.0.1:14540", doc="the flight controller's pymavlink URL")
+    gcs: str | None = key(None, doc="the ground station's pymavlink URL; null: none")
+    feet_port: str = key("/dev/ttyUSB0", doc="the foot MCU's serial port")
+    feet_baud: int = key(460800, unit="baud", doc="its speed", ge=1200)
     fc_stale_after: float = key(0.1, unit="s", doc="without a state sample this long: FAULT", gt=0.0, le=5.0)
     fc_output: str = choice(
         None,
@@ -431,7 +426,6 @@ class LinksConfig:
         "(PX4 >= 1.14); null: attitude_thrust when firmware.params_file is a PX4 >= 1.14 set",
         value="actuator_controls",
         choices=FC_OUTPUTS,
-        allow_none=True,
     )
     fc_state: str = choice(
         "odometry",
@@ -448,10 +442,8 @@ def _id_list(n: Node, name: str) -> tuple[int, ...]:
 
 @dataclass(frozen=True)
 class MavlinkConfig:
-    system_id: int = key(1, doc="the daemon's MAVLink system id", kind="integer", ge=1, le=255)
-    signing_key_file: str | None = key(
-        None, doc="MAVLink 2 signing key (docs/signing.md); null: no signing", kind="string", allow_none=True
-    )
+    system_id: int = key(1, doc="the daemon's MAVLink system id", ge=1, le=255)
+    signing_key_file: str | None = key(None, doc="MAVLink 2 signing key (docs/signing.md); null: no signing")
     gcs_system_ids: tuple[int, ...] = key(
         [255, 245], doc="ground stations allowed to command: QGroundControl and MAVProxy, MAVSDK", kind=_id_list
     )
@@ -459,21 +451,19 @@ class MavlinkConfig:
 
 @dataclass(frozen=True)
 class LoggingConfig:
-    dir: str = key("/var/log/align-agent", doc="where logs go", kind="string")
+    dir: str = key("/var/log/align-agent", doc="where logs go")
     max_total_mb: float = key(
         2048.0, unit="MB", doc="tlogs kept in dir, newest first; older ones deleted at start and rotation", gt=0.0
     )
     pause_warn_ms: float = key(
         5.0, unit="ms", doc="a loop wake-up busier than this is reported (STATUSTEXT, rate-limited)", gt=0.0
     )
-    tlog: bool = key(True, doc="write the tlog; off only where the run's files are thrown away", kind="boolean")
+    tlog: bool = key(True, doc="write the tlog; off only where the run's files are thrown away")
 
 
 @dataclass(frozen=True)
 class FirmwareConfig:
-    params_file: str | None = key(
-        None, doc="expected flight-controller parameters (.params); null: not checked", kind="string", allow_none=True
-    )
+    params_file: str | None = key(None, doc="expected flight-controller parameters (.params); null: not checked")
     tolerance: float = key(1e-4, doc="relative tolerance for REAL32 values", ge=0.0, le=0.5)
     timeout: float = key(5.0, unit="s", doc="to wait for the flight controller's answers", gt=0.0)
 
@@ -534,11 +524,9 @@ class MeasureConfig:
         value=SAME,
         choices=MAVLINK_TRIGGERS,
     )
-    relay: int = key(0, doc="relay instance for mavlink: relay", kind="integer", value=SAME, ge=0, le=255)
-    gpio_chip: str = key("/dev/gpiochip0", doc="gpio: the GPIO character device", kind="string", value=SAME)
-    gpio_line: int = key(
-        17, doc="gpio: the output line offset pulsed at the window's open", kind="integer", value=SAME, ge=0
-    )
+    relay: int = key(0, doc="relay instance for mavlink: relay", value=SAME, ge=0, le=255)
+    gpio_chip: str = key("/dev/gpiochip0", doc="gpio: the GPIO character device", value=SAME)
+    gpio_line: int = key(17, doc="gpio: the output line offset pulsed at the window's open", value=SAME, ge=0)
     gpio_pulse_ms: float = key(10.0, unit="ms", doc="gpio: pulse width", value=SAME, gt=0.0, le=1000.0)
     gpio_busy_line: int | None = key(
         None, doc="gpio: an input the instrument holds active while it measures", kind=_optional_line, value=None
@@ -547,7 +535,7 @@ class MeasureConfig:
 
 @dataclass(frozen=True)
 class InterlocksConfig:
-    allow_unsafe: bool = key(False, doc="permit pushes that fail a design condition", kind="boolean")
+    allow_unsafe: bool = key(False, doc="permit pushes that fail a design condition")
 
 
 @dataclass(frozen=True)
@@ -660,29 +648,6 @@ def default_fc_output(params_file: str | None) -> str:
         except OSError:
             pass
     return "actuator_controls"
-
-
-def _inertia(node: Node) -> tuple[Vec3, Vec3, Vec3]:
-    raw = node.raw_value("inertia", REQUIRED)
-    p = node.key_path("inertia")
-    if isinstance(raw, list) and len(raw) == 3 and all(isinstance(r, list) for r in raw):
-        rows = tuple(Node({"r": r}, p).vector("r", 3) for r in raw)
-        for i in range(3):
-            for j in range(3):
-                if abs(rows[i][j] - rows[j][i]) > 1e-9 * max(1.0, abs(rows[i][j])):
-                    raise ConfigError(p, "3x3 inertia must be symmetric")
-    else:
-        d = Node({"inertia": raw}, node.path).vector("inertia", 3)
-        rows = ((d[0], 0.0, 0.0), (0.0, d[1], 0.0), (0.0, 0.0, d[2]))
-    import numpy as np
-
-    eig = np.linalg.eigvalsh(np.array(rows))
-    if eig.min() <= 0:
-        raise ConfigError(p, f"must be positive definite (smallest eigenvalue {eig.min():.4g})")
-    a, b, c = sorted(eig)
-    if a + b < c * (1 - 1e-9):
-        raise ConfigError(p, "violates the triangle inequality of a rigid body's principal moments")
-    return rows  # type: ignore[return-value]
 
 
 def _rotor(n: Node, tiltable: bool) -> Rotor:

@@ -9,7 +9,9 @@ their default, unit, bounds and meaning (:func:`key`).
 A field's ``kind`` says how it is read: ``number``, ``integer``, ``boolean``, ``string``
 (``choices``, ``allow_none``; :func:`choice`), ``vector`` (``n``, ``unit_vector``), ``range`` (a value or
 ``[lo, hi]``), ``optional`` (a number or null), or a function ``(node, key) -> value``
-for a shape of its own.  Bounds (``gt``, ``ge``, ``lt``, ``le``) go to the reader.
+for a shape of its own (:func:`subsection`: a nested section).  Left out, it follows from
+the field's annotation (:data:`KIND_OF_TYPE`), so the type is written once.  Bounds
+(``gt``, ``ge``, ``lt``, ``le``) go to the reader.
 """
 
 from __future__ import annotations
@@ -25,11 +27,10 @@ SAME = object()
 """``key(..., value=SAME)``: the dataclass's default is the file's default, as read."""
 
 
-def key(
-    default: Any = REQUIRED, *, unit: str = "", doc: str = "", kind: Any = "number", value: Any = _NO_VALUE, **opts
-):
+def key(default: Any = REQUIRED, *, unit: str = "", doc: str = "", kind: Any = None, value: Any = _NO_VALUE, **opts):
     """A section field: ``default`` as a file would write it (``REQUIRED``: the file must
-    give it), ``unit``, ``doc`` (one line), ``kind`` and its reader options.  ``value``:
+    give it), ``unit``, ``doc`` (one line), ``kind`` (None: from the annotation) and its
+    reader options.  ``value``:
     the dataclass's own default, for code that builds the section directly (``SAME``: the
     file's default)."""
     md = {"default": default, "unit": unit, "doc": doc, "kind": kind, "opts": opts}
@@ -41,7 +42,10 @@ def key(
 
 
 def choice(default: Any = REQUIRED, *, choices: tuple[str, ...], doc: str, **opts):
-    """A string field that must be one of ``choices``: :func:`key` with ``kind="string"``."""
+    """A string field that must be one of ``choices``: :func:`key` with ``kind="string"``
+    (a ``None`` default: the file may write null)."""
+    if default is None:
+        opts.setdefault("allow_none", True)
     return key(default, doc=doc, kind="string", choices=choices, **opts)
 
 
@@ -70,12 +74,43 @@ def _as_read(default: Any) -> Any:
     return tuple(default) if isinstance(default, list) else default
 
 
+def subsection(cls):
+    """``kind`` of a field that is a section of its own, read as ``cls``."""
+    return lambda node, k: read_section(node.section(k), cls)
+
+
+KIND_OF_TYPE: dict[str, tuple[str, dict]] = {
+    "float": ("number", {}),
+    "int": ("integer", {}),
+    "bool": ("boolean", {}),
+    "str": ("string", {}),
+    "str | None": ("string", {"allow_none": True}),
+    "Vec3": ("vector", {"n": 3}),
+    "Vec3 | None": ("vector", {"n": 3}),
+    "Range": ("range", {}),
+    "float | None": ("optional", {}),
+}
+"""The kind, and the reader options, a field's annotation implies where ``key`` names no kind."""
+
+
+def _kind(f: dataclasses.Field) -> tuple[Any, dict]:
+    kind, opts = f.metadata["kind"], f.metadata["opts"]
+    if kind is not None:
+        return kind, opts
+    if f.type not in KIND_OF_TYPE:
+        raise TypeError(f"{f.name}: the annotation {f.type!r} implies no kind; name one")
+    kind, implied = KIND_OF_TYPE[f.type]
+    return kind, {**implied, **opts}
+
+
 _KINDS = {
     "number": lambda n, k, d, o: n.number(k, d, **o),
     "integer": lambda n, k, d, o: n.integer(k, d, **o),
     "boolean": lambda n, k, d, o: n.boolean(k, d),
     "string": lambda n, k, d, o: n.string(k, d, **o),
-    "vector": lambda n, k, d, o: n.vector(k, o["n"], _as_read(d), unit=o.get("unit_vector", False)),
+    "vector": lambda n, k, d, o: n.vector(
+        k, o["n"], _as_read(d), unit=o.get("unit_vector", False), ge=o.get("ge"), gt=o.get("gt")
+    ),
     "range": lambda n, k, d, o: read_range(n, k, d),
     "optional": lambda n, k, d, o: read_optional(n, k, **o),
 }
@@ -90,9 +125,9 @@ def read_section(n: Node, cls):
     names the key (a missing ``REQUIRED`` one, a bound, an unknown key)."""
     values = {}
     for f in _keys(cls):
-        md = f.metadata
-        kind, opts = md["kind"], md["opts"]
-        values[f.name] = kind(n, f.name, **opts) if callable(kind) else _KINDS[kind](n, f.name, md["default"], opts)
+        kind, opts = _kind(f)
+        default = f.metadata["default"]
+        values[f.name] = kind(n, f.name, **opts) if callable(kind) else _KINDS[kind](n, f.name, default, opts)
     n.finish()
     return cls(**values)
 

@@ -101,6 +101,13 @@ RULES = [
     ("control.foot_balance", "maybe", "control.foot_balance", "one of"),
     ("control.foot_balance_max", 1.5, "control.foot_balance_max", "<= 1"),
     ("control.foot_balance_kd", -1.0, "control.foot_balance_kd", ">= 0"),
+    ("control.observer.gain", [25.0, 0.0, 25.0, 25.0, 25.0, 25.0], "control.observer.gain[1]", "> 0"),
+    ("control.observer.gain", [25.0] * 3, "control.observer.gain", "list of 6"),
+    ("control.motion.kd_att", [1.0, 1.0], "control.motion.kd_att", "list of 3"),
+    ("control.contact_lateral", "drift", "control.contact_lateral", "one of"),
+    ("mavlink.signing_key_file", 7, "mavlink.signing_key_file", "string"),
+    ("firmware.params_file", ["a"], "firmware.params_file", "string"),
+    ("logging.tlog", "no", "logging.tlog", "true or false"),
 ]
 
 
@@ -239,3 +246,36 @@ def test_every_declared_key_has_a_meaning_and_its_defaults_load():
         }
         raw = required.get(name, {})
         assert isinstance(read_section(Node(raw, name), cls), cls)
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "attr", "want"),
+    [
+        ("mavlink.signing_key_file", None, ("mavlink", "signing_key_file"), None),
+        ("links.fc_output", None, ("links", "fc_output"), "actuator_controls"),
+        ("control.foot_balance", None, ("control", "foot_balance"), "on"),
+        ("feet.contact_samples", 5, ("feet", "contact_samples"), 5),
+        ("control.motion.kp_pos", [1, 2, 3], ("control", "motion", "kp_pos"), (1.0, 2.0, 3.0)),
+    ],
+)
+def test_a_key_is_read_as_its_annotation_says(path, value, attr, want):
+    raw = base()
+    _set(raw, path, value)
+    got = load_mapping(raw)
+    for a in attr:
+        got = getattr(got, a)
+    assert got == want and type(got) is type(want)
+
+
+def test_an_annotation_that_implies_no_kind_is_refused_at_the_field():
+    from dataclasses import dataclass
+
+    from align_agent.config.reader import Node
+    from align_agent.config.sections import key, read_section
+
+    @dataclass(frozen=True)
+    class Odd:
+        pair: tuple[int, int] = key((1, 2), doc="no kind follows from this")
+
+    with pytest.raises(TypeError, match="pair: the annotation"):
+        read_section(Node({}, "odd"), Odd)
