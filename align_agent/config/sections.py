@@ -30,9 +30,8 @@ SAME = object()
 def key(default: Any = REQUIRED, *, unit: str = "", doc: str = "", kind: Any = None, value: Any = _NO_VALUE, **opts):
     """A section field: ``default`` as a file would write it (``REQUIRED``: the file must
     give it), ``unit``, ``doc`` (one line), ``kind`` (None: from the annotation) and its
-    reader options.  ``value``:
-    the dataclass's own default, for code that builds the section directly (``SAME``: the
-    file's default)."""
+    reader options.  ``value``: the dataclass's own default, for code that builds the
+    section directly (``SAME``: the file's default)."""
     md = {"default": default, "unit": unit, "doc": doc, "kind": kind, "opts": opts}
     if value is _NO_VALUE:
         return dataclasses.field(metadata=md)
@@ -90,7 +89,9 @@ KIND_OF_TYPE: dict[str, tuple[str, dict]] = {
     "Range": ("range", {}),
     "float | None": ("optional", {}),
 }
-"""The kind, and the reader options, a field's annotation implies where ``key`` names no kind."""
+"""The kind, and the reader options, a field's annotation implies where ``key`` names no
+kind; keyed by the annotation as written (a declaring module has ``from __future__ import
+annotations``, so a field's type is its text)."""
 
 
 def _kind(f: dataclasses.Field) -> tuple[Any, dict]:
