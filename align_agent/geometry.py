@@ -16,6 +16,12 @@ GRAVITY_M_S2 = 9.80665
 """Standard gravity, m/s^2.  In NED the gravity vector is ``[0, 0, +g]``."""
 
 
+def clip(x, lo, hi, out: np.ndarray | None = None) -> np.ndarray:
+    """``np.clip(x, lo, hi, out=out)`` without its Python-level wrapper, which costs more
+    than the clipping on the few elements of a per-cycle vector."""
+    return np.minimum(np.maximum(x, lo, out=out), hi, out=out)
+
+
 def hat(v: np.ndarray) -> np.ndarray:
     """Skew-symmetric matrix ``[v]x`` such that ``hat(a) @ b == cross(a, b)``."""
     x, y, z = float(v[0]), float(v[1]), float(v[2])

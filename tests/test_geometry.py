@@ -1,4 +1,4 @@
-"""Rotations: the geodesic blend the exits restore the attitude with."""
+"""Rotations: the geodesic blend the exits restore the attitude with; the per-cycle clip."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from align_agent.geometry import axis_angle_to_rot, blend_rotation, euler_to_rot
+from align_agent.geometry import axis_angle_to_rot, blend_rotation, clip, euler_to_rot
 
 
 def test_the_blend_goes_along_the_geodesic():
@@ -32,3 +32,13 @@ def test_the_blend_of_nearly_equal_attitudes_is_a_rotation(roll, pitch, yaw, tin
     B = blend_rotation(R0, R1, s)
     assert np.isfinite(B).all()
     assert np.allclose(B.T @ B, np.eye(3), atol=1e-9)
+
+
+def test_clip_is_np_clip_in_place_and_not():
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(200, 6)) * 3.0
+    lo, hi = -np.abs(rng.normal(size=6)), np.abs(rng.normal(size=6))
+    assert np.array_equal(clip(x, lo, hi), np.clip(x, lo, hi))
+    y = x.copy()
+    got = clip(y, -1.0, 0.5, out=y)
+    assert got is y and np.array_equal(y, np.clip(x, -1.0, 0.5))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import clip
 from ..vehicle import VehicleModel, effectiveness
 from .base import AllocationResult
 from .bvls import bvls
@@ -48,7 +49,7 @@ class FixedTiltAllocator:
         T = self.A_pinv @ w_B
         lo, hi = self.lo, self.hi
         if all(a <= t <= b for t, (a, b) in zip(T.tolist(), self._box)):
-            np.minimum(np.maximum(T, lo, out=T), hi, out=T)  # np.clip, without its wrapper
+            clip(T, lo, hi, out=T)
             self._warm = None
             achieved = self.A @ T
             saturated = False

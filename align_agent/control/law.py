@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config.model import ForceConfig, MotionGains
+from ..geometry import clip
 from .dynamics import bias_wrench
 from .state import MotionReference, VehicleState
 
@@ -89,8 +90,7 @@ class MotionController:
             step = self.Ki * e_p[:3] * dt
             if integrate_mask is not None:
                 step = integrate_mask @ step
-            # np.minimum/np.maximum: np.clip without its Python-level wrapper (per cycle).
-            np.minimum(np.maximum(self.integral + step, -self.i_limit), self.i_limit, out=self.integral)
+            clip(self.integral + step, -self.i_limit, self.i_limit, out=self.integral)
         w = -self.Kp * e_p - self.Dv * e_v
         if horizontal_scale < 1.0:
             # Python floats: three components are too few for numpy to pay off (per cycle).
@@ -268,7 +268,7 @@ class HybridController:
         # support (mass and thrust mismatch) and stays: without it a wall push sags and tips.
         w_mot = self.motion.wrench(state, ref, dt, lin_mask, horizontal_scale=1.0 - s_ang)
         if self._w_lo is not None:
-            np.minimum(np.maximum(w_mot, self._w_lo, out=w_mot), self._w_hi, out=w_mot)
+            clip(w_mot, self._w_lo, self._w_hi, out=w_mot)
         f = self._axial_force(state, dt, s_lin, f_ref, f_est, in_contact, approach_speed, approach_gain, f_ff, f_valid)
         w_a = L @ w_mot
         w_a[:3] += f * self.a_B

@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from align_agent.geometry import clip
+
 
 class RotorBank:
     def __init__(self, r_B, u_B, spin, c, t_min, t_max, curve_k, tau_s, thrust_scale=1.0, tau_down_s=None):
@@ -45,11 +47,10 @@ class RotorBank:
         """Thrust (N) the ESCs settle to for normalised ``command``."""
         if not armed:
             return np.zeros(self.n)
-        # np.minimum/np.maximum: what np.clip computes, without its Python-level wrapper.
-        u = np.minimum(np.maximum(command, self._u_min), 1.0)
+        u = clip(command, self._u_min, 1.0)
         mag = np.abs(u)
         t = np.copysign(self.t_max * ((1.0 - self.k) * mag + self.k * mag * mag), u)
-        return np.minimum(np.maximum(t, self.t_min), self.t_cap) * self.scale
+        return clip(t, self.t_min, self.t_cap) * self.scale
 
     def _alpha(self, dt: float) -> tuple[float, float]:
         a = self._a.get(dt)
