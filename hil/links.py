@@ -234,7 +234,7 @@ class MemoryLink(_Link):
         if self.mangle is not None:
             super().send(msg)
             return
-        n = len(msg.pack(self.mav)) if self.frames else _header(msg, self.mav)
+        n = _packed_size(msg, self.mav, self.frames)
         self.mav.seq = (self.mav.seq + 1) % 256
         if self.enabled:
             self.to_companion.append(_detached(msg))
@@ -290,8 +290,11 @@ def _detached(msg):
     return msg
 
 
-def _header(msg, mav) -> int:
-    """Give ``msg`` the header ``mav`` would send it with, without its frame; returns 0 (bytes)."""
+def _packed_size(msg, mav, frames: bool, force_mavlink1: bool = False) -> int:
+    """Give ``msg`` the header ``mav`` sends it with; with ``frames`` by packing it (the
+    frame's bytes, for a tlog), else the header alone. Returns the bytes packed (0 without)."""
+    if frames:
+        return len(msg.pack(mav, force_mavlink1=force_mavlink1))
     msg._header = mavlink2.MAVLink_header(
         msg._header.msgId, seq=mav.seq, srcSystem=mav.srcSystem, srcComponent=mav.srcComponent
     )
@@ -313,7 +316,7 @@ class _ObjectMAVLink(mavlink2.MAVLink):
             n = len(buf)
             self.file.append(buf)  # mangled and parsed as it arrives
         else:
-            n = len(mavmsg.pack(self, force_mavlink1=force_mavlink1)) if self.link.frames else _header(mavmsg, self)
+            n = _packed_size(mavmsg, self, self.link.frames, force_mavlink1)
             self.file.append(_detached(mavmsg))
         self.seq = (self.seq + 1) % 256
         self.total_packets_sent += 1
