@@ -152,13 +152,17 @@ def test_a_core_run_ends_as_the_full_stack_run_of_the_same_seed(core_group2, gri
         assert o["aligned_truth"] and o["aligned"] and not o["aborted"] and not o["crashed"], o["state_changes"]
         assert o["final_state"] == "FREE_FLIGHT" and o["feet_touching_at_free_flight"] == 0
         assert o["gap_at_free_flight_m"] >= BACKOFF_FRACTION * o["backoff_m"]
-    # The same states, and the same end; a hold may drop to CONTACT and re-align on one stack
-    # and not the other (a foot near aligned_exit_n, scheduling moves it by a few ms).
+    # The same states, and the same end. Scheduling moves a foot's load by a few ms, so on one
+    # stack and not the other a hold may drop to CONTACT and re-align (a foot near
+    # aligned_exit_n), and the first touch may bounce off and touch again at once (a foot
+    # near contact_off_n at touchdown).
     core_changes, full_changes = ([x.split(":")[0] for x in o["state_changes"]] for o in (core, full))
-    assert set(core_changes) - {"ALIGNED -> CONTACT", "CONTACT -> ALIGNED"} == set(full_changes) - {
-        "ALIGNED -> CONTACT",
-        "CONTACT -> ALIGNED",
-    }
+    for changes in (core_changes, full_changes):
+        for i, c in enumerate(changes):
+            if c == "CONTACT -> APPROACH":
+                assert changes[i + 1] == "APPROACH -> CONTACT", changes
+    timing = {"ALIGNED -> CONTACT", "CONTACT -> ALIGNED", "CONTACT -> APPROACH"}
+    assert set(core_changes) - timing == set(full_changes) - timing
     assert core_changes[-2:] == full_changes[-2:] == ["ALIGNED -> RELEASING", "RELEASING -> FREE_FLIGHT"]
     assert abs(core["pivot_s"] - full["pivot_s"]) < 0.5, (core["pivot_s"], full["pivot_s"])
     assert abs(core["gap_at_free_flight_m"] - full["gap_at_free_flight_m"]) < 0.02
